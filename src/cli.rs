@@ -1,0 +1,24 @@
+//! The command line, as clap derive types only; each command's flags live beside its code in
+//! `commands/`.
+
+use clap::{Parser, Subcommand};
+
+use crate::commands;
+
+/// Facial landmarks to avatar expressions, with a synthetic face generator, a BVH ray tracer and
+/// golden-image tests.
+#[derive(Debug, Parser)]
+#[command(name = "yanimoji", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Build, inspect or validate glTF avatars.
+    #[command(subcommand)]
+    Avatar(commands::avatar::AvatarCommand),
+}

@@ -1,0 +1,36 @@
+//! `yanimoji avatar build|info`: make the bundled avatar, or describe any glTF avatar.
+
+use std::path::PathBuf;
+
+use clap::Subcommand;
+
+use super::Outcome;
+
+/// The `avatar` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum AvatarCommand {
+    /// Build the bundled procedural avatar and write it as a .glb file.
+    Build {
+        /// Where to write the .glb.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Describe an avatar: meshes, triangles, morph targets, landmark anchors, observability.
+    Info {
+        /// The .gltf or .glb file.
+        path: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Runs an `avatar` subcommand.
+pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
+    match command {
+        AvatarCommand::Build { out } => anyhow::bail!("avatar build: not written yet ({})", out.display()),
+        AvatarCommand::Info { path, .. } => {
+            anyhow::bail!("avatar info: not written yet ({})", path.display())
+        }
+    }
+}

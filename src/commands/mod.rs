@@ -1,0 +1,21 @@
+//! One file per subcommand: flags → library calls → files. Nothing in the library depends on this.
+
+pub mod avatar;
+
+use crate::cli::{Cli, Command};
+
+/// How a command that did not fail ended; the process exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Everything as expected (exit 0).
+    Ok = 0,
+    /// The command ran, but found differences (exit 1), as `golden check` does.
+    Differences = 1,
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
+    match cli.command {
+        Command::Avatar(command) => avatar::run(command),
+    }
+}

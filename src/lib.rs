@@ -1,0 +1,35 @@
+//! yanimoji: facial landmarks to avatar blendshapes, proven with pictures.
+//!
+//! Data flows one way; each arrow is one call, and a module only uses the stages to its left:
+//!
+//! ```text
+//! FaceParams ─face::generate─▶ FaceSample { landmarks, truth: Weights }
+//! Landmarks ─mapper─▶ Weights + HeadPose          (seed algorithm, model-based solver)
+//! Avatar (avatar::load validates) + Weights ─morph─▶ PosedMesh
+//! PosedMesh ─render::Scene─▶ BVH ─render::trace─▶ Film (linear beauty + AOVs)
+//! Film ─output::{exr, png} (atomic)─▶ files;  image + golden ─compare─▶ verdict
+//! ```
+//!
+//! Conventions (stated once, pinned by tests):
+//! - model and world space: right-handed, metres, +Y up, the avatar looks along +Z, so **+X is
+//!   the subject's left**;
+//! - `_L`/`_R` blendshapes are the **subject's** left/right (ARKit's convention); in an unmirrored
+//!   image the subject's left appears image-right;
+//! - landmarks are image pixels, origin top-left, x right, y down; pixel (i, j) covers
+//!   [i, i+1) × [j, j+1);
+//! - head pose angles: see [`pose`];
+//! - colours are linear (scene-referred) until a PNG is written, which encodes sRGB.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod avatar;
+pub mod blendshape;
+pub mod camera;
+pub mod landmarks;
+pub mod output;
+pub mod pose;
+
+pub use blendshape::{Blendshape, Weights};
+pub use camera::Camera;
+pub use landmarks::Landmarks;
+pub use pose::HeadPose;
