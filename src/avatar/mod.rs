@@ -8,9 +8,136 @@ mod material;
 
 pub use material::{Material, Texture};
 
+use std::path::{Path, PathBuf};
+
 use glam::{Affine3A, Vec2, Vec3, Vec4};
 
-use crate::blendshape::Blendshape;
+use crate::blendshape::{Blendshape, Weights};
+
+/// Why a glTF file could not be loaded as an avatar. Every message names the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {problem}")]
+pub struct LoadError {
+    /// The file.
+    pub path: PathBuf,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+/// A loaded, validated glTF avatar. Morphing and posing it cannot fail.
+#[derive(Clone, Debug)]
+pub struct Avatar {
+    source: PathBuf,
+    topology: Topology,
+    materials: Vec<Material>,
+    textures: Vec<Texture>,
+    morph_targets: Vec<MorphTarget>,
+    landmark_anchors: Option<[LandmarkAnchor; 68]>,
+    head_pivot: Option<Vec3>,
+    cameras: Vec<SceneCamera>,
+}
+
+/// Loads a `.gltf` (external or data-URI buffers) or `.glb` file.
+///
+/// # Errors
+/// A file that cannot be read, is not valid glTF 2.0, or that yanimoji cannot morph (see
+/// [`LoadError`]'s message).
+pub fn load(path: &Path) -> Result<Avatar, LoadError> {
+    todo!("avatar::load {}", path.display())
+}
+
+impl Avatar {
+    /// The file it was loaded from.
+    #[must_use]
+    pub fn source(&self) -> &Path {
+        &self.source
+    }
+
+    /// Triangles, materials per triangle, UVs and colours (unchanged by morphing).
+    #[must_use]
+    pub fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    /// The materials (the glTF default material is appended when a primitive has none).
+    #[must_use]
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
+    /// Decoded textures.
+    #[must_use]
+    pub fn textures(&self) -> &[Texture] {
+        &self.textures
+    }
+
+    /// Every morph target slot of every mesh.
+    #[must_use]
+    pub fn morph_targets(&self) -> &[MorphTarget] {
+        &self.morph_targets
+    }
+
+    /// The 68 landmark anchors, when the file has them.
+    #[must_use]
+    pub fn landmark_anchors(&self) -> Option<&[LandmarkAnchor; 68]> {
+        self.landmark_anchors.as_ref()
+    }
+
+    /// The head's centre of rotation in world space, from the face mesh's `extras.headPivot`.
+    #[must_use]
+    pub fn head_pivot(&self) -> Option<Vec3> {
+        self.head_pivot
+    }
+
+    /// The cameras of the default scene.
+    #[must_use]
+    pub fn cameras(&self) -> &[SceneCamera] {
+        &self.cameras
+    }
+
+    /// Positions and normals in world space for these weights (glTF morph formula in mesh space,
+    /// then the node transforms).
+    #[must_use]
+    pub fn morph(&self, weights: &MorphWeights) -> PosedMesh {
+        todo!("Avatar::morph {weights:?}")
+    }
+
+    /// Only the 68 landmark anchors, morphed, in world space; `None` without anchors.
+    #[must_use]
+    pub fn morph_anchors(&self, weights: &MorphWeights) -> Option<[Vec3; 68]> {
+        todo!("Avatar::morph_anchors {weights:?}")
+    }
+}
+
+/// The weights that drive an avatar's morph targets.
+///
+/// A target whose index is in `by_index` takes that weight; otherwise a target mapped to a
+/// blendshape takes `blendshapes[b]`; otherwise it keeps the file's default weight (the node's
+/// `weights`, else the mesh's).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MorphWeights {
+    /// Weights by blendshape, for targets whose names map to one.
+    pub blendshapes: Weights,
+    /// Explicit `(target index, weight)` overrides, for any mesh's target of that index.
+    pub by_index: Vec<(usize, f32)>,
+}
+
+impl From<Weights> for MorphWeights {
+    fn from(blendshapes: Weights) -> Self {
+        Self { blendshapes, by_index: Vec::new() }
+    }
+}
+
+/// A camera from the glTF file, in world space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneCamera {
+    /// The camera's (or its node's) name.
+    pub name: String,
+    /// Camera-to-world transform of its node (looking down local −Z).
+    pub world_from_camera: Affine3A,
+    /// Vertical field of view in degrees (perspective cameras only are kept).
+    pub vertical_fov_deg: f32,
+}
 
 /// Where one of the 68 landmarks sits on the surface: a triangle of the flattened [`Topology`]
 /// and barycentric coordinates, so the landmark moves exactly with the morphed surface.
@@ -30,6 +157,8 @@ pub struct LandmarkAnchor {
 /// the name maps to, if any.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MorphTarget {
+    /// The glTF mesh the target belongs to.
+    pub mesh: usize,
     /// Target index within the mesh.
     pub index: usize,
     /// The name, or `target_<index>` when the file gives none.
