@@ -1,0 +1,111 @@
+//! Decoded images as named float channels, so PNG and EXR goldens compare by content, not bytes.
+
+use std::path::Path;
+
+/// An image decoded into named channels of `width × height` floats, row-major, top row first.
+///
+/// PNG channels are `R`, `G`, `B`, `A` holding the stored 8-bit code values divided by 255;
+/// EXR channels keep their full names (`R`, `Z`, `N.X`, `albedo.R`, …) and linear values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Raster {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// How many channel units make one "level" of difference: 255 for 8-bit images (so tolerances
+    /// read as code values), 1 for float images.
+    pub levels_per_unit: f32,
+    /// Channels sorted by name.
+    pub channels: Vec<(String, Vec<f32>)>,
+}
+
+/// Why an image file could not be decoded.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {problem}")]
+pub struct DecodeError {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// What went wrong.
+    pub problem: String,
+}
+
+impl Raster {
+    /// From 8-bit RGBA pixels.
+    #[must_use]
+    pub fn from_rgba8(width: usize, height: usize, rgba: &[u8]) -> Self {
+        let channel = |c: usize| rgba.iter().skip(c).step_by(4).map(|&v| f32::from(v) / 255.0).collect();
+        Self {
+            width,
+            height,
+            levels_per_unit: 255.0,
+            channels: ["A", "B", "G", "R"]
+                .iter()
+                .enumerate()
+                .map(|(i, n)| (n.to_string(), channel(3 - i)))
+                .collect(),
+        }
+    }
+
+    /// Back to 8-bit RGBA (missing channels are 0, alpha 1).
+    #[must_use]
+    pub fn to_rgba8(&self) -> Vec<u8> {
+        let get = |name: &str| self.channel(name);
+        let (r, g, b, a) = (get("R"), get("G"), get("B"), get("A"));
+        let code = |c: Option<&[f32]>, i: usize, default: f32| {
+            let v = c.map_or(default, |c| c[i]);
+            (v.clamp(0.0, 1.0) * 255.0).round() as u8
+        };
+        (0..self.width * self.height)
+            .flat_map(|i| [code(r, i, 0.0), code(g, i, 0.0), code(b, i, 0.0), code(a, i, 1.0)])
+            .collect()
+    }
+
+    /// The channel called `name`.
+    #[must_use]
+    pub fn channel(&self, name: &str) -> Option<&[f32]> {
+        self.channels.iter().find(|(n, _)| n == name).map(|(_, v)| v.as_slice())
+    }
+
+    /// Reads a `.png` or `.exr` file.
+    ///
+    /// # Errors
+    /// The file is missing, not decodable, or of another kind.
+    pub fn read(path: &Path) -> Result<Self, DecodeError> {
+        let err = |problem: String| DecodeError { path: path.to_path_buf(), problem };
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("png") => {
+                let image = image::open(path).map_err(|e| err(e.to_string()))?.to_rgba8();
+                let (w, h) = image.dimensions();
+                Ok(Self::from_rgba8(w as usize, h as usize, image.as_raw()))
+            }
+            Some("exr") => Self::read_exr(path).map_err(err),
+            _ => Err(err("not a .png or .exr file".into())),
+        }
+    }
+
+    fn read_exr(path: &Path) -> Result<Self, String> {
+        use exr::prelude::*;
+        let image = read_all_flat_layers_from_file(path).map_err(|e| e.to_string())?;
+        let mut channels = Vec::new();
+        let mut size = None;
+        for layer in &image.layer_data {
+            let (w, h) = (layer.size.width(), layer.size.height());
+            if *size.get_or_insert((w, h)) != (w, h) {
+                return Err("layers of different sizes".into());
+            }
+            let prefix = layer.attributes.layer_name.as_ref().map(|n| format!("{n}."));
+            for channel in &layer.channel_data.list {
+                let name = format!("{}{}", prefix.clone().unwrap_or_default(), channel.name);
+                let values: Vec<f32> = match &channel.sample_data {
+                    FlatSamples::F16(v) => v.iter().map(|x| x.to_f32()).collect(),
+                    FlatSamples::F32(v) => v.clone(),
+                    FlatSamples::U32(v) => v.iter().map(|&x| x as f32).collect(),
+                };
+                channels.push((name, values));
+            }
+        }
+        let (width, height) = size.ok_or("no layers")?;
+        channels.sort_by(|a, b| a.0.cmp(&b.0));
+        Ok(Self { width, height, levels_per_unit: 1.0, channels })
+    }
+}
