@@ -26,6 +26,7 @@ pub mod avatar;
 pub mod blendshape;
 pub mod camera;
 pub mod compare;
+pub mod golden;
 pub mod landmarks;
 pub mod output;
 pub mod pose;

@@ -81,6 +81,6 @@ mod tests {
     fn transform_about_keeps_the_pivot_fixed() {
         let pivot = Vec3::new(0.0, 1.6, -0.05);
         let t = HeadPose::from_degrees(20.0, -10.0, 5.0).transform_about(pivot);
-        assert!((Vec3::from(t.transform_point3(pivot)) - pivot).length() < 1e-6);
+        assert!((t.transform_point3(pivot) - pivot).length() < 1e-6);
     }
 }

@@ -60,6 +60,30 @@ impl Raster {
             .collect()
     }
 
+    /// 8-bit RGBA for looking at: 8-bit rasters as stored; float (EXR) rasters' colour channels
+    /// sRGB-encoded from linear, clamped to [0, 1], NaN shown as 0.
+    #[must_use]
+    pub fn to_display_rgba8(&self) -> Vec<u8> {
+        if self.levels_per_unit == 255.0 {
+            return self.to_rgba8();
+        }
+        let encode = |v: f32| {
+            let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+            if v <= 0.003_130_8 {
+                12.92 * v
+            } else {
+                1.055 * v.powf(1.0 / 2.4) - 0.055
+            }
+        };
+        let mut view = self.clone();
+        for (name, values) in &mut view.channels {
+            if name != "A" {
+                values.iter_mut().for_each(|v| *v = encode(*v));
+            }
+        }
+        view.to_rgba8()
+    }
+
     /// The channel called `name`.
     #[must_use]
     pub fn channel(&self, name: &str) -> Option<&[f32]> {

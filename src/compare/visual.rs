@@ -51,7 +51,7 @@ pub fn expected_mask_actual_strip(
 ) -> (usize, usize, Vec<u8>) {
     let (w, h) = (expected.width, expected.height);
     let diff = max_channel_difference(expected, actual);
-    let (e, a) = (expected.to_rgba8(), actual.to_rgba8());
+    let (e, a) = (expected.to_display_rgba8(), actual.to_display_rgba8());
     let mut out = vec![0_u8; 3 * w * h * 4];
     for y in 0..h {
         for x in 0..w {
