@@ -1,3 +1,4 @@
-//! Writing results to disk: atomic file replacement shared by every writer.
+//! Writing results: atomic file replacement shared by every writer, and text labels for pictures.
 
 pub mod atomic;
+pub mod text;
