@@ -2,39 +2,16 @@
 //! check run leaves results.json, a report and per-case artifacts. Uses a stand-in producer that
 //! draws synthetic images, so it tests the runner, not the renderer.
 
-use std::path::{Path, PathBuf};
+mod common;
 
-use yanimoji::golden::{self, Blessed, Case, Manifest};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-golden-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{disc_producer as producer, temp_dir};
+use yanimoji::golden::{self, Blessed, Manifest};
 
 fn manifest() -> Manifest {
     toml::from_str(
         "[[case]]\nname = \"disc\"\nsize = [32, 32]\n[[case]]\nname = \"bright_disc\"\nsize = [32, 32]\n",
     )
     .unwrap()
-}
-
-/// Draws a disc whose brightness depends on the case name and on `gain`.
-fn producer(gain: f32) -> impl Fn(&Case, &Path) -> Result<(), String> + Sync {
-    move |case: &Case, out: &Path| {
-        let base = if case.name.starts_with("bright") { 240.0 } else { 160.0 };
-        let [w, h] = case.size;
-        let px: Vec<u8> = (0..w * h)
-            .flat_map(|i| {
-                let (x, y) = ((i % w) as f32 - 16.0, (i / w) as f32 - 16.0);
-                let v = if x * x + y * y < 100.0 { (base * gain).min(255.0) as u8 } else { 10 };
-                [v, v, v, 255]
-            })
-            .collect();
-        let bytes = golden::encode_png(w, h, &px)?;
-        std::fs::write(out, bytes).map_err(|e| e.to_string())
-    }
 }
 
 #[test]
