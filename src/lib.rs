@@ -30,6 +30,7 @@ pub mod golden;
 pub mod landmarks;
 pub mod output;
 pub mod pose;
+pub mod sheet;
 
 pub use blendshape::{Blendshape, Weights};
 pub use camera::Camera;
