@@ -28,6 +28,7 @@ pub mod camera;
 pub mod compare;
 pub mod golden;
 pub mod landmarks;
+pub mod mapper;
 pub mod output;
 pub mod pose;
 pub mod sheet;

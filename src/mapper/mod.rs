@@ -1,0 +1,3 @@
+//! The mapper stage: landmarks → blendshape weights and head pose.
+
+pub mod solve;

@@ -1,0 +1,103 @@
+//! `mapper::Solve`: a model-based solver that fits head pose and bounded weights to the 2D
+//! landmarks by minimising reprojection error against the avatar's landmark blendshape basis.
+
+pub mod basis;
+mod cholesky;
+pub mod gauss_newton;
+
+pub use basis::{Column, LinearBasis};
+pub use gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
+
+#[cfg(test)]
+mod tests {
+    use glam::{DQuat, DVec2, DVec3, EulerRot, Vec3};
+
+    use super::*;
+    use crate::camera::Camera;
+
+    /// A face-sized cloud of anchors (metres) and ten sparse random shapes.
+    fn synthetic_basis() -> LinearBasis {
+        let mut state = 12345_u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+        };
+        let mut neutral = [DVec3::ZERO; 68];
+        for p in &mut neutral {
+            *p = DVec3::new(next() * 0.14, next() * 0.16, 0.02 + next() * 0.06);
+        }
+        let columns = (0..10)
+            .map(|k| {
+                let mut deltas = [DVec3::ZERO; 68];
+                for (i, d) in deltas.iter_mut().enumerate() {
+                    if (i + k) % 4 == 0 {
+                        *d = DVec3::new(next(), next(), next()) * 0.02;
+                    }
+                }
+                Column { deltas, lo: 0.0, hi: 1.0, ridge: 0.0, prior: 0.0 }
+            })
+            .collect();
+        LinearBasis::new(neutral, columns, DVec3::new(0.0, -0.05, -0.08))
+    }
+
+    fn camera() -> Camera {
+        Camera::look_at(Vec3::new(0.0, 0.0, 0.6), Vec3::ZERO, Vec3::Y, 25.0, 640, 480)
+    }
+
+    fn observe(basis: &LinearBasis, truth: &Estimate, projector: &Projector) -> [DVec2; 68] {
+        let anchors = basis.anchors(&truth.x);
+        let r = glam::DMat3::from_quat(truth.rotation);
+        anchors.map(|a| projector.project(basis.pivot + r * (a - basis.pivot) + truth.translation))
+    }
+
+    #[test]
+    fn recovers_pose_and_bounded_weights_exactly_without_noise() {
+        let basis = synthetic_basis();
+        let projector = Projector::new(&camera());
+        let truth = Estimate {
+            rotation: DQuat::from_euler(EulerRot::YXZ, 0.4, -0.2, 0.1),
+            translation: DVec3::new(0.01, -0.02, 0.03),
+            x: vec![0.0, 0.7, 1.0, 0.0, 0.3, 0.0, 0.0, 0.9, 0.0, 0.1],
+        };
+        let observed = observe(&basis, &truth, &projector);
+        let mut est = Estimate::initial(&basis);
+        let mut work = Workspace::default();
+        let cost = fit(
+            &basis,
+            &projector,
+            &observed,
+            &[1.0; 68],
+            &mut est,
+            Iterations { max_steps: 50, tolerance: 1e-10 },
+            &mut work,
+        );
+        assert!(cost < 1e-8, "cost {cost}");
+        for (got, want) in est.x.iter().zip(&truth.x) {
+            assert!((got - want).abs() < 1e-4, "{:?} vs {:?}", est.x, truth.x);
+        }
+        assert!(est.rotation.angle_between(truth.rotation) < 1e-5);
+        assert!((est.translation - truth.translation).length() < 1e-5);
+    }
+
+    #[test]
+    fn weights_stay_inside_their_bounds() {
+        let basis = synthetic_basis();
+        let projector = Projector::new(&camera());
+        // Observations that would need weights beyond 1 and below 0.
+        let mut truth = Estimate::initial(&basis);
+        truth.x = vec![1.6, -0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let observed = observe(&basis, &truth, &projector);
+        let mut est = Estimate::initial(&basis);
+        fit(
+            &basis,
+            &projector,
+            &observed,
+            &[1.0; 68],
+            &mut est,
+            Iterations { max_steps: 50, tolerance: 1e-10 },
+            &mut Workspace::default(),
+        );
+        assert!(est.x.iter().all(|&x| (0.0..=1.0).contains(&x)), "{:?}", est.x);
+        assert!((est.x[0] - 1.0).abs() < 1e-9 && est.x[1].abs() < 1e-9, "{:?}", est.x);
+    }
+}
