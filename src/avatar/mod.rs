@@ -4,7 +4,10 @@
 //! default scene are flattened into one vertex and triangle list (`Topology`), each `Part`
 //! remembering its vertex range, node transform and morph deltas.
 
+mod load;
 mod material;
+mod morph;
+pub mod observability;
 
 pub use material::{Material, Texture};
 
@@ -35,6 +38,25 @@ pub struct Avatar {
     landmark_anchors: Option<[LandmarkAnchor; 68]>,
     head_pivot: Option<Vec3>,
     cameras: Vec<SceneCamera>,
+    deformation: morph::Deformation,
+    instances: Vec<MeshInstance>,
+}
+
+/// One node of the scene that places a mesh: what `avatar info` lists.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshInstance {
+    /// The glTF mesh index.
+    pub mesh: usize,
+    /// The glTF node index.
+    pub node: usize,
+    /// The mesh's name, or empty.
+    pub name: String,
+    /// Number of primitives.
+    pub primitives: usize,
+    /// Triangles of this instance in [`Topology::triangles`].
+    pub triangles: usize,
+    /// Vertices of this instance.
+    pub vertices: usize,
 }
 
 /// Loads a `.gltf` (external or data-URI buffers) or `.glb` file.
@@ -43,7 +65,7 @@ pub struct Avatar {
 /// A file that cannot be read, is not valid glTF 2.0, or that yanimoji cannot morph (see
 /// [`LoadError`]'s message).
 pub fn load(path: &Path) -> Result<Avatar, LoadError> {
-    todo!("avatar::load {}", path.display())
+    load::load(path)
 }
 
 impl Avatar {
@@ -99,13 +121,36 @@ impl Avatar {
     /// then the node transforms).
     #[must_use]
     pub fn morph(&self, weights: &MorphWeights) -> PosedMesh {
-        todo!("Avatar::morph {weights:?}")
+        let mut posed = PosedMesh::default();
+        self.morph_into(weights, &mut posed);
+        posed
+    }
+
+    /// [`Avatar::morph`] into an existing mesh, reusing its buffers (no allocation once they
+    /// have grown to size).
+    pub fn morph_into(&self, weights: &MorphWeights, posed: &mut PosedMesh) {
+        self.deformation.morph_into(weights, posed);
     }
 
     /// Only the 68 landmark anchors, morphed, in world space; `None` without anchors.
+    ///
+    /// Precomputed at load as `base + Σ wᵢ deltaᵢ` over the targets that move an anchor, so this
+    /// costs 68 × (targets with a nonzero weight) multiply-adds.
     #[must_use]
     pub fn morph_anchors(&self, weights: &MorphWeights) -> Option<[Vec3; 68]> {
-        todo!("Avatar::morph_anchors {weights:?}")
+        self.deformation.anchors(weights)
+    }
+
+    /// The scene's mesh nodes, in scene order.
+    #[must_use]
+    pub fn mesh_instances(&self) -> &[MeshInstance] {
+        &self.instances
+    }
+
+    /// Number of vertices in the flattened mesh.
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.deformation.base_positions.len()
     }
 }
 

@@ -29,8 +29,6 @@ pub enum AvatarCommand {
 pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
     match command {
         AvatarCommand::Build { out } => anyhow::bail!("avatar build: not written yet ({})", out.display()),
-        AvatarCommand::Info { path, .. } => {
-            anyhow::bail!("avatar info: not written yet ({})", path.display())
-        }
+        AvatarCommand::Info { path, json } => super::avatar_info::run(&path, json),
     }
 }

@@ -1,6 +1,7 @@
 //! One file per subcommand: flags → library calls → files. Nothing in the library depends on this.
 
 pub mod avatar;
+pub mod avatar_info;
 
 use crate::cli::{Cli, Command};
 

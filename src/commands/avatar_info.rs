@@ -1,0 +1,149 @@
+//! `yanimoji avatar info PATH [--json]`: what an avatar holds, and the observability table.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use super::Outcome;
+use yanimoji::avatar::observability::{observability, Observability, ObservabilityClass};
+use yanimoji::avatar::{self, Avatar, MorphWeights};
+
+/// Loads `path` and prints its description, as text or JSON.
+pub fn run(path: &Path, as_json: bool) -> anyhow::Result<Outcome> {
+    let avatar = avatar::load(path)?;
+    let table = observability(&avatar);
+    let text = if as_json {
+        serde_json::to_string_pretty(&to_json(&avatar, table.as_ref()))? + "\n"
+    } else {
+        to_text(&avatar, table.as_ref())
+    };
+    print!("{text}");
+    Ok(Outcome::Ok)
+}
+
+fn legend() -> String {
+    let parts: Vec<String> =
+        ObservabilityClass::THRESHOLDS.iter().map(|(class, t)| format!("{} ≥ {t}", class.letter())).collect();
+    format!("class by max displacement per IOD: {}, U below", parts.join(", "))
+}
+
+fn to_json(avatar: &Avatar, table: Option<&Observability>) -> Value {
+    let meshes: Vec<Value> = avatar
+        .mesh_instances()
+        .iter()
+        .map(|m| {
+            json!({"mesh": m.mesh, "node": m.node, "name": m.name, "primitives": m.primitives,
+                   "triangles": m.triangles, "vertices": m.vertices})
+        })
+        .collect();
+    let targets: Vec<Value> = avatar
+        .morph_targets()
+        .iter()
+        .map(|t| {
+            json!({"mesh": t.mesh, "index": t.index, "name": t.name,
+                   "blendshape": t.blendshape.map(|b| b.seed_name())})
+        })
+        .collect();
+    let table = table.map(|table| {
+        let rows: Vec<Value> = table
+            .rows
+            .iter()
+            .map(|r| {
+                json!({"label": r.label, "blendshape": r.blendshape.map(|b| b.seed_name()),
+                       "target_index": r.target_index, "max_iod": r.max_iod, "rms_iod": r.rms_iod,
+                       "class": r.class.letter().to_string()})
+            })
+            .collect();
+        let missing: Vec<&str> = table.missing.iter().map(|b| b.seed_name()).collect();
+        json!({"interocular_distance_m": table.interocular_distance_m, "legend": legend(),
+               "rows": rows, "missing": missing})
+    });
+    json!({
+        "path": avatar.source().display().to_string(),
+        "meshes": meshes,
+        "triangles": avatar.topology().triangles.len(),
+        "vertices": avatar.vertex_count(),
+        "materials": avatar.materials().len(),
+        "textures": avatar.textures().len(),
+        "cameras": avatar.cameras().iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+        "morph_targets": targets,
+        "landmark_anchors": avatar.landmark_anchors().map_or(0, |a| a.len()),
+        "head_pivot": avatar.head_pivot().map(|p| p.to_array()),
+        "bounds": avatar.morph(&MorphWeights::default()).bounds().map(|(lo, hi)| [lo.to_array(), hi.to_array()]),
+        "observability": table,
+    })
+}
+
+fn to_text(avatar: &Avatar, table: Option<&Observability>) -> String {
+    let mut out = String::new();
+    let instances = avatar.mesh_instances();
+    let _ = writeln!(out, "avatar: {}", avatar.source().display());
+    let _ = writeln!(
+        out,
+        "meshes: {} placed, {} triangles, {} vertices, {} materials, {} textures, {} cameras",
+        instances.len(),
+        avatar.topology().triangles.len(),
+        avatar.vertex_count(),
+        avatar.materials().len(),
+        avatar.textures().len(),
+        avatar.cameras().len()
+    );
+    if let Some((lo, hi)) = avatar.morph(&MorphWeights::default()).bounds() {
+        let _ = writeln!(
+            out,
+            "bounds at the file's default weights: {:.4?} .. {:.4?} m",
+            lo.to_array(),
+            hi.to_array()
+        );
+    }
+    for m in instances {
+        let _ = writeln!(
+            out,
+            "  mesh {} {:?} (node {}): {} primitives, {} triangles, {} vertices",
+            m.mesh, m.name, m.node, m.primitives, m.triangles, m.vertices
+        );
+    }
+    let targets = avatar.morph_targets();
+    let mapped = targets.iter().filter(|t| t.blendshape.is_some()).count();
+    let _ = writeln!(out, "morph targets: {} ({mapped} mapped to blendshapes)", targets.len());
+    for t in targets {
+        let shape = t.blendshape.map_or("(unmapped, by index)", |b| b.seed_name());
+        let _ = writeln!(out, "  mesh {} #{:<3} {:<24} → {shape}", t.mesh, t.index, t.name);
+    }
+    match (avatar.landmark_anchors(), avatar.head_pivot()) {
+        (Some(_), Some(p)) => {
+            let _ = writeln!(out, "landmark anchors: 68, head pivot [{:.4}, {:.4}, {:.4}]", p.x, p.y, p.z);
+        }
+        (Some(_), None) => {
+            let _ = writeln!(out, "landmark anchors: 68, no head pivot");
+        }
+        (None, _) => {
+            let _ = writeln!(out, "landmark anchors: none (no observability table)");
+        }
+    }
+    if let Some(table) = table {
+        let _ = writeln!(
+            out,
+            "observability: anchor displacement at weight 1, in interocular distances (IOD = {:.4} m)",
+            table.interocular_distance_m
+        );
+        let _ = writeln!(out, "  {}", legend());
+        let _ = writeln!(out, "  class  max/IOD  rms/IOD  shape");
+        for r in &table.rows {
+            let _ = writeln!(
+                out,
+                "  {:<5}  {:>7.4}  {:>7.4}  {}",
+                r.class.letter(),
+                r.max_iod,
+                r.rms_iod,
+                r.label
+            );
+        }
+        if !table.missing.is_empty() {
+            let names: Vec<&str> = table.missing.iter().map(|b| b.seed_name()).collect();
+            let _ = writeln!(out, "  no target for: {}", names.join(", "));
+        }
+    }
+    out
+}
