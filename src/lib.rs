@@ -25,9 +25,12 @@
 pub mod avatar;
 pub mod blendshape;
 pub mod camera;
+pub mod compare;
+pub mod golden;
 pub mod landmarks;
 pub mod output;
 pub mod pose;
+pub mod sheet;
 
 pub use blendshape::{Blendshape, Weights};
 pub use camera::Camera;
