@@ -1,0 +1,203 @@
+//! Bad avatars: each gives a `LoadError` naming the file and the problem, never a panic.
+
+mod avatar_support;
+
+use std::path::Path;
+
+use avatar_support::{grid_face, temp_dir, GltfBuilder, U16};
+use serde_json::json;
+use yanimoji::avatar;
+
+const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+/// Loads `path`, expects an error, and checks the message names the file and contains `problem`.
+fn expect_error(path: &Path, problem: &str) {
+    let message = match avatar::load(path) {
+        Ok(_) => panic!("{} loaded, expected an error about {problem:?}", path.display()),
+        Err(e) => e.to_string(),
+    };
+    let name = path.file_name().unwrap().to_string_lossy();
+    assert!(message.contains(name.as_ref()), "message does not name the file: {message}");
+    assert!(message.contains(problem), "expected {problem:?} in: {message}");
+}
+
+/// A one-triangle document; `edit` changes it before writing.
+fn triangle(edit: impl FnOnce(&mut GltfBuilder, usize)) -> GltfBuilder {
+    let mut gltf = GltfBuilder::new();
+    let position = gltf.vec3s(&TRIANGLE);
+    let mesh = gltf.push("meshes", json!({"name": "Face", "primitives": [{"attributes": {"POSITION": position}}]}));
+    gltf.root_node(json!({"mesh": mesh}));
+    edit(&mut gltf, mesh);
+    gltf
+}
+
+#[test]
+fn missing_file_and_not_gltf() {
+    let dir = temp_dir("bad-basic");
+    expect_error(&dir.join("nope.glb"), "cannot read the file");
+    std::fs::write(dir.join("junk.gltf"), b"hello, world").unwrap();
+    expect_error(&dir.join("junk.gltf"), "not valid glTF JSON");
+}
+
+#[test]
+fn truncated_glb() {
+    let dir = temp_dir("bad-truncated");
+    let bytes = grid_face(3, 2).glb();
+    std::fs::write(dir.join("short.glb"), &bytes[..bytes.len() - 10]).unwrap();
+    expect_error(&dir.join("short.glb"), "truncated .glb");
+    std::fs::write(dir.join("header.glb"), &bytes[..7]).unwrap();
+    expect_error(&dir.join("header.glb"), "truncated .glb");
+}
+
+#[test]
+fn missing_buffer_file() {
+    let dir = temp_dir("bad-buffer");
+    let (text, _) = triangle(|_, _| {}).gltf_external("gone.bin");
+    std::fs::write(dir.join("lonely.gltf"), text).unwrap();
+    expect_error(&dir.join("lonely.gltf"), "cannot read external file");
+    expect_error(&dir.join("lonely.gltf"), "gone.bin");
+}
+
+#[test]
+fn short_buffer_file() {
+    let dir = temp_dir("bad-short-buffer");
+    let (text, bin) = triangle(|_, _| {}).gltf_external("short.bin");
+    std::fs::write(dir.join("short.gltf"), text).unwrap();
+    std::fs::write(dir.join("short.bin"), &bin[..bin.len() / 2]).unwrap();
+    expect_error(&dir.join("short.gltf"), "fewer than its byteLength");
+}
+
+#[test]
+fn accessor_out_of_range() {
+    let dir = temp_dir("bad-accessor");
+    let gltf = triangle(|g, _| g.json["accessors"][0]["count"] = json!(4));
+    expect_error(&gltf.write_glb(&dir, "count.glb"), "run past the end of bufferView");
+    let gltf = triangle(|g, _| g.json["accessors"][0]["byteOffset"] = json!(8));
+    expect_error(&gltf.write_glb(&dir, "offset.glb"), "run past the end of bufferView");
+    let gltf = triangle(|g, _| g.json["bufferViews"][0]["byteLength"] = json!(4000));
+    expect_error(&gltf.write_glb(&dir, "view.glb"), "runs past the end of buffer");
+}
+
+#[test]
+fn index_out_of_range() {
+    let dir = temp_dir("bad-index");
+    let gltf = triangle(|g, mesh| {
+        let indices = g.indices(&[0, 1, 3], U16);
+        g.json["meshes"][mesh]["primitives"][0]["indices"] = json!(indices);
+    });
+    expect_error(&gltf.write_glb(&dir, "index.glb"), "index 2 is 3, out of range for 3 vertices");
+}
+
+#[test]
+fn nan_and_infinite_positions() {
+    let dir = temp_dir("bad-nan");
+    for (name, value) in [("nan.glb", f32::NAN), ("inf.glb", f32::INFINITY)] {
+        let mut gltf = GltfBuilder::new();
+        let position = gltf.vec3s(&[[0.0, 0.0, 0.0], [value, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+        gltf.json["accessors"][position]["min"] = json!([0.0, 0.0, 0.0]);
+        gltf.json["accessors"][position]["max"] = json!([1.0, 1.0, 0.0]);
+        let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}}]}));
+        gltf.root_node(json!({"mesh": mesh}));
+        expect_error(&gltf.write_glb(&dir, name), "POSITION accessor 0: element 1 is not finite");
+    }
+}
+
+#[test]
+fn morph_target_counts_differ_between_primitives() {
+    let dir = temp_dir("bad-targets");
+    let mut gltf = GltfBuilder::new();
+    let position = gltf.vec3s(&TRIANGLE);
+    let delta = gltf.vec3s(&[[0.0, 0.0, 1.0]; 3]);
+    let mesh = gltf.push(
+        "meshes",
+        json!({"name": "Face", "primitives": [
+            {"attributes": {"POSITION": position}, "targets": [{"POSITION": delta}, {"POSITION": delta}]},
+            {"attributes": {"POSITION": position}, "targets": [{"POSITION": delta}]}]}),
+    );
+    gltf.root_node(json!({"mesh": mesh}));
+    expect_error(&gltf.write_glb(&dir, "targets.glb"), "mesh 0 (\"Face\"): primitive 0 has 2 morph targets but primitive 1 has 1");
+}
+
+#[test]
+fn points_and_lines_are_rejected_by_mesh_and_primitive() {
+    let dir = temp_dir("bad-mode");
+    for (name, mode) in [("points.glb", 0), ("lines.glb", 1)] {
+        let gltf = triangle(|g, mesh| g.json["meshes"][mesh]["primitives"][0]["mode"] = json!(mode));
+        expect_error(&gltf.write_glb(&dir, name), "mesh 0 (\"Face\") primitive 0: mode");
+        expect_error(&dir.join(name), "is not a triangle mode");
+    }
+}
+
+#[test]
+fn names_and_weights_that_do_not_match_the_targets() {
+    let dir = temp_dir("bad-names");
+    let with_target = |edit: &dyn Fn(&mut GltfBuilder, usize)| {
+        triangle(|g, mesh| {
+            let delta = g.vec3s(&[[0.0, 0.0, 1.0]; 3]);
+            g.json["meshes"][mesh]["primitives"][0]["targets"] = json!([{"POSITION": delta}]);
+            edit(g, mesh);
+        })
+    };
+    let gltf = with_target(&|g, mesh| g.json["meshes"][mesh]["extras"] = json!({"targetNames": ["a", "b"]}));
+    expect_error(&gltf.write_glb(&dir, "names.glb"), "targetNames has 2 names for 1 morph targets");
+    let gltf = with_target(&|g, mesh| g.json["meshes"][mesh]["weights"] = json!([0.5, 0.5]));
+    expect_error(&gltf.write_glb(&dir, "mesh-weights.glb"), "weights has 2 values for 1 morph targets");
+    let gltf = with_target(&|g, _| g.json["nodes"][0]["weights"] = json!([0.5, 0.5, 0.1]));
+    expect_error(&gltf.write_glb(&dir, "node-weights.glb"), "node 0: weights has 3 values");
+}
+
+#[test]
+fn bad_landmark_anchors() {
+    let dir = temp_dir("bad-landmarks");
+    let cases: [(&str, &dyn Fn(&mut serde_json::Value), &str); 5] = [
+        ("count.glb", &|l| drop(l.as_array_mut().unwrap().pop()), "landmarks has 67 entries, expected 68"),
+        ("triangle.glb", &|l| l[5]["triangle"] = json!(1_000_000), "landmarks[5].triangle 1000000 is out of range"),
+        ("primitive.glb", &|l| l[7]["primitive"] = json!(3), "landmarks[7].primitive 3 is out of range"),
+        ("sum.glb", &|l| l[9]["barycentric"] = json!([0.5, 0.5, 0.5]), "landmarks[9].barycentric sums to 1.5"),
+        ("nan.glb", &|l| l[2]["barycentric"] = json!([0.5, "x", 0.5]), "landmarks[2].barycentric"),
+    ];
+    for (name, edit, problem) in cases {
+        let mut gltf = grid_face(3, 2);
+        edit(&mut gltf.json["meshes"][0]["extras"]["landmarks"]);
+        expect_error(&gltf.write_glb(&dir, name), problem);
+    }
+    let mut gltf = grid_face(3, 2);
+    gltf.json["meshes"][0]["extras"]["headPivot"] = json!([0.0, 1.0]);
+    expect_error(&gltf.write_glb(&dir, "pivot.glb"), "headPivot");
+}
+
+#[test]
+fn sparse_index_out_of_range() {
+    let dir = temp_dir("bad-sparse");
+    let gltf = triangle(|g, mesh| {
+        let delta = g.sparse_vec3s(3, None, &[7], &[[0.0, 0.0, 1.0]]);
+        g.json["meshes"][mesh]["primitives"][0]["targets"] = json!([{"POSITION": delta}]);
+    });
+    expect_error(&gltf.write_glb(&dir, "sparse.glb"), "sparse index 7 is out of range");
+}
+
+#[test]
+fn node_cycles_and_shared_children() {
+    let dir = temp_dir("bad-cycle");
+    let gltf = triangle(|g, _| {
+        g.json["nodes"][0]["children"] = json!([1]);
+        g.push("nodes", json!({"children": [0]}));
+    });
+    expect_error(&gltf.write_glb(&dir, "cycle.glb"), "node 0 is reached twice");
+}
+
+#[test]
+fn non_affine_matrix_and_no_scene() {
+    let dir = temp_dir("bad-matrix");
+    let gltf = triangle(|g, _| {
+        g.json["nodes"][0]["matrix"] =
+            json!([1.0, 0.0, 0.0, 0.5, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    });
+    expect_error(&gltf.write_glb(&dir, "matrix.glb"), "node 0: matrix's last row");
+    let gltf = triangle(|g, _| {
+        let root = g.json.as_object_mut().unwrap();
+        root.remove("scene");
+        root.remove("scenes");
+    });
+    expect_error(&gltf.write_glb(&dir, "noscene.glb"), "no scene");
+}
