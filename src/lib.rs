@@ -28,6 +28,7 @@ pub mod camera;
 pub mod landmarks;
 pub mod output;
 pub mod pose;
+pub mod render;
 
 pub use blendshape::{Blendshape, Weights};
 pub use camera::Camera;

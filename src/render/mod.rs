@@ -1,0 +1,23 @@
+//! The BVH ray tracer: a posed mesh becomes a [`Scene`] (obvhs BVH2, our traversal), which
+//! [`render`] turns into a [`Film`] of linear beauty and AOVs through a shared [`Camera`].
+//!
+//! [`Camera`]: crate::camera::Camera
+
+pub mod brdf;
+pub mod film;
+pub mod framing;
+pub mod integrator_direct;
+pub mod integrator_path;
+pub mod lights;
+pub mod sampling;
+pub mod scene;
+pub mod settings;
+pub mod shapes;
+pub mod trace;
+pub mod traverse;
+
+pub use film::Film;
+pub use lights::{DirectionalLight, Environment};
+pub use scene::{BuildPreset, Scene, ShadingModel};
+pub use settings::{Integrator, Settings};
+pub use trace::{render, RenderError};

@@ -1,0 +1,380 @@
+//! The renderable scene: a posed mesh's triangles in BVH order, the obvhs BVH2 over them
+//! (built once, refit per frame) flattened for our traversal, and the materials and textures.
+
+use glam::{Vec2, Vec3, Vec3A, Vec4};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::{leaf_collapser::collapse, reinsertion::ReinsertionOptimizer, Bvh2};
+use obvhs::ploc::PlocBuilder;
+use obvhs::BvhBuildParams;
+
+use super::brdf::SurfaceMaterial;
+use super::traverse::{self, FlatNode, Hit, Ray, TrianglePositions};
+use crate::avatar::{Material, PosedMesh, Texture, Topology};
+
+/// An obvhs builder preset (see obvhs's `BvhBuildParams`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BuildPreset {
+    /// `very_fast_build`: PLOC search distance 1, little reinsertion.
+    #[default]
+    VeryFast,
+    /// `fast_build`.
+    Fast,
+    /// `medium_build` (about Embree's build time).
+    Medium,
+}
+
+impl BuildPreset {
+    fn params(self) -> BvhBuildParams {
+        match self {
+            BuildPreset::VeryFast => BvhBuildParams::very_fast_build(),
+            BuildPreset::Fast => BvhBuildParams::fast_build(),
+            BuildPreset::Medium => BvhBuildParams::medium_build(),
+        }
+    }
+}
+
+/// How a material is shaded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ShadingModel {
+    /// glTF metallic-roughness.
+    #[default]
+    Gltf,
+    /// Pure Lambert with albedo = base colour (analytic tests).
+    Lambert,
+}
+
+/// Everything the integrators need to know about a hit point.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    /// World position.
+    pub position: Vec3A,
+    /// Geometric normal, on the side the ray came from.
+    pub geometric_normal: Vec3A,
+    /// Interpolated shading normal, on the same side as `geometric_normal`.
+    pub shading_normal: Vec3A,
+    /// Material after textures and vertex colour.
+    pub material: SurfaceMaterial,
+    /// Index of the material (for the id AOV).
+    pub material_index: u32,
+}
+
+/// A scene ready for tracing. Build once per topology, then [`Scene::update`] per posed frame.
+#[derive(Clone)]
+pub struct Scene {
+    bvh: Bvh2,
+    nodes: Vec<FlatNode>,
+    triangles: Vec<TrianglePositions>,
+    /// BVH slot → index into `topology.triangles`.
+    order: Vec<u32>,
+    topology: Topology,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    materials: Vec<Material>,
+    models: Vec<ShadingModel>,
+    textures: Vec<Texture>,
+    bounds: (Vec3, Vec3),
+}
+
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("triangles", &self.triangles.len())
+            .field("nodes", &self.nodes.len())
+            .field("materials", &self.materials.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Scene {
+    /// Builds the BVH over `posed` with the default preset.
+    #[must_use]
+    pub fn build(
+        topology: &Topology,
+        posed: &PosedMesh,
+        materials: &[Material],
+        textures: &[Texture],
+    ) -> Self {
+        Self::build_with(topology, posed, materials, textures, BuildPreset::default())
+    }
+
+    /// Builds with a chosen obvhs preset.
+    #[must_use]
+    pub fn build_with(
+        topology: &Topology,
+        posed: &PosedMesh,
+        materials: &[Material],
+        textures: &[Texture],
+        preset: BuildPreset,
+    ) -> Self {
+        let mut materials = materials.to_vec();
+        let max_material = topology.triangle_materials.iter().copied().max().map_or(0, |m| m as usize + 1);
+        if materials.len() < max_material.max(1) {
+            materials.resize(max_material.max(1), Material::default());
+        }
+        let mut scene = Self {
+            bvh: Bvh2::default(),
+            nodes: Vec::new(),
+            triangles: Vec::new(),
+            order: Vec::new(),
+            topology: topology.clone(),
+            positions: posed.positions.clone(),
+            normals: posed.normals.clone(),
+            models: vec![ShadingModel::Gltf; materials.len()],
+            materials,
+            textures: textures.to_vec(),
+            bounds: posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO)),
+        };
+        scene.rebuild_bvh(preset);
+        scene
+    }
+
+    /// Sets how material `index` is shaded.
+    pub fn set_shading_model(&mut self, index: usize, model: ShadingModel) {
+        if let Some(m) = self.models.get_mut(index) {
+            *m = model;
+        }
+    }
+
+    /// The triangle count.
+    #[must_use]
+    pub fn triangle_count(&self) -> usize {
+        self.topology.triangles.len()
+    }
+
+    /// World bounds of the current pose.
+    #[must_use]
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.bounds
+    }
+
+    fn triangle_aabbs(&self) -> Vec<Aabb> {
+        self.topology
+            .triangles
+            .iter()
+            .map(|t| {
+                let p = t.map(|i| Vec3A::from(self.positions[i as usize]));
+                Aabb::new(p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]))
+            })
+            .collect()
+    }
+
+    /// Rebuilds the BVH from scratch for the current positions (the alternative to refitting).
+    fn rebuild_bvh(&mut self, preset: BuildPreset) {
+        let n = self.topology.triangles.len();
+        if n == 0 {
+            self.bvh = Bvh2::default();
+            self.order.clear();
+            self.triangles.clear();
+            self.nodes.clear();
+            return;
+        }
+        let params = preset.params();
+        let aabbs = self.triangle_aabbs();
+        // The builder steps of obvhs's `build_bvh2`, without its debug-build validation pass
+        // (HashSet-heavy, seconds per frame in tests).
+        let mut bvh = PlocBuilder::with_capacity(n).build(
+            params.ploc_search_distance,
+            &aabbs,
+            (0..n as u32).collect(),
+            params.sort_precision,
+            params.search_depth_threshold,
+        );
+        let mut reinsertion = ReinsertionOptimizer::default();
+        reinsertion.run(&mut bvh, params.reinsertion_batch_ratio, None);
+        collapse(&mut bvh, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
+        reinsertion.run(
+            &mut bvh,
+            params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier,
+            None,
+        );
+        self.order = bvh.primitive_indices.clone();
+        self.bvh = bvh;
+        self.update_triangles();
+        self.flatten();
+    }
+
+    fn update_triangles(&mut self) {
+        let (tris, pos) = (&self.topology.triangles, &self.positions);
+        self.triangles = self
+            .order
+            .iter()
+            .map(|&t| TrianglePositions(tris[t as usize].map(|i| Vec3A::from(pos[i as usize]))))
+            .collect();
+    }
+
+    /// Copies the obvhs nodes into flat two-child nodes, depth first, so a parent's near child
+    /// usually sits next to it in memory.
+    fn flatten(&mut self) {
+        self.nodes.clear();
+        let Some(root) = self.bvh.nodes.first() else { return };
+        let child =
+            |n: &obvhs::bvh2::node::Bvh2Node| (n.aabb().min, n.aabb().max, n.prim_count, n.first_index);
+        if root.is_leaf() {
+            let (min, max, count, first) = child(root);
+            let [emin, emax] = FlatNode::EMPTY_BOUNDS;
+            self.nodes.push(FlatNode {
+                bounds: [min, max, emin, emax],
+                index: [first, 0],
+                count: [count, 0],
+            });
+            return;
+        }
+        // (obvhs inner node, flat index of the parent, which child slot of it) work list.
+        let mut pending = vec![(0usize, u32::MAX, 0usize)];
+        while let Some((obvhs_index, parent, slot)) = pending.pop() {
+            let node = self.bvh.nodes[obvhs_index];
+            let flat_index = self.nodes.len() as u32;
+            if parent != u32::MAX {
+                self.nodes[parent as usize].index[slot] = flat_index;
+            }
+            let a = self.bvh.nodes[node.first_index as usize];
+            let b = self.bvh.nodes[node.first_index as usize + 1];
+            let (amin, amax, acount, afirst) = child(&a);
+            let (bmin, bmax, bcount, bfirst) = child(&b);
+            self.nodes.push(FlatNode {
+                bounds: [amin, amax, bmin, bmax],
+                index: [afirst, bfirst],
+                count: [acount, bcount],
+            });
+            // Push b first so a (its sibling) is laid out right after the parent.
+            if !b.is_leaf() {
+                pending.push((node.first_index as usize + 1, flat_index, 1));
+            }
+            if !a.is_leaf() {
+                pending.push((node.first_index as usize, flat_index, 0));
+            }
+        }
+    }
+
+    /// Moves the vertices to a new pose of the same topology: leaf boxes from the triangles,
+    /// obvhs `refit_all` for the inner nodes, then the flat copy. Measured far cheaper than a
+    /// rebuild with no traversal loss for morphs (benches/render.rs, `bvh_update`).
+    ///
+    /// # Panics
+    /// If `posed` has a different vertex count than the topology it was built with.
+    pub fn update(&mut self, posed: &PosedMesh) {
+        assert_eq!(posed.positions.len(), self.positions.len(), "update needs the same topology");
+        self.positions.clone_from(&posed.positions);
+        self.normals.clone_from(&posed.normals);
+        self.bounds = posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
+        if self.order.is_empty() {
+            return;
+        }
+        self.update_triangles();
+        for i in 0..self.bvh.nodes.len() {
+            let node = self.bvh.nodes[i];
+            if node.is_leaf() {
+                let mut aabb = Aabb::empty();
+                for slot in node.first_index..node.first_index + node.prim_count {
+                    for v in self.triangles[slot as usize].0 {
+                        aabb.extend(v);
+                    }
+                }
+                self.bvh.nodes[i].set_aabb(aabb);
+            }
+        }
+        self.bvh.refit_all();
+        self.flatten();
+    }
+
+    /// Moves the vertices and rebuilds the BVH from scratch (for comparison with [`Scene::update`]).
+    pub fn rebuild(&mut self, posed: &PosedMesh, preset: BuildPreset) {
+        self.positions.clone_from(&posed.positions);
+        self.normals.clone_from(&posed.normals);
+        self.bounds = posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
+        self.rebuild_bvh(preset);
+    }
+
+    /// The closest hit along `ray`.
+    #[must_use]
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        traverse::closest_hit(&self.nodes, &self.triangles, ray)
+    }
+
+    /// Whether anything blocks `ray` within its range.
+    #[must_use]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        traverse::occluded(&self.nodes, &self.triangles, ray)
+    }
+
+    /// The closest hit found by obvhs's own `Bvh2::ray_traverse` with our triangle test: the
+    /// reference our traversal is checked against.
+    #[must_use]
+    pub fn intersect_with_obvhs(&self, ray: &Ray) -> Option<Hit> {
+        if self.order.is_empty() {
+            return None;
+        }
+        let obvhs_ray = obvhs::ray::Ray::new(ray.origin, ray.direction, ray.tmin, ray.tmax);
+        let mut hit = obvhs::ray::RayHit::none();
+        let mut best = None;
+        self.bvh.ray_traverse(obvhs_ray, &mut hit, |r, slot| {
+            match traverse::intersect_any_axis(&self.triangles[slot], ray, r.tmax) {
+                Some((t, b1, b2)) => {
+                    best = Some(Hit { t, slot: slot as u32, b1, b2 });
+                    t
+                }
+                None => f32::INFINITY,
+            }
+        });
+        best.filter(|h| h.t == hit.t)
+    }
+
+    /// Shading data at `hit` of `ray`.
+    #[must_use]
+    pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
+        let tri = self.order[hit.slot as usize] as usize;
+        let [i0, i1, i2] = self.topology.triangles[tri].map(|i| i as usize);
+        let p = self.triangles[hit.slot as usize].0;
+        let b0 = 1.0 - hit.b1 - hit.b2;
+        let position = p[0] * b0 + p[1] * hit.b1 + p[2] * hit.b2;
+        let mut geometric = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        if geometric.dot(ray.direction) > 0.0 {
+            geometric = -geometric;
+        }
+        let n = &self.normals;
+        let mut shading = if n.len() == self.positions.len() {
+            (Vec3A::from(n[i0]) * b0 + Vec3A::from(n[i1]) * hit.b1 + Vec3A::from(n[i2]) * hit.b2)
+                .normalize_or_zero()
+        } else {
+            Vec3A::ZERO
+        };
+        if shading == Vec3A::ZERO {
+            shading = geometric;
+        } else if shading.dot(geometric) < 0.0 {
+            shading = -shading;
+        }
+        let material_index = self.topology.triangle_materials.get(tri).copied().unwrap_or(0);
+        let material = &self.materials[(material_index as usize).min(self.materials.len() - 1)];
+        let interpolate4 = |values: &[Vec4], default: Vec4| {
+            if values.len() == self.positions.len() {
+                values[i0] * b0 + values[i1] * hit.b1 + values[i2] * hit.b2
+            } else {
+                default
+            }
+        };
+        let uvs = &self.topology.uvs;
+        let uv = if uvs.len() == self.positions.len() {
+            uvs[i0] * b0 + uvs[i1] * hit.b1 + uvs[i2] * hit.b2
+        } else {
+            Vec2::ZERO
+        };
+        let texel = material
+            .base_color_texture
+            .and_then(|t| self.textures.get(t))
+            .map_or(Vec4::ONE, |t| t.sample(uv));
+        let color = material.base_color_factor * texel * interpolate4(&self.topology.colors, Vec4::ONE);
+        SurfacePoint {
+            position,
+            geometric_normal: geometric,
+            shading_normal: shading,
+            material: SurfaceMaterial {
+                base_color: color.truncate(),
+                metallic: material.metallic.clamp(0.0, 1.0),
+                roughness: material.roughness.clamp(0.0, 1.0),
+                lambert_only: self.models[(material_index as usize).min(self.models.len() - 1)]
+                    == ShadingModel::Lambert,
+            },
+            material_index,
+        }
+    }
+}
