@@ -6,7 +6,9 @@ use std::f32::consts::PI;
 use glam::{Vec3, Vec4};
 use yanimoji::avatar::Material;
 use yanimoji::camera::Camera;
-use yanimoji::render::{render, shapes, DirectionalLight, Environment, Integrator, Scene, Settings, ShadingModel};
+use yanimoji::render::{
+    render, shapes, DirectionalLight, Environment, Integrator, Scene, Settings, ShadingModel,
+};
 
 fn grey(albedo: f32, metallic: f32, roughness: f32) -> Material {
     Material {
@@ -40,7 +42,11 @@ fn lambertian_plane_facing_the_light_has_radiance_rho_e_over_pi() {
     let expected = rho * irradiance / PI;
     for (i, p) in film.beauty.iter().enumerate() {
         for c in 0..3 {
-            assert!((p[c] - expected).abs() <= 0.01 * expected, "pixel {i} channel {c}: {} vs {expected}", p[c]);
+            assert!(
+                (p[c] - expected).abs() <= 0.01 * expected,
+                "pixel {i} channel {c}: {} vs {expected}",
+                p[c]
+            );
         }
         assert_eq!(p.w, 1.0);
     }
@@ -82,7 +88,11 @@ fn white_furnace_path_traced_sphere_has_radiance_one() {
     let mean = on_sphere.iter().sum::<f32>() / on_sphere.len() as f32;
     assert!((mean - 1.0).abs() < 0.02, "mean furnace radiance {mean}");
     let within = on_sphere.iter().filter(|&&v| (v - 1.0).abs() < 0.02).count();
-    assert!(within as f32 > 0.95 * on_sphere.len() as f32, "{within} of {} pixels within 2 %", on_sphere.len());
+    assert!(
+        within as f32 > 0.95 * on_sphere.len() as f32,
+        "{within} of {} pixels within 2 %",
+        on_sphere.len()
+    );
 }
 
 #[test]

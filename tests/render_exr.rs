@@ -1,7 +1,7 @@
 //! EXR output: every channel written is read back with the `exr` crate, with the right values.
 
-use glam::Vec3;
 use ::exr::prelude::{ReadChannels, ReadLayers};
+use glam::Vec3;
 use yanimoji::avatar::Material;
 use yanimoji::camera::Camera;
 use yanimoji::output::exr::{self, ExrPrecision};
@@ -13,7 +13,8 @@ fn every_layer_reads_back() {
     let scene = Scene::build(&topology, &posed, &[Material { metallic: 0.0, ..Material::default() }], &[]);
     // The plane covers the centre of the view; the corners see background.
     let camera = Camera::look_at(Vec3::new(0.0, 0.0, 1.5), Vec3::ZERO, Vec3::Y, 50.0, 20, 16);
-    let film = render(&scene, &camera, &Settings { samples_per_pixel: 2, ..Settings::default() }, &|_, _| {}).unwrap();
+    let film = render(&scene, &camera, &Settings { samples_per_pixel: 2, ..Settings::default() }, &|_, _| {})
+        .unwrap();
     let dir = std::env::temp_dir().join(format!("yanimoji-render-exr-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for precision in [ExrPrecision::Half, ExrPrecision::Float] {
@@ -31,7 +32,8 @@ fn every_layer_reads_back() {
         let layer = &image.layer_data[0];
         assert_eq!((layer.size.0, layer.size.1), (20, 16));
         let names: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
-        let expected = ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R", "id"];
+        let expected =
+            ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R", "id"];
         assert_eq!(names, expected);
         let channel = |name: &str| {
             let c = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).unwrap();

@@ -29,7 +29,10 @@ fn check(scene: &Scene, label: &str) {
         if let Some(hit) = ours {
             let short = Ray::new(ray.origin, ray.direction, 0.0, hit.t * 0.999);
             let long = Ray::new(ray.origin, ray.direction, 0.0, hit.t * 1.001);
-            assert!(!scene.occluded(&short) && scene.occluded(&long), "{label}: occlusion disagrees at ray {i}");
+            assert!(
+                !scene.occluded(&short) && scene.occluded(&long),
+                "{label}: occlusion disagrees at ray {i}"
+            );
         } else {
             assert!(!scene.occluded(&ray));
         }
@@ -46,7 +49,11 @@ fn our_traversal_agrees_with_obvhs_on_random_rays() {
         check(&scene, &format!("{preset:?} fresh"));
         // A morph: squash and twist, then refit.
         let morphed = PosedMesh {
-            positions: posed.positions.iter().map(|p| Vec3::new(p.x * 1.1 + 0.02 * p.y * 10.0, p.y * 0.8, p.z)).collect(),
+            positions: posed
+                .positions
+                .iter()
+                .map(|p| Vec3::new(p.x * 1.1 + 0.02 * p.y * 10.0, p.y * 0.8, p.z))
+                .collect(),
             normals: posed.normals.clone(),
         };
         scene.update(&morphed);

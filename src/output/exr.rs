@@ -8,7 +8,9 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use exr::prelude::{AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, SmallVec, WritableImage};
+use exr::prelude::{
+    AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, SmallVec, WritableImage,
+};
 use half::f16;
 
 use crate::output::atomic;
@@ -82,8 +84,8 @@ pub fn encode(film: &Film, precision: ExrPrecision) -> Result<Vec<u8>, String> {
 /// # Errors
 /// Encoding failed, or the file could not be written (missing directory, permissions).
 pub fn write(path: &Path, film: &Film, precision: ExrPrecision) -> Result<(), ImageWriteError> {
-    let bytes =
-        encode(film, precision).map_err(|message| ImageWriteError::Encode { path: path.to_path_buf(), message })?;
+    let bytes = encode(film, precision)
+        .map_err(|message| ImageWriteError::Encode { path: path.to_path_buf(), message })?;
     atomic::write(path, &bytes)?;
     Ok(())
 }

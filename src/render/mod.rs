@@ -15,6 +15,7 @@ pub mod settings;
 pub mod shapes;
 pub mod trace;
 pub mod traverse;
+pub mod triangles;
 
 pub use film::Film;
 pub use lights::{DirectionalLight, Environment};

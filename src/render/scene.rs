@@ -3,12 +3,13 @@
 
 use glam::{Vec2, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::{leaf_collapser::collapse, reinsertion::ReinsertionOptimizer, Bvh2};
 use obvhs::ploc::PlocBuilder;
 use obvhs::BvhBuildParams;
 
 use super::brdf::SurfaceMaterial;
-use super::traverse::{self, FlatNode, Hit, Ray, TrianglePositions};
+use super::traverse::{self, ChildRef, FlatNode, Hit, Ray, TriangleGroup, TrianglePositions};
 use crate::avatar::{Material, PosedMesh, Texture, Topology};
 
 /// An obvhs builder preset (see obvhs's `BvhBuildParams`).
@@ -63,6 +64,7 @@ pub struct SurfacePoint {
 pub struct Scene {
     bvh: Bvh2,
     nodes: Vec<FlatNode>,
+    groups: Vec<TriangleGroup>,
     triangles: Vec<TrianglePositions>,
     /// BVH slot → index into `topology.triangles`.
     order: Vec<u32>,
@@ -114,6 +116,7 @@ impl Scene {
         let mut scene = Self {
             bvh: Bvh2::default(),
             nodes: Vec::new(),
+            groups: Vec::new(),
             triangles: Vec::new(),
             order: Vec::new(),
             topology: topology.clone(),
@@ -166,6 +169,7 @@ impl Scene {
             self.order.clear();
             self.triangles.clear();
             self.nodes.clear();
+            self.groups.clear();
             return;
         }
         let params = preset.params();
@@ -181,7 +185,11 @@ impl Scene {
         );
         let mut reinsertion = ReinsertionOptimizer::default();
         reinsertion.run(&mut bvh, params.reinsertion_batch_ratio, None);
-        collapse(&mut bvh, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
+        collapse(
+            &mut bvh,
+            params.max_prims_per_leaf.clamp(1, ChildRef::MAX_LEAF),
+            params.collapse_traversal_cost,
+        );
         reinsertion.run(
             &mut bvh,
             params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier,
@@ -206,17 +214,27 @@ impl Scene {
     /// usually sits next to it in memory.
     fn flatten(&mut self) {
         self.nodes.clear();
+        self.groups.clear();
         let Some(root) = self.bvh.nodes.first() else { return };
-        let child =
-            |n: &obvhs::bvh2::node::Bvh2Node| (n.aabb().min, n.aabb().max, n.prim_count, n.first_index);
+        let (groups, triangles) = (&mut self.groups, &self.triangles);
+        let mut reference = |n: &Bvh2Node| {
+            if n.is_leaf() {
+                let first = groups.len() as u32;
+                let slots: Vec<u32> = (n.first_index..n.first_index + n.prim_count).collect();
+                for chunk in slots.chunks(4) {
+                    groups.push(TriangleGroup::new(chunk, triangles));
+                }
+                ChildRef::leaf(first, groups.len() as u32 - first)
+            } else {
+                ChildRef::inner(0)
+            }
+        };
+        let bounds = |n: &Bvh2Node| (n.aabb().min, n.aabb().max);
         if root.is_leaf() {
-            let (min, max, count, first) = child(root);
-            let [emin, emax] = FlatNode::EMPTY_BOUNDS;
-            self.nodes.push(FlatNode {
-                bounds: [min, max, emin, emax],
-                index: [first, 0],
-                count: [count, 0],
-            });
+            self.nodes.push(FlatNode::new(
+                [bounds(root), FlatNode::EMPTY_BOX],
+                [reference(root), ChildRef::leaf(0, 1)],
+            ));
             return;
         }
         // (obvhs inner node, flat index of the parent, which child slot of it) work list.
@@ -225,17 +243,11 @@ impl Scene {
             let node = self.bvh.nodes[obvhs_index];
             let flat_index = self.nodes.len() as u32;
             if parent != u32::MAX {
-                self.nodes[parent as usize].index[slot] = flat_index;
+                self.nodes[parent as usize].set_child(slot, ChildRef::inner(flat_index));
             }
             let a = self.bvh.nodes[node.first_index as usize];
             let b = self.bvh.nodes[node.first_index as usize + 1];
-            let (amin, amax, acount, afirst) = child(&a);
-            let (bmin, bmax, bcount, bfirst) = child(&b);
-            self.nodes.push(FlatNode {
-                bounds: [amin, amax, bmin, bmax],
-                index: [afirst, bfirst],
-                count: [acount, bcount],
-            });
+            self.nodes.push(FlatNode::new([bounds(&a), bounds(&b)], [reference(&a), reference(&b)]));
             // Push b first so a (its sibling) is laid out right after the parent.
             if !b.is_leaf() {
                 pending.push((node.first_index as usize + 1, flat_index, 1));
@@ -288,13 +300,13 @@ impl Scene {
     /// The closest hit along `ray`.
     #[must_use]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        traverse::closest_hit(&self.nodes, &self.triangles, ray)
+        traverse::closest_hit(&self.nodes, &self.groups, ray)
     }
 
     /// Whether anything blocks `ray` within its range.
     #[must_use]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        traverse::occluded(&self.nodes, &self.triangles, ray)
+        traverse::occluded(&self.nodes, &self.groups, ray)
     }
 
     /// The closest hit found by obvhs's own `Bvh2::ray_traverse` with our triangle test: the

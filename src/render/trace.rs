@@ -30,6 +30,9 @@ pub enum RenderError {
     },
 }
 
+/// One finished tile: its top-left pixel and its pixels, row by row.
+type TilePixels = (u32, u32, Vec<(Vec4, PixelAovs)>);
+
 /// Renders `scene` through `camera`; `progress(done, total)` is called as tiles finish.
 ///
 /// # Errors
@@ -61,7 +64,7 @@ pub fn render(
     let (tiles_x, tiles_y) = (camera.width_px.div_ceil(tile), camera.height_px.div_ceil(tile));
     let total = tiles_x as usize * tiles_y as usize;
     let done = AtomicUsize::new(0);
-    let tiles: Vec<(u32, u32, Vec<(Vec4, PixelAovs)>)> = pool.install(|| {
+    let tiles: Vec<TilePixels> = pool.install(|| {
         (0..total)
             .into_par_iter()
             .map(|t| {

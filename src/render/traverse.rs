@@ -1,12 +1,14 @@
 //! Our own traversal over obvhs-built BVH2 nodes: each flat node holds both children's boxes
 //! (one fetch tests two boxes), children are visited near-first, the stack is a fixed array with
 //! a heap overflow (obvhs's fixed stacks overwrite their top slot when full), and triangles are
-//! tested with the watertight algorithm of Woop, Benthin and Wald (JCGT 2(1), 2013).
+//! tested four at a time (see `triangles`).
 //!
 //! Measured on the 20k-triangle displaced sphere (benches/render.rs), this is faster than
 //! `Bvh2::ray_traverse` with the same triangle test; see the report in the merge note.
 
-use glam::Vec3A;
+use glam::{Vec3A, Vec4, Vec4Swizzles};
+
+pub use super::triangles::{intersect_any_axis, TriangleGroup, TrianglePositions};
 
 /// A ray with the per-ray constants of the box and triangle tests precomputed.
 #[derive(Clone, Copy, Debug)]
@@ -20,9 +22,13 @@ pub struct Ray {
     /// Hits further than this are ignored.
     pub tmax: f32,
     inv_direction: Vec3A,
+    /// origin × inv_direction, so a slab distance is one multiply and one subtract.
+    origin_scaled: Vec3A,
+    /// Per axis, whether the direction is negative (the far plane comes first).
+    negative: [bool; 3],
     /// Woop's shear constants (Sx, Sy, Sz) for the dominant axis `kz`.
-    shear: Vec3A,
-    kz: u8,
+    pub(crate) shear: Vec3A,
+    pub(crate) kz: u8,
 }
 
 fn safe_inverse(x: f32) -> f32 {
@@ -51,7 +57,9 @@ impl Ray {
         let shear = Vec3A::new(direction[kx] / dz, direction[ky] / dz, 1.0 / dz);
         let inv_direction =
             Vec3A::new(safe_inverse(direction.x), safe_inverse(direction.y), safe_inverse(direction.z));
-        Self { origin, direction, tmin, tmax, inv_direction, shear, kz: kz as u8 }
+        let negative = [inv_direction.x < 0.0, inv_direction.y < 0.0, inv_direction.z < 0.0];
+        let origin_scaled = origin * inv_direction;
+        Self { origin, direction, tmin, tmax, inv_direction, origin_scaled, negative, shear, kz: kz as u8 }
     }
 
     /// The point at distance `t`.
@@ -60,10 +68,6 @@ impl Ray {
         self.origin + self.direction * t
     }
 }
-
-/// A triangle's three vertices, stored in BVH order.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct TrianglePositions(pub [Vec3A; 3]);
 
 /// Where a ray hit: distance and barycentrics (P = (1−b1−b2)·v0 + b1·v1 + b2·v2) of the
 /// triangle in BVH order.
@@ -79,76 +83,82 @@ pub struct Hit {
     pub b2: f32,
 }
 
-/// Woop et al.'s watertight ray/triangle test: `Some((t, b1, b2))` for `tmin < t < tmax`.
-/// Shared edges are evaluated from the same two vertices in every triangle, so a ray through an
-/// edge hits at least one of its triangles; exact zeros are re-evaluated in f64.
-#[inline(always)]
-#[must_use]
-pub fn intersect_triangle<const KZ: usize>(
-    tri: &TrianglePositions,
-    ray: &Ray,
-    tmax: f32,
-) -> Option<(f32, f32, f32)> {
-    let (a, b, c) = (tri.0[0] - ray.origin, tri.0[1] - ray.origin, tri.0[2] - ray.origin);
-    let s = ray.shear;
-    let shear_xy = |p: Vec3A| -> (f32, f32, f32) {
-        let (px, py, pz) = match KZ {
-            0 => (p.y, p.z, p.x),
-            1 => (p.z, p.x, p.y),
-            _ => (p.x, p.y, p.z),
-        };
-        (px - s.x * pz, py - s.y * pz, pz)
-    };
-    let (ax, ay, az) = shear_xy(a);
-    let (bx, by, bz) = shear_xy(b);
-    let (cx, cy, cz) = shear_xy(c);
-    let mut u = cx * by - cy * bx;
-    let mut v = ax * cy - ay * cx;
-    let mut w = bx * ay - by * ax;
-    if u == 0.0 || v == 0.0 || w == 0.0 {
-        let f = f64::from;
-        u = (f(cx) * f(by) - f(cy) * f(bx)) as f32;
-        v = (f(ax) * f(cy) - f(ay) * f(cx)) as f32;
-        w = (f(bx) * f(ay) - f(by) * f(ax)) as f32;
+/// A reference to a child: an inner flat node (`count == 0`) or a leaf of `count` (≤ 15)
+/// triangle groups starting at a group index, packed as `count << 28 | index`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ChildRef(u32);
+
+impl ChildRef {
+    /// Largest leaf size the packing holds.
+    pub const MAX_LEAF: u32 = 15;
+    /// Largest node or slot index the packing holds.
+    pub const MAX_INDEX: u32 = (1 << 28) - 1;
+
+    /// An inner node.
+    #[must_use]
+    pub fn inner(index: u32) -> Self {
+        debug_assert!(index <= Self::MAX_INDEX);
+        Self(index)
     }
-    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-        return None;
+
+    /// A leaf of `count` triangle groups from group `first`.
+    #[must_use]
+    pub fn leaf(first: u32, count: u32) -> Self {
+        debug_assert!(first <= Self::MAX_INDEX && (1..=Self::MAX_LEAF).contains(&count));
+        Self(count << 28 | first)
     }
-    let det = u + v + w;
-    if det == 0.0 {
-        return None;
+
+    #[inline(always)]
+    fn count(self) -> u32 {
+        self.0 >> 28
     }
-    let t_scaled = (u * az + v * bz + w * cz) * s.z;
-    let inv_det = 1.0 / det;
-    let t = t_scaled * inv_det;
-    (t > ray.tmin && t < tmax).then(|| (t, v * inv_det, w * inv_det))
+
+    #[inline(always)]
+    fn index(self) -> u32 {
+        self.0 & Self::MAX_INDEX
+    }
 }
 
-/// Two children's boxes and references; a child with `count > 0` is a leaf of `count`
-/// triangles starting at slot `index`, otherwise it is flat node `index`.
+/// Both children's boxes of one BVH2 inner node, structure-of-arrays so one 4-wide operation
+/// per axis tests both: `x = (min0.x, min1.x, max0.x, max1.x)`, likewise `y`, `z`.
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
 pub struct FlatNode {
-    /// min of child 0, max of child 0, min of child 1, max of child 1.
-    pub bounds: [Vec3A; 4],
-    /// Node index or first triangle slot of each child.
-    pub index: [u32; 2],
-    /// Triangle count of each child (0 = inner node).
-    pub count: [u32; 2],
+    x: Vec4,
+    y: Vec4,
+    z: Vec4,
+    children: [ChildRef; 2],
 }
 
 impl FlatNode {
-    /// A box no ray enters (used as the second child of a single-leaf tree).
-    pub const EMPTY_BOUNDS: [Vec3A; 2] = [Vec3A::splat(f32::MAX), Vec3A::splat(f32::MIN)];
+    /// A node from the two children's `(min, max)` boxes and references.
+    #[must_use]
+    pub fn new(boxes: [(Vec3A, Vec3A); 2], children: [ChildRef; 2]) -> Self {
+        let [(a0, a1), (b0, b1)] = boxes;
+        Self {
+            x: Vec4::new(a0.x, b0.x, a1.x, b1.x),
+            y: Vec4::new(a0.y, b0.y, a1.y, b1.y),
+            z: Vec4::new(a0.z, b0.z, a1.z, b1.z),
+            children,
+        }
+    }
+
+    /// A box no ray enters (the second child of a single-leaf tree).
+    pub const EMPTY_BOX: (Vec3A, Vec3A) = (Vec3A::splat(f32::MAX), Vec3A::splat(f32::MIN));
+
+    /// Re-points child `slot`.
+    pub fn set_child(&mut self, slot: usize, child: ChildRef) {
+        self.children[slot] = child;
+    }
 }
 
 #[derive(Clone, Copy)]
 struct Entry {
-    index: u32,
-    count: u32,
+    child: ChildRef,
     t_near: f32,
 }
 
-const STACK_SIZE: usize = 48;
+const STACK_SIZE: usize = 40;
 
 /// A fixed stack that spills to the heap instead of overwriting (the guard obvhs lacks).
 struct Stack {
@@ -160,7 +170,7 @@ struct Stack {
 impl Stack {
     #[inline(always)]
     fn new() -> Self {
-        Self { fixed: [Entry { index: 0, count: 0, t_near: 0.0 }; STACK_SIZE], len: 0, overflow: Vec::new() }
+        Self { fixed: [Entry { child: ChildRef(0), t_near: 0.0 }; STACK_SIZE], len: 0, overflow: Vec::new() }
     }
     #[inline(always)]
     fn push(&mut self, e: Entry) {
@@ -173,8 +183,8 @@ impl Stack {
     }
     #[inline(always)]
     fn pop(&mut self) -> Option<Entry> {
-        if let Some(e) = self.overflow.pop() {
-            return Some(e);
+        if !self.overflow.is_empty() {
+            return self.overflow.pop();
         }
         if self.len == 0 {
             return None;
@@ -185,23 +195,35 @@ impl Stack {
 }
 
 #[inline(always)]
-fn slab(min: Vec3A, max: Vec3A, ray: &Ray, tmax: f32) -> f32 {
-    let t0 = (min - ray.origin) * ray.inv_direction;
-    let t1 = (max - ray.origin) * ray.inv_direction;
-    let near = t0.min(t1).max_element().max(ray.tmin);
-    let far = t0.max(t1).min_element().min(tmax);
-    if near <= far {
-        near
+fn planes(v: Vec4, negative: bool) -> Vec4 {
+    if negative {
+        v.zwxy()
     } else {
-        f32::INFINITY
+        v
     }
+}
+
+/// Entry distances of both children (∞ when missed).
+#[inline(always)]
+fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
+    let inv = ray.inv_direction;
+    let o = ray.origin_scaled;
+    let tx = planes(node.x, ray.negative[0]) * inv.x - Vec4::splat(o.x);
+    let ty = planes(node.y, ray.negative[1]) * inv.y - Vec4::splat(o.y);
+    let tz = planes(node.z, ray.negative[2]) * inv.z - Vec4::splat(o.z);
+    // Lanes 0, 1 are the near planes of the two children, lanes 2, 3 their far planes.
+    let near = tx.max(ty).max(tz).max(Vec4::splat(ray.tmin));
+    let far = tx.min(ty).min(tz).min(Vec4::splat(tmax));
+    let t0 = if near.x <= far.z { near.x } else { f32::INFINITY };
+    let t1 = if near.y <= far.w { near.y } else { f32::INFINITY };
+    (t0, t1)
 }
 
 /// The closest hit, or `None`. `ANY` stops at the first hit (shadow rays).
 #[inline(always)]
 fn traverse<const KZ: usize, const ANY: bool>(
     nodes: &[FlatNode],
-    tris: &[TrianglePositions],
+    groups: &[TriangleGroup],
     ray: &Ray,
 ) -> Option<Hit> {
     if nodes.is_empty() {
@@ -210,46 +232,46 @@ fn traverse<const KZ: usize, const ANY: bool>(
     let mut stack = Stack::new();
     let mut best: Option<Hit> = None;
     let mut tmax = ray.tmax;
-    let mut current = Entry { index: 0, count: 0, t_near: 0.0 };
+    let mut current = ChildRef::inner(0);
     loop {
-        if current.count == 0 {
-            let node = &nodes[current.index as usize];
-            let t0 = slab(node.bounds[0], node.bounds[1], ray, tmax);
-            let t1 = slab(node.bounds[2], node.bounds[3], ray, tmax);
-            let e0 = Entry { index: node.index[0], count: node.count[0], t_near: t0 };
-            let e1 = Entry { index: node.index[1], count: node.count[1], t_near: t1 };
+        let count = current.count();
+        if count == 0 {
+            let node = &nodes[current.index() as usize];
+            let (t0, t1) = slab2(node, ray, tmax);
+            let [c0, c1] = node.children;
             match (t0 < f32::INFINITY, t1 < f32::INFINITY) {
                 (true, true) => {
-                    let (near, far) = if t0 <= t1 { (e0, e1) } else { (e1, e0) };
-                    stack.push(far);
+                    let (near, far, t_far) = if t0 <= t1 { (c0, c1, t1) } else { (c1, c0, t0) };
+                    stack.push(Entry { child: far, t_near: t_far });
                     current = near;
                     continue;
                 }
                 (true, false) => {
-                    current = e0;
+                    current = c0;
                     continue;
                 }
                 (false, true) => {
-                    current = e1;
+                    current = c1;
                     continue;
                 }
                 (false, false) => {}
             }
         } else {
-            for slot in current.index..current.index + current.count {
-                if let Some((t, b1, b2)) = intersect_triangle::<KZ>(&tris[slot as usize], ray, tmax) {
-                    best = Some(Hit { t, slot, b1, b2 });
+            let first = current.index();
+            for group in &groups[first as usize..(first + count) as usize] {
+                if let Some(hit) = group.intersect::<KZ>(ray, tmax) {
+                    best = Some(hit);
                     if ANY {
                         return best;
                     }
-                    tmax = t;
+                    tmax = hit.t;
                 }
             }
         }
         loop {
             let Some(e) = stack.pop() else { return best };
             if e.t_near <= tmax {
-                current = e;
+                current = e.child;
                 break;
             }
         }
@@ -258,33 +280,23 @@ fn traverse<const KZ: usize, const ANY: bool>(
 
 /// The closest hit of `ray`.
 #[must_use]
-pub fn closest_hit(nodes: &[FlatNode], tris: &[TrianglePositions], ray: &Ray) -> Option<Hit> {
+pub fn closest_hit(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> Option<Hit> {
     match ray.kz {
-        0 => traverse::<0, false>(nodes, tris, ray),
-        1 => traverse::<1, false>(nodes, tris, ray),
-        _ => traverse::<2, false>(nodes, tris, ray),
+        0 => traverse::<0, false>(nodes, groups, ray),
+        1 => traverse::<1, false>(nodes, groups, ray),
+        _ => traverse::<2, false>(nodes, groups, ray),
     }
 }
 
 /// Whether anything lies on `ray` between `tmin` and `tmax`.
 #[must_use]
-pub fn occluded(nodes: &[FlatNode], tris: &[TrianglePositions], ray: &Ray) -> bool {
+pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> bool {
     match ray.kz {
-        0 => traverse::<0, true>(nodes, tris, ray),
-        1 => traverse::<1, true>(nodes, tris, ray),
-        _ => traverse::<2, true>(nodes, tris, ray),
+        0 => traverse::<0, true>(nodes, groups, ray),
+        1 => traverse::<1, true>(nodes, groups, ray),
+        _ => traverse::<2, true>(nodes, groups, ray),
     }
     .is_some()
-}
-
-/// The triangle test for a ray, dispatched on its dominant axis (for use inside other traversals).
-#[must_use]
-pub fn intersect_any_axis(tri: &TrianglePositions, ray: &Ray, tmax: f32) -> Option<(f32, f32, f32)> {
-    match ray.kz {
-        0 => intersect_triangle::<0>(tri, ray, tmax),
-        1 => intersect_triangle::<1>(tri, ray, tmax),
-        _ => intersect_triangle::<2>(tri, ray, tmax),
-    }
 }
 
 #[cfg(test)]
@@ -292,40 +304,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn no_ray_through_a_shared_edge_falls_through() {
-        // Two triangles sharing the diagonal of a unit square; rays exactly through the diagonal.
-        let quad = [
-            TrianglePositions([Vec3A::ZERO, Vec3A::X, Vec3A::new(1.0, 1.0, 0.0)]),
-            TrianglePositions([Vec3A::ZERO, Vec3A::new(1.0, 1.0, 0.0), Vec3A::Y]),
-        ];
-        for i in 1..100 {
-            let s = i as f32 / 100.0;
-            let ray = Ray::new(
-                Vec3A::new(s - 0.013, s + 0.007, 1.0),
-                Vec3A::new(0.013, -0.007, -1.0),
-                0.0,
-                f32::MAX,
-            );
-            let hits = quad.iter().filter(|t| intersect_any_axis(t, &ray, f32::MAX).is_some()).count();
-            assert!(hits >= 1, "ray {s} fell through the crack");
-        }
-        let ray = Ray::new(Vec3A::new(0.25, 0.5, 2.0), -Vec3A::Z, 0.0, f32::MAX);
-        let (t, b1, b2) = intersect_any_axis(&quad[1], &ray, f32::MAX).unwrap();
-        assert!((t - 2.0).abs() < 1e-6);
-        let p = quad[1].0[0] * (1.0 - b1 - b2) + quad[1].0[1] * b1 + quad[1].0[2] * b2;
-        assert!((p - Vec3A::new(0.25, 0.5, 0.0)).length() < 1e-6, "{p}");
-        assert!(intersect_any_axis(&quad[0], &ray, f32::MAX).is_none());
-        assert!(intersect_any_axis(&quad[1], &ray, 1.5).is_none(), "tmax respected");
-    }
-
-    #[test]
     fn the_stack_spills_instead_of_overwriting() {
         let mut stack = Stack::new();
         for i in 0..(STACK_SIZE as u32 + 10) {
-            stack.push(Entry { index: i, count: 0, t_near: 0.0 });
+            stack.push(Entry { child: ChildRef::inner(i), t_near: 0.0 });
         }
         for i in (0..(STACK_SIZE as u32 + 10)).rev() {
-            assert_eq!(stack.pop().unwrap().index, i);
+            assert_eq!(stack.pop().unwrap().child, ChildRef::inner(i));
         }
         assert!(stack.pop().is_none());
     }
