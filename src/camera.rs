@@ -59,6 +59,20 @@ impl Camera {
         Self { width_px, height_px, focal_px, principal_px, world_from_camera }
     }
 
+    /// A camera with pose `world_from_camera` (looking down its local −Z, as glTF cameras do),
+    /// vertical field of view `vertical_fov_deg` and the principal point at the image centre.
+    #[must_use]
+    pub fn from_vertical_fov(
+        world_from_camera: Affine3A,
+        vertical_fov_deg: f32,
+        width_px: u32,
+        height_px: u32,
+    ) -> Self {
+        let focal_px = 0.5 * height_px as f32 / (0.5 * vertical_fov_deg.to_radians()).tan();
+        let principal_px = Vec2::new(width_px as f32, height_px as f32) * 0.5;
+        Self { width_px, height_px, focal_px, principal_px, world_from_camera }
+    }
+
     /// The vertical field of view in degrees (exact when the principal point is centred).
     #[must_use]
     pub fn vertical_fov_deg(&self) -> f32 {

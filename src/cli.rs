@@ -21,4 +21,6 @@ pub enum Command {
     /// Build, inspect or validate glTF avatars.
     #[command(subcommand)]
     Avatar(commands::avatar::AvatarCommand),
+    /// Ray-trace a morphed, posed avatar to PNG or EXR (one frame, or a sharded sequence).
+    Render(Box<commands::render::RenderArgs>),
 }

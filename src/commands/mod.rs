@@ -2,6 +2,7 @@
 
 pub mod avatar;
 pub mod avatar_info;
+pub mod render;
 
 use crate::cli::{Cli, Command};
 
@@ -18,5 +19,6 @@ pub enum Outcome {
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
+        Command::Render(args) => render::run(*args),
     }
 }

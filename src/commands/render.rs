@@ -1,0 +1,448 @@
+//! `yanimoji render`: avatar + weights + pose + camera + lights → PNG or EXR, one frame or a
+//! sharded sequence. Glue only: flags become library values, then `render::render` and a writer.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::{bail, ensure, Context};
+use clap::{Args, ValueEnum};
+use glam::Vec3;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::Outcome;
+use yanimoji::avatar::{self, Avatar, MorphWeights};
+use yanimoji::camera::Camera;
+use yanimoji::output::exr::{self, ExrPrecision};
+use yanimoji::output::png::{self, Tonemap};
+use yanimoji::render::{framing, DirectionalLight, Environment, Film, Integrator, Scene, Settings};
+use yanimoji::{HeadPose, Weights};
+
+/// Largest accepted image edge, pixels.
+const MAX_EDGE_PX: u32 = 16_384;
+/// Largest accepted pixel count (a 64-megapixel film is about 3 GB of buffers).
+const MAX_PIXELS: u64 = 64 << 20;
+
+/// Flags of `yanimoji render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The glTF 2.0 avatar (.glb or .gltf).
+    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    pub avatar: PathBuf,
+    /// Morph weights `NAME=V,...` (seed or ARKit names), or `INDEX=V` for any model's targets.
+    #[arg(long, conflicts_with = "weights_file")]
+    pub weights: Option<String>,
+    /// Morph weights from a JSON object of names to numbers.
+    #[arg(long)]
+    pub weights_file: Option<PathBuf>,
+    /// Head yaw in degrees (positive: nose to image-right).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub yaw: f32,
+    /// Head pitch in degrees (positive: face tips down).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub pitch: f32,
+    /// Head roll in degrees (positive: counter-clockwise in the image).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub roll: f32,
+    /// Image size WIDTHxHEIGHT in pixels.
+    #[arg(long, default_value = "512x512")]
+    pub size: String,
+    /// Samples per pixel (stratified).
+    #[arg(long, default_value_t = 16)]
+    pub spp: u32,
+    /// Light transport.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Direct)]
+    pub integrator: IntegratorArg,
+    /// Maximum bounces of the path integrator.
+    #[arg(long, default_value_t = 8)]
+    pub bounces: u32,
+    /// Seed of every random number (same seed, same image, on any thread count).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: RAYON_NUM_THREADS, else all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Tile edge in pixels (only affects speed, never the image).
+    #[arg(long, default_value_t = 8)]
+    pub tile: u32,
+    /// Camera position x,y,z (metres, world space); with --camera-target.
+    #[arg(long, requires = "camera_target", allow_hyphen_values = true)]
+    pub camera_pos: Option<String>,
+    /// Point the camera looks at, x,y,z.
+    #[arg(long, requires = "camera_pos", allow_hyphen_values = true)]
+    pub camera_target: Option<String>,
+    /// Vertical field of view in degrees (default 25, or the glTF camera's).
+    #[arg(long)]
+    pub yfov: Option<f32>,
+    /// Use the glTF file's camera with this name or index.
+    #[arg(long, conflicts_with = "camera_pos")]
+    pub gltf_camera: Option<String>,
+    /// Direction towards a single directional light x,y,z: then the scene has exactly that
+    /// light and the background, nothing else.
+    #[arg(long, allow_hyphen_values = true)]
+    pub light_dir: Option<String>,
+    /// Irradiance of --light-dir's light in W/m² (a Lambertian ρ facing it shows ρ·E/π).
+    #[arg(long, default_value_t = 3.0, requires = "light_dir")]
+    pub light_irradiance: f32,
+    /// Constant background (and environment) radiance r,g,b, linear; default a gradient sky.
+    #[arg(long)]
+    pub background: Option<String>,
+    /// Background pixels transparent (alpha 0); PNGs get an alpha channel.
+    #[arg(long)]
+    pub transparent: bool,
+    /// PNG view transform: `none` clamps linear values to [0,1]; `filmic` is Narkowicz's ACES
+    /// fit x(2.51x+0.03)/(x(2.43x+0.59)+0.14). Both then encode sRGB.
+    #[arg(long, value_enum, default_value_t = TonemapArg::None)]
+    pub tonemap: TonemapArg,
+    /// EXR colour and AOV channels as 32-bit floats instead of half.
+    #[arg(long)]
+    pub exr_float: bool,
+    /// Render one frame per line of a JSON Lines file (`weights` or `truth`, and `pose`) into
+    /// --out DIR/ as frame_00000.png, ...
+    #[arg(long)]
+    pub sequence: Option<PathBuf>,
+    /// With --sequence: render only frames whose index ≡ K (mod N), given as K/N.
+    #[arg(long, requires = "sequence")]
+    pub shard: Option<String>,
+    /// Output file (.png or .exr), or a directory with --sequence.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `--integrator` values.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum IntegratorArg {
+    /// Key + fill lights with shadows, sky with ambient occlusion.
+    Direct,
+    /// Unbiased path tracing with next-event estimation.
+    Path,
+}
+
+/// `--tonemap` values.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum TonemapArg {
+    /// Clamp to [0, 1].
+    None,
+    /// ACES-like filmic curve.
+    Filmic,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Png,
+    Exr,
+}
+
+fn parse_vec3(flag: &str, text: &str) -> anyhow::Result<Vec3> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let values: Vec<f32> =
+        parts.iter().filter_map(|p| p.parse::<f32>().ok()).filter(|v| v.is_finite()).collect();
+    ensure!(parts.len() == 3 && values.len() == 3, "--{flag} {text:?}: expected three numbers x,y,z");
+    Ok(Vec3::new(values[0], values[1], values[2]))
+}
+
+fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {text:?}: expected WIDTHxHEIGHT, e.g. 512x512"))?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().with_context(|| format!("--size {text:?}: bad width"))?,
+        h.trim().parse().with_context(|| format!("--size {text:?}: bad height"))?,
+    );
+    ensure!(w > 0 && h > 0, "--size {text:?}: width and height must be at least 1");
+    ensure!(
+        w <= MAX_EDGE_PX && h <= MAX_EDGE_PX && u64::from(w) * u64::from(h) <= MAX_PIXELS,
+        "--size {text:?}: too large (at most {MAX_EDGE_PX} per edge and {MAX_PIXELS} pixels)"
+    );
+    Ok((w, h))
+}
+
+fn parse_shard(text: &str) -> anyhow::Result<(usize, usize)> {
+    let parsed =
+        text.split_once('/').and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some((k, n)) if n > 0 && k < n => Ok((k, n)),
+        _ => bail!("--shard {text:?}: expected K/N with 0 <= K < N"),
+    }
+}
+
+/// `--weights` items: names go to the blendshapes, bare indices to `by_index`.
+fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
+    let mut names = Vec::new();
+    let mut by_index = Vec::new();
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match item.split_once('=') {
+            Some((key, value)) if key.trim().parse::<usize>().is_ok() => {
+                let weight: f32 = value
+                    .trim()
+                    .parse()
+                    .ok()
+                    .filter(|w: &f32| w.is_finite())
+                    .with_context(|| format!("--weights: `{item}`: the weight is not a finite number"))?;
+                by_index.push((key.trim().parse().unwrap_or(0), weight));
+            }
+            _ => names.push(item),
+        }
+    }
+    let blendshapes = Weights::parse_list(&names.join(",")).context("--weights")?;
+    Ok(MorphWeights { blendshapes, by_index })
+}
+
+fn output_format(path: &Path) -> anyhow::Result<Format> {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("png") => Ok(Format::Png),
+        Some("exr") => Ok(Format::Exr),
+        _ => bail!("--out {}: the extension must be .png or .exr", path.display()),
+    }
+}
+
+fn check_directory(dir: &Path, what: &str) -> anyhow::Result<()> {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    ensure!(dir.is_dir(), "{what}: directory {} does not exist", dir.display());
+    Ok(())
+}
+
+/// Everything one frame needs besides its weights and pose.
+struct Job {
+    avatar: Avatar,
+    camera: Camera,
+    settings: Settings,
+    tonemap: Tonemap,
+    precision: ExrPrecision,
+    pivot: Vec3,
+}
+
+impl Job {
+    fn posed(&self, weights: &MorphWeights, pose: HeadPose) -> avatar::PosedMesh {
+        let mesh = self.avatar.morph(weights);
+        if pose == HeadPose::FRONTAL {
+            mesh
+        } else {
+            mesh.transformed(&pose.transform_about(self.pivot))
+        }
+    }
+
+    fn write(&self, film: &Film, path: &Path, format: Format) -> anyhow::Result<()> {
+        match format {
+            Format::Png => png::write(path, film, self.tonemap, self.settings.transparent)?,
+            Format::Exr => exr::write(path, film, self.precision)?,
+        }
+        Ok(())
+    }
+}
+
+fn camera_for(
+    args: &RenderArgs,
+    avatar: &Avatar,
+    neutral: &avatar::PosedMesh,
+    size: (u32, u32),
+) -> anyhow::Result<Camera> {
+    let (w, h) = size;
+    if let Some(yfov) = args.yfov {
+        ensure!(yfov > 0.0 && yfov < 179.0, "--yfov {yfov}: must be between 0 and 179 degrees");
+    }
+    if let (Some(pos), Some(target)) = (&args.camera_pos, &args.camera_target) {
+        let (eye, target) = (parse_vec3("camera-pos", pos)?, parse_vec3("camera-target", target)?);
+        ensure!((target - eye).length() > 1e-9, "--camera-pos and --camera-target coincide");
+        let up = if (target - eye).normalize().cross(Vec3::Y).length() < 1e-4 { Vec3::Z } else { Vec3::Y };
+        return Ok(Camera::look_at(
+            eye,
+            target,
+            up,
+            args.yfov.unwrap_or(framing::DEFAULT_VERTICAL_FOV_DEG),
+            w,
+            h,
+        ));
+    }
+    if let Some(wanted) = &args.gltf_camera {
+        let cameras = avatar.cameras();
+        let found = cameras
+            .iter()
+            .position(|c| &c.name == wanted)
+            .or_else(|| wanted.parse::<usize>().ok().filter(|&i| i < cameras.len()));
+        let Some(index) = found else {
+            let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+            bail!("--gltf-camera {wanted:?}: {} has cameras {names:?}", avatar.source().display());
+        };
+        let c = &cameras[index];
+        return Ok(Camera::from_vertical_fov(
+            c.world_from_camera,
+            args.yfov.unwrap_or(c.vertical_fov_deg),
+            w,
+            h,
+        ));
+    }
+    let (lo, hi) = neutral
+        .bounds()
+        .with_context(|| format!("{}: the avatar has no vertices", avatar.source().display()))?;
+    let fov = args.yfov.unwrap_or(framing::DEFAULT_VERTICAL_FOV_DEG);
+    Ok(framing::front_camera_with(lo, hi, w, h, fov, framing::DEFAULT_FILL))
+}
+
+fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
+    ensure!(args.spp > 0, "--spp 0: at least one sample per pixel is needed");
+    ensure!(args.spp <= 1 << 16, "--spp {}: at most 65536", args.spp);
+    ensure!(args.tile > 0, "--tile 0: tiles must be at least one pixel");
+    ensure!(args.threads != Some(0), "--threads 0: at least one thread is needed");
+    let mut settings = Settings {
+        samples_per_pixel: args.spp,
+        integrator: match args.integrator {
+            IntegratorArg::Direct => Integrator::Direct,
+            IntegratorArg::Path => Integrator::Path,
+        },
+        max_bounces: args.bounces,
+        seed: args.seed,
+        threads: args.threads,
+        tile_px: args.tile,
+        transparent: args.transparent,
+        ..Settings::default()
+    };
+    if let Some(bg) = &args.background {
+        let c = parse_vec3("background", bg)?;
+        ensure!(c.min_element() >= 0.0, "--background {bg:?}: radiance cannot be negative");
+        settings.environment = Environment::Constant(c);
+    }
+    if let Some(dir) = &args.light_dir {
+        let d = parse_vec3("light-dir", dir)?;
+        ensure!(d.length() > 1e-9, "--light-dir {dir:?}: the direction is zero");
+        ensure!(
+            args.light_irradiance.is_finite() && args.light_irradiance >= 0.0,
+            "--light-irradiance must be >= 0"
+        );
+        settings.lights = vec![DirectionalLight::new(d, args.light_irradiance)];
+        if args.background.is_none() {
+            // Exactly that light and the background: the default background is then black.
+            settings.environment = Environment::Constant(Vec3::ZERO);
+        }
+    }
+    Ok(settings)
+}
+
+/// Renders with a progress bar on stderr that appears only on a terminal and only once the
+/// render has taken a second.
+fn render_with_progress(scene: &Scene, job: &Job, label: &str) -> anyhow::Result<Film> {
+    let bar = ProgressBar::hidden();
+    let interactive = std::io::stderr().is_terminal();
+    let shown = AtomicBool::new(false);
+    let start = Instant::now();
+    let progress = |done: usize, total: usize| {
+        if interactive && start.elapsed().as_secs_f32() > 1.0 && !shown.swap(true, Ordering::Relaxed) {
+            bar.set_style(
+                ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} tiles, {eta} left")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar.set_message(label.to_string());
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let film = yanimoji::render::render(scene, &job.camera, &job.settings, &progress)?;
+    bar.finish_and_clear();
+    Ok(film)
+}
+
+/// One line of a `--sequence` file.
+#[derive(serde::Deserialize)]
+struct SequenceFrame {
+    #[serde(default)]
+    weights: Option<serde_json::Value>,
+    #[serde(default)]
+    truth: Option<serde_json::Value>,
+    #[serde(default)]
+    pose: Option<HeadPose>,
+}
+
+fn read_sequence(path: &Path) -> anyhow::Result<Vec<(MorphWeights, HeadPose)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("--sequence {}", path.display()))?;
+    let mut frames = Vec::new();
+    for (line_no, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let at = || format!("{}:{}", path.display(), line_no + 1);
+        let frame: SequenceFrame = serde_json::from_str(line).with_context(at)?;
+        let weights = match frame.weights.as_ref().or(frame.truth.as_ref()) {
+            Some(value) => Weights::from_json_value(value).with_context(at)?,
+            None => Weights::NEUTRAL,
+        };
+        frames.push((weights.into(), frame.pose.unwrap_or_default()));
+    }
+    ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
+    Ok(frames)
+}
+
+/// Runs `yanimoji render`.
+pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
+    let size = parse_size(&args.size)?;
+    let settings = settings_for(&args)?;
+    let sequence_out = args.sequence.is_some();
+    let format = if sequence_out {
+        check_directory(&args.out, "--out")?;
+        Format::Png
+    } else {
+        check_directory(args.out.parent().unwrap_or(Path::new(".")), "--out")?;
+        output_format(&args.out)?
+    };
+    let weights = match (&args.weights, &args.weights_file) {
+        (Some(list), _) => parse_weights(list)?,
+        (None, Some(file)) => {
+            let text = std::fs::read_to_string(file)
+                .with_context(|| format!("--weights-file {}", file.display()))?;
+            let value: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;
+            Weights::from_json_value(&value)
+                .with_context(|| format!("--weights-file {}", file.display()))?
+                .into()
+        }
+        (None, None) => MorphWeights::default(),
+    };
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
+    let avatar = avatar::load(&args.avatar).context("--avatar")?;
+    let neutral = avatar.morph(&MorphWeights::default());
+    let camera = camera_for(&args, &avatar, &neutral, size)?;
+    let pivot = avatar
+        .head_pivot()
+        .or_else(|| neutral.bounds().map(|(lo, hi)| 0.5 * (lo + hi)))
+        .unwrap_or(Vec3::ZERO);
+    let job = Job {
+        camera,
+        settings,
+        tonemap: match args.tonemap {
+            TonemapArg::None => Tonemap::None,
+            TonemapArg::Filmic => Tonemap::Filmic,
+        },
+        precision: if args.exr_float { ExrPrecision::Float } else { ExrPrecision::Half },
+        pivot,
+        avatar,
+    };
+    let Some(frames) = frames else {
+        let pose = HeadPose::from_degrees(args.yaw, args.pitch, args.roll);
+        let posed = job.posed(&weights, pose);
+        let scene =
+            Scene::build(job.avatar.topology(), &posed, job.avatar.materials(), job.avatar.textures());
+        let film = render_with_progress(&scene, &job, "render")?;
+        job.write(&film, &args.out, format)?;
+        return Ok(Outcome::Ok);
+    };
+    let (k, n) = shard.unwrap_or((0, 1));
+    let mut scene: Option<Scene> = None;
+    for (index, (weights, pose)) in frames.iter().enumerate().filter(|(i, _)| i % n == k) {
+        let posed = job.posed(weights, *pose);
+        // One BVH build, then a refit per frame (same topology; see benches/render.rs).
+        match scene.as_mut() {
+            Some(s) => s.update(&posed),
+            None => {
+                scene = Some(Scene::build(
+                    job.avatar.topology(),
+                    &posed,
+                    job.avatar.materials(),
+                    job.avatar.textures(),
+                ))
+            }
+        }
+        let scene = scene.as_ref().expect("built above");
+        let film = render_with_progress(scene, &job, &format!("frame {index}"))?;
+        job.write(&film, &args.out.join(format!("frame_{index:05}.png")), format)?;
+    }
+    Ok(Outcome::Ok)
+}
