@@ -31,6 +31,7 @@ pub mod landmarks;
 pub mod mapper;
 pub mod output;
 pub mod pose;
+pub mod render;
 pub mod sheet;
 
 pub use blendshape::{Blendshape, Weights};
