@@ -26,6 +26,7 @@ pub mod avatar;
 pub mod blendshape;
 pub mod camera;
 pub mod landmarks;
+pub mod mapper;
 pub mod output;
 pub mod pose;
 

@@ -1,0 +1,228 @@
+//! The neutral reference (seed §2.3, §3.3): the mean measures of the first second of frames, the
+//! frame rate from their timestamps, a warning when that lead-in moves, and its JSON file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use super::features::{measure, Feature, Features, FEATURE_COUNT};
+use crate::landmarks::{Landmarks, COUNT};
+
+/// Seed §2.3: the first second after the camera opens is the calibration window.
+pub const WINDOW_S: f64 = 1.0;
+
+/// A lead-in landmark whose standard deviation exceeds this fraction of the interocular distance
+/// (36–45) gives a warning. 0.05 is about 4–5 px on a 200 px face: detector jitter of ~1 px stays
+/// well below it, a blink, a smile or a few degrees of head turn go above.
+pub const MOTION_WARNING_IOD: f32 = 0.05;
+
+/// The saved neutral face (the seed's `self.someValue`s).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// Frame rate estimated from the lead-in timestamps.
+    pub fps: f64,
+    /// Number of frames averaged.
+    pub frames: usize,
+    /// Mean interocular distance 36–45 over the lead-in, pixels.
+    pub interocular_px: f32,
+    /// Largest per-landmark standard deviation over the lead-in, in interocular distances.
+    pub lead_in_motion_iod: f32,
+    /// The mean of every measure over the lead-in.
+    #[serde(with = "named_features")]
+    pub neutral: Features,
+}
+
+/// A lead-in that is usable but suspicious.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CalibrationWarning {
+    /// A landmark moved more than [`MOTION_WARNING_IOD`] during the lead-in.
+    Moving {
+        /// The landmark that moved most.
+        point: usize,
+        /// Its standard deviation in interocular distances.
+        std_iod: f32,
+    },
+}
+
+impl std::fmt::Display for CalibrationWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Moving { point, std_iod } => write!(
+                f,
+                "the calibration lead-in is not still: landmark {point} moves with a standard deviation of \
+                 {std_iod:.3} interocular distances (warning above {MOTION_WARNING_IOD}); the neutral reference \
+                 may be wrong"
+            ),
+        }
+    }
+}
+
+/// Why no calibration could be made or read.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    /// Fewer frames than one second.
+    #[error("{frames} frame(s) spanning {span_s:.3} s: shorter than the {WINDOW_S} s calibration window")]
+    TooShort {
+        /// Frames seen.
+        frames: usize,
+        /// Their time span including one frame interval.
+        span_s: f64,
+    },
+    /// Timestamps do not increase.
+    #[error("timestamp {t} of lead-in frame {index} does not increase")]
+    NonIncreasing {
+        /// Position in the lead-in.
+        index: usize,
+        /// The timestamp.
+        t: f64,
+    },
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a calibration.
+    #[error("{path}: {problem}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// A calibration and what was suspicious about its lead-in.
+#[derive(Clone, Debug)]
+pub struct Calibrated {
+    /// The neutral reference.
+    pub calibration: Calibration,
+    /// Warnings, as data for the caller to print.
+    pub warnings: Vec<CalibrationWarning>,
+}
+
+impl Calibration {
+    /// Calibrates on the frames of the first [`WINDOW_S`] seconds of `frames` (`(t_s, landmarks)`,
+    /// in order); later frames are not read.
+    ///
+    /// # Errors
+    /// Non-increasing timestamps, or fewer frames than a full second (the span of the lead-in
+    /// frames plus one frame interval must reach 1 s).
+    pub fn from_lead_in<'a>(
+        frames: impl IntoIterator<Item = (f64, &'a Landmarks)>,
+    ) -> Result<Calibrated, CalibrationError> {
+        let mut sum = [0.0f64; FEATURE_COUNT];
+        let mut point_sum = [Vec2::ZERO.as_dvec2(); COUNT];
+        let mut point_sq = [Vec2::ZERO.as_dvec2(); COUNT];
+        let mut iod_sum = 0.0f64;
+        let (mut n, mut t0, mut t_last) = (0usize, 0.0f64, f64::NEG_INFINITY);
+        for (index, (t, lm)) in frames.into_iter().enumerate() {
+            if n == 0 {
+                t0 = t;
+            } else if !(t > t_last) {
+                return Err(CalibrationError::NonIncreasing { index, t });
+            }
+            if t >= t0 + WINDOW_S {
+                break;
+            }
+            t_last = t;
+            n += 1;
+            let f = measure(lm);
+            for (s, v) in sum.iter_mut().zip(f.0) {
+                *s += f64::from(v);
+            }
+            for (i, p) in lm.points().iter().enumerate() {
+                let p = p.as_dvec2();
+                point_sum[i] += p;
+                point_sq[i] += p * p;
+            }
+            iod_sum += f64::from(lm.interocular_distance());
+        }
+        let frame_interval = if n > 1 { (t_last - t0) / (n - 1) as f64 } else { 0.0 };
+        let span_s = if n > 0 { t_last - t0 + frame_interval } else { 0.0 };
+        if n < 2 || span_s < WINDOW_S - 1e-6 {
+            return Err(CalibrationError::TooShort { frames: n, span_s });
+        }
+        let nf = n as f64;
+        let mut neutral = Features::ZERO;
+        for (v, s) in neutral.0.iter_mut().zip(sum) {
+            *v = (s / nf) as f32;
+        }
+        let interocular = iod_sum / nf;
+        let (mut worst, mut worst_std) = (0, 0.0f64);
+        for i in 0..COUNT {
+            let mean = point_sum[i] / nf;
+            let var = (point_sq[i] / nf - mean * mean).max(glam::DVec2::ZERO);
+            let std = (var.x + var.y).sqrt();
+            if std > worst_std {
+                (worst, worst_std) = (i, std);
+            }
+        }
+        let lead_in_motion_iod = (worst_std / interocular.max(1e-9)) as f32;
+        let warnings = if lead_in_motion_iod > MOTION_WARNING_IOD {
+            vec![CalibrationWarning::Moving { point: worst, std_iod: lead_in_motion_iod }]
+        } else {
+            Vec::new()
+        };
+        let calibration = Calibration {
+            fps: (n - 1) as f64 / (t_last - t0),
+            frames: n,
+            interocular_px: interocular as f32,
+            lead_in_motion_iod,
+            neutral,
+        };
+        Ok(Calibrated { calibration, warnings })
+    }
+
+    /// The JSON text.
+    #[must_use]
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a calibration always serialises") + "\n"
+    }
+
+    /// Reads a calibration file.
+    ///
+    /// # Errors
+    /// The file cannot be read, is not a calibration, or holds non-finite or missing values.
+    pub fn load(path: &Path) -> Result<Self, CalibrationError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| CalibrationError::Io { path: path.to_path_buf(), source })?;
+        let invalid = |problem: String| CalibrationError::Invalid { path: path.to_path_buf(), problem };
+        let calibration: Self = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        if !(calibration.fps > 0.0 && calibration.fps.is_finite() && calibration.interocular_px > 0.0) {
+            return Err(invalid("fps and interocular_px must be positive".into()));
+        }
+        Ok(calibration)
+    }
+}
+
+/// `Features` as a JSON object of measure names, in storage order; all must be present and finite.
+mod named_features {
+    use super::*;
+
+    pub fn serialize<S: serde::Serializer>(f: &Features, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(Feature::ALL.iter().map(|&k| (k.name(), f[k])))
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Features, D::Error> {
+        use serde::de::Error;
+        let map = BTreeMap::<String, f32>::deserialize(d)?;
+        let mut out = Features::ZERO;
+        for (name, value) in &map {
+            let k = Feature::from_name(name).ok_or_else(|| D::Error::custom(format!("unknown measure `{name}`")))?;
+            if !value.is_finite() {
+                return Err(D::Error::custom(format!("measure `{name}` is not finite")));
+            }
+            out[k] = *value;
+        }
+        if let Some(missing) = Feature::ALL.iter().find(|k| !map.contains_key(k.name())) {
+            return Err(D::Error::custom(format!("measure `{}` is missing", missing.name())));
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,239 @@
+//! Landmark sequences for the mapper: `synth` JSON Lines, a single landmark file
+//! (`face_recognition` JSON, JSON array or `.pts`), or a folder of `.pts` files; every problem is
+//! located by file and line, and bad frames are kept aside for the caller's policy.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use super::calibration::WINDOW_S;
+use crate::landmarks::{read_file, Landmarks, LandmarksError};
+
+/// Above this share of bad frames, a sequence is refused rather than mapped with gaps.
+pub const MAX_BAD_FRACTION: f64 = 0.05;
+
+/// What kind of input was read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputKind {
+    /// JSON Lines from `synth`, one frame per line.
+    JsonLines,
+    /// One landmark file: one frame, no lead-in.
+    SingleFrame,
+    /// A folder of `.pts` files, one frame each, in name order.
+    PtsFolder,
+}
+
+/// One good frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// The frame number (the line's `frame`, or the position).
+    pub frame: u64,
+    /// Time in seconds.
+    pub t_s: f64,
+    /// The 68 points.
+    pub landmarks: Landmarks,
+}
+
+/// A frame that could not be used, where it is and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BadFrame {
+    /// `file:line`, or the file of a `.pts` folder.
+    pub location: String,
+    /// What is wrong.
+    pub problem: String,
+    /// How many good frames precede it.
+    pub good_before: usize,
+}
+
+impl std::fmt::Display for BadFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.location, self.problem)
+    }
+}
+
+/// A read sequence: its good frames in order and the bad ones set aside.
+#[derive(Clone, Debug)]
+pub struct Sequence {
+    /// The file or folder read.
+    pub source: PathBuf,
+    /// Its kind.
+    pub kind: InputKind,
+    /// Good frames, timestamps strictly increasing.
+    pub frames: Vec<Frame>,
+    /// Bad frames.
+    pub bad: Vec<BadFrame>,
+}
+
+/// Why an input cannot be mapped.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The file or folder could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A landmark file is wrong.
+    #[error(transparent)]
+    Landmarks(#[from] LandmarksError),
+    /// A bad frame that cannot be skipped (in the calibration lead-in or a single-frame input).
+    #[error("{0}")]
+    Fatal(BadFrame),
+    /// Too many bad frames to trust the rest.
+    #[error("{path}: {bad} of {total} frames are bad (more than {:.0} %); first: {first}", MAX_BAD_FRACTION * 100.0)]
+    TooManyBad {
+        /// The input.
+        path: PathBuf,
+        /// Bad frames.
+        bad: usize,
+        /// All frames.
+        total: usize,
+        /// The first bad frame.
+        first: BadFrame,
+    },
+    /// No frame at all.
+    #[error("{0}: no frames")]
+    Empty(PathBuf),
+}
+
+/// Reads `path`: a folder of `.pts` files (timestamps `index / pts_fps`), JSON Lines (a `.jsonl`
+/// name, or a first line that is an object with `landmarks`), or else one landmark file.
+///
+/// # Errors
+/// The path cannot be read, a single landmark file is wrong, or there are no frames. Bad frames of
+/// a sequence are returned in [`Sequence::bad`], not as errors; see [`Sequence::accept`].
+pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
+    let io = |source| InputError::Io { path: path.to_path_buf(), source };
+    let sequence = if path.is_dir() {
+        read_pts_folder(path, pts_fps)?
+    } else {
+        let text = std::fs::read_to_string(path).map_err(io)?;
+        let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+        let first_is_frame = serde_json::from_str::<Value>(first).is_ok_and(|v| v.get("landmarks").is_some());
+        if first_is_frame || path.extension().is_some_and(|e| e == "jsonl") {
+            read_json_lines(path, &text)
+        } else {
+            let landmarks = read_file(path)?;
+            Sequence {
+                source: path.to_path_buf(),
+                kind: InputKind::SingleFrame,
+                frames: vec![Frame { frame: 0, t_s: 0.0, landmarks }],
+                bad: Vec::new(),
+            }
+        }
+    };
+    if sequence.frames.is_empty() && sequence.bad.is_empty() {
+        return Err(InputError::Empty(path.to_path_buf()));
+    }
+    Ok(sequence)
+}
+
+fn read_json_lines(path: &Path, text: &str) -> Sequence {
+    let mut frames: Vec<Frame> = Vec::new();
+    let mut bad = Vec::new();
+    for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let location = format!("{}:{}", path.display(), i + 1);
+        match parse_line(line, i as u64, path) {
+            Ok(frame) => match frames.last() {
+                Some(last) if !(frame.t_s > last.t_s) => bad.push(BadFrame {
+                    location,
+                    problem: format!("timestamp t = {} does not increase (previous frame: {})", frame.t_s, last.t_s),
+                    good_before: frames.len(),
+                }),
+                _ => frames.push(frame),
+            },
+            Err(problem) => bad.push(BadFrame { location, problem, good_before: frames.len() }),
+        }
+    }
+    Sequence { source: path.to_path_buf(), kind: InputKind::JsonLines, frames, bad }
+}
+
+fn parse_line(line: &str, position: u64, path: &Path) -> Result<Frame, String> {
+    let value: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
+    let t_s = value
+        .get("t")
+        .ok_or("missing `t`")?
+        .as_f64()
+        .filter(|t| t.is_finite())
+        .ok_or("`t` is not a finite number")?;
+    let frame = match value.get("frame") {
+        None => position,
+        Some(v) => v.as_u64().ok_or("`frame` is not a non-negative integer")?,
+    };
+    let points = value.get("landmarks").ok_or("missing `landmarks`")?;
+    if !points.is_array() {
+        return Err("`landmarks` is not an array of 68 [x, y] pairs".into());
+    }
+    let landmarks = Landmarks::from_json_value(points, path).map_err(|e| match e {
+        LandmarksError::Key { key, problem, .. } => format!("landmarks{key}: {problem}"),
+        LandmarksError::File { problem, .. } | LandmarksError::Line { problem, .. } => {
+            format!("landmarks: {problem}")
+        }
+        LandmarksError::Io { source, .. } => source.to_string(),
+    })?;
+    Ok(Frame { frame, t_s, landmarks })
+}
+
+fn read_pts_folder(dir: &Path, fps: f64) -> Result<Sequence, InputError> {
+    let io = |source| InputError::Io { path: dir.to_path_buf(), source };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(io)?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == "pts"))
+        .collect();
+    files.sort();
+    let mut frames = Vec::new();
+    let mut bad = Vec::new();
+    for (index, file) in files.iter().enumerate() {
+        match read_file(file) {
+            Ok(landmarks) => frames.push(Frame { frame: index as u64, t_s: index as f64 / fps, landmarks }),
+            Err(e) => bad.push(BadFrame {
+                location: file.display().to_string(),
+                problem: e.to_string().trim_start_matches(&format!("{}:", file.display())).trim().to_string(),
+                good_before: frames.len(),
+            }),
+        }
+    }
+    Ok(Sequence { source: dir.to_path_buf(), kind: InputKind::PtsFolder, frames, bad })
+}
+
+impl Sequence {
+    /// Applies the bad-frame policy: a bad frame is fatal in a single-frame input, before the first
+    /// good frame, or (when `calibrating`) inside the first [`WINDOW_S`] seconds; elsewhere it is
+    /// skipped, unless more than [`MAX_BAD_FRACTION`] of the frames are bad.
+    ///
+    /// # Errors
+    /// The first fatal bad frame, or too many bad frames.
+    pub fn accept(self, calibrating: bool) -> Result<Self, InputError> {
+        let lead_in_end = self.frames.first().map_or(f64::NEG_INFINITY, |f| f.t_s + WINDOW_S);
+        for b in &self.bad {
+            // The frame after a bad one tells whether it fell inside the lead-in.
+            let next_in_lead_in = self.frames.get(b.good_before).is_some_and(|next| next.t_s < lead_in_end);
+            let fatal = self.kind == InputKind::SingleFrame
+                || b.good_before == 0
+                || (calibrating && next_in_lead_in);
+            if fatal {
+                let mut b = b.clone();
+                if calibrating && b.good_before > 0 {
+                    b.problem = format!("{} (inside the {WINDOW_S} s calibration lead-in)", b.problem);
+                }
+                return Err(InputError::Fatal(b));
+            }
+        }
+        let total = self.frames.len() + self.bad.len();
+        if let Some(first) = self.bad.first() {
+            if self.bad.len() as f64 > MAX_BAD_FRACTION * total as f64 {
+                return Err(InputError::TooManyBad {
+                    path: self.source.clone(),
+                    bad: self.bad.len(),
+                    total,
+                    first: first.clone(),
+                });
+            }
+        }
+        Ok(self)
+    }
+}

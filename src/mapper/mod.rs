@@ -1,0 +1,43 @@
+//! The mapper stage: one frame of 68 landmarks → 51 blendshape weights and a head pose.
+//!
+//! [`Seed`] is the 2018 YAnimoji algorithm as written (`docs/seed-mapping.md` says what every output
+//! is computed from): [`features`] measures a frame (§3.4–§3.8), [`smooth`] filters the measures over
+//! time (§3.2), [`calibration`] holds the neutral reference of the first second (§2.3, §3.3),
+//! [`rel`] scales changes into [0, 1] (§3.1), [`profile`] holds the parameters θ and bias C (§4),
+//! and [`seed`] applies the rules and bindings (§3.5–§3.9). [`input`] reads landmark sequences.
+
+pub mod calibration;
+pub mod features;
+pub mod input;
+pub mod profile;
+pub mod rel;
+pub mod seed;
+pub mod smooth;
+
+pub use calibration::{Calibrated, Calibration, CalibrationError, CalibrationWarning};
+pub use profile::{Profile, ProfileError};
+pub use seed::{Seed, SeedError};
+pub use smooth::{OneEuroParams, Smoothing};
+
+use crate::blendshape::Weights;
+use crate::landmarks::Landmarks;
+use crate::pose::HeadPose;
+
+/// What a mapper recovers from one frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapperOutput {
+    /// The 51 weights, each in [0, 1].
+    pub weights: Weights,
+    /// Head rotation in degrees (README conventions); no translation.
+    pub pose: HeadPose,
+}
+
+/// A landmarks → weights mapper that may keep state between frames of one sequence (smoothing,
+/// warm starts).
+pub trait Mapper {
+    /// Maps the frame taken at `t_s` seconds. Frames of a sequence come in increasing `t_s`.
+    fn map(&mut self, t_s: f64, landmarks: &Landmarks) -> MapperOutput;
+
+    /// Forgets the sequence state, as before a new sequence.
+    fn reset(&mut self);
+}

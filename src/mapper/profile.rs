@@ -1,0 +1,247 @@
+//! The seed's parameters θ (§4): per-output `rel` parameters, the head-rotation scaling and the
+//! global bias C, with a default profile and its JSON form (so `fit` can fill and ship one).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::rel::{RelParams, RelParamsError};
+use crate::blendshape::Blendshape;
+
+/// How the seed produces one of the 51 outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// A rule measures it against the calibration and `rel` scales it: it has [`RelParams`].
+    Rule,
+    /// §3.9: bound to other outputs (BrowsU_C, LipsPucker, EyeUp).
+    Bound,
+    /// Held at 0: not observable enough in 68 2D points (see `docs/seed-mapping.md`).
+    Held,
+}
+
+/// The default `rel` parameters of every rule output, in the seed's order. Chosen from the
+/// geometry of a typical face (relative changes a full expression makes); `fit` replaces them.
+const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
+    use Blendshape::*;
+    [
+        (EyeBlinkL, RelParams::linear(0.10, 0.80)),
+        (EyeBlinkR, RelParams::linear(0.10, 0.80)),
+        (EyeSquintL, RelParams::linear(0.10, 0.50)),
+        (EyeSquintR, RelParams::linear(0.10, 0.50)),
+        (EyeOpenL, RelParams::linear(0.05, 0.40)),
+        (EyeOpenR, RelParams::linear(0.05, 0.40)),
+        (BrowsDL, RelParams::linear(0.04, 0.25)),
+        (BrowsDR, RelParams::linear(0.04, 0.25)),
+        (BrowsUL, RelParams::linear(0.04, 0.35)),
+        (BrowsUR, RelParams::linear(0.04, 0.35)),
+        (JawOpen, RelParams::linear(0.01, 0.25)),
+        (LipsTogether, RelParams::linear(0.05, 0.20)),
+        (JawLeft, RelParams::linear(0.01, 0.08)),
+        (JawRight, RelParams::linear(0.01, 0.08)),
+        (LipsUpperUpL, RelParams::linear(0.05, 0.35)),
+        (LipsUpperUpR, RelParams::linear(0.05, 0.35)),
+        (LipsLowerDownL, RelParams::linear(0.03, 0.15)),
+        (LipsLowerDownR, RelParams::linear(0.03, 0.15)),
+        (LipsUpperClose, RelParams::linear(0.10, 0.60)),
+        (LipsLowerClose, RelParams::linear(0.10, 0.60)),
+        (MouthSmileL, RelParams::linear(0.03, 0.30)),
+        (MouthSmileR, RelParams::linear(0.03, 0.30)),
+        (MouthFrownL, RelParams::linear(0.02, 0.20)),
+        (MouthFrownR, RelParams::linear(0.02, 0.20)),
+        (LipsFunnel, RelParams::linear(0.03, 0.30)),
+        (MouthLeft, RelParams::linear(0.01, 0.08)),
+        (MouthRight, RelParams::linear(0.01, 0.08)),
+        (SneerL, RelParams::linear(0.03, 0.15)),
+        (SneerR, RelParams::linear(0.03, 0.15)),
+    ]
+};
+
+/// The role of `shape` in the seed mapper.
+#[must_use]
+pub fn role(shape: Blendshape) -> Role {
+    use Blendshape::*;
+    match shape {
+        BrowsUC | LipsPucker | EyeUpL | EyeUpR => Role::Bound,
+        s if DEFAULT_RULES.iter().any(|(b, _)| *b == s) => Role::Rule,
+        _ => Role::Held,
+    }
+}
+
+/// §3.5: how the three rotation ratios become degrees. Each is first turned into an angle by a
+/// gain (the depth-to-size ratio of the face, which one frontal view cannot observe), then
+/// "scaled into [0, 1]" over `range_deg` centred on 0 and mapped back to degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotationParams {
+    /// The span of the [0, 1] scale in degrees (the seed's example: 60, i.e. ±30°).
+    pub range_deg: f32,
+    /// eq. 16: `tan(yaw) = yaw_gain · (ratio − ratio₀)`; jaw width over nose-tip depth.
+    pub yaw_gain: f32,
+    /// eq. 14: `tan(pitch) = pitch_gain · (ratio/ratio₀ − 1)`; nose drop over nose protrusion.
+    pub pitch_gain: f32,
+}
+
+impl Default for RotationParams {
+    fn default() -> Self {
+        Self { range_deg: 60.0, yaw_gain: 1.5, pitch_gain: 2.0 }
+    }
+}
+
+/// The parameters θ and bias C of the seed mapper (§4 eq. 27–33).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    /// §4 eq. 32–33: the global offset added to every rule output before clamping to [0, 1].
+    pub bias: f32,
+    /// §3.5 rotation scaling.
+    pub rotation: RotationParams,
+    rules: [Option<RelParams>; Blendshape::COUNT],
+}
+
+/// Why a profile cannot be used or read.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a profile.
+    #[error("{path}: {problem}")]
+    Invalid {
+        /// The file (empty for in-memory text).
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// `rel` parameters of a shape that has no rule.
+    #[error("{0} is not a rule output of the seed mapper (it is bound or held at 0)")]
+    NotARule(Blendshape),
+    /// Unusable `rel` parameters.
+    #[error("{shape}: {source}")]
+    Rel {
+        /// The output.
+        shape: Blendshape,
+        /// The problem.
+        source: RelParamsError,
+    },
+}
+
+impl Default for Profile {
+    fn default() -> Self {
+        let mut rules = [None; Blendshape::COUNT];
+        for (shape, params) in DEFAULT_RULES {
+            rules[shape.index()] = Some(params);
+        }
+        Self { bias: 0.0, rotation: RotationParams::default(), rules }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProfileFile {
+    bias: f32,
+    rotation: RotationParams,
+    outputs: BTreeMap<String, RelParams>,
+}
+
+impl Profile {
+    /// The `rel` parameters of a rule output, `None` for bound and held outputs.
+    #[must_use]
+    pub fn params(&self, shape: Blendshape) -> Option<RelParams> {
+        self.rules[shape.index()]
+    }
+
+    /// Sets the `rel` parameters of a rule output (what `fit` does).
+    ///
+    /// # Errors
+    /// The shape has no rule, or the parameters are degenerate.
+    pub fn set_params(&mut self, shape: Blendshape, params: RelParams) -> Result<(), ProfileError> {
+        if role(shape) != Role::Rule {
+            return Err(ProfileError::NotARule(shape));
+        }
+        params.ramp().map_err(|source| ProfileError::Rel { shape, source })?;
+        self.rules[shape.index()] = Some(params);
+        Ok(())
+    }
+
+    /// The rule outputs and their parameters, in the seed's order.
+    pub fn rules(&self) -> impl Iterator<Item = (Blendshape, RelParams)> + '_ {
+        Blendshape::ALL.iter().filter_map(|&b| self.rules[b.index()].map(|p| (b, p)))
+    }
+
+    /// The JSON text: `{"bias", "rotation": {…}, "outputs": {"JawOpen": {"ignore", "max", "amplifier"}, …}}`.
+    #[must_use]
+    pub fn to_json_string(&self) -> String {
+        let outputs = self.rules().map(|(b, p)| (b.seed_name().to_string(), p)).collect();
+        let file = ProfileFile { bias: self.bias, rotation: self.rotation, outputs };
+        serde_json::to_string_pretty(&file).expect("a profile always serialises") + "\n"
+    }
+
+    /// Parses the JSON text; every rule output must be present. `path` names errors.
+    ///
+    /// # Errors
+    /// Not JSON, an unknown or non-rule output name, a missing rule output, degenerate parameters.
+    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, ProfileError> {
+        let invalid = |problem: String| ProfileError::Invalid { path: path.to_path_buf(), problem };
+        let file: ProfileFile = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        if !(file.bias.is_finite()
+            && file.rotation.range_deg > 0.0
+            && file.rotation.range_deg.is_finite()
+            && file.rotation.yaw_gain.is_finite()
+            && file.rotation.pitch_gain.is_finite())
+        {
+            return Err(invalid("bias and rotation gains must be finite, range_deg > 0".into()));
+        }
+        let mut profile = Self { bias: file.bias, rotation: file.rotation, rules: [None; Blendshape::COUNT] };
+        for (name, params) in &file.outputs {
+            let shape = Blendshape::from_name(name).ok_or_else(|| invalid(format!("unknown output `{name}`")))?;
+            profile.set_params(shape, *params).map_err(|e| invalid(e.to_string()))?;
+        }
+        if let Some(missing) = Blendshape::ALL.iter().find(|&&b| role(b) == Role::Rule && profile.params(b).is_none()) {
+            return Err(invalid(format!("output {missing} is missing")));
+        }
+        Ok(profile)
+    }
+
+    /// Reads a profile file.
+    ///
+    /// # Errors
+    /// See [`Profile::from_json_str`], or the file cannot be read.
+    pub fn load(path: &Path) -> Result<Self, ProfileError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ProfileError::Io { path: path.to_path_buf(), source })?;
+        Self::from_json_str(&text, path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roles_cover_all_51_and_the_default_round_trips() {
+        let count = |r| Blendshape::ALL.iter().filter(|&&b| role(b) == r).count();
+        assert_eq!((count(Role::Rule), count(Role::Bound), count(Role::Held)), (29, 4, 18));
+        let profile = Profile::default();
+        assert_eq!(profile.rules().count(), 29);
+        let text = profile.to_json_string();
+        assert_eq!(Profile::from_json_str(&text, Path::new("p.json")).unwrap(), profile);
+    }
+
+    #[test]
+    fn bad_profiles_are_refused_with_the_file_name() {
+        let text = Profile::default().to_json_string();
+        let held = text.replacen("\"JawOpen\"", "\"JawFwd\"", 1);
+        let e = Profile::from_json_str(&held, Path::new("p.json")).unwrap_err().to_string();
+        assert!(e.starts_with("p.json:") && e.contains("JawFwd"), "{e}");
+        let missing = text.replacen("\"JawOpen\"", "\"Nope\"", 1);
+        assert!(Profile::from_json_str(&missing, Path::new("p.json")).is_err());
+        let mut profile = Profile::default();
+        assert!(profile.set_params(Blendshape::Puff, RelParams::linear(0.0, 1.0)).is_err());
+        assert!(profile.set_params(Blendshape::JawOpen, RelParams::linear(0.5, 0.1)).is_err());
+    }
+}
