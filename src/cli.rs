@@ -21,4 +21,6 @@ pub enum Command {
     /// Build, inspect or validate glTF avatars.
     #[command(subcommand)]
     Avatar(commands::avatar::AvatarCommand),
+    /// Map landmarks to blendshape weights and head pose (the seed mapper).
+    Map(commands::map::MapArgs),
 }
