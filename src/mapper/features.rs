@@ -234,7 +234,8 @@ pub fn measure(lm: &Landmarks) -> Features {
     f[Feature::ChinDrop] = n.nose_tip_center.distance(n.jaw) * per_canthus;
     f[Feature::InnerLipGap] = mouth_height * per_canthus;
     f[Feature::ChinShift] = (n.jaw - n.forehead).dot(across) * per_canthus;
-    f[Feature::MouthShift] = ((p(48) + p(54)) * 0.5 - n.forehead).dot(across) * per_canthus;
+    // The outer-lip centres 51/57, not the corners, so that a one-sided smile is not a shift.
+    f[Feature::MouthShift] = ((p(51) + p(57)) * 0.5 - n.forehead).dot(across) * per_canthus;
     f[Feature::UpperLipHeightImageLeft] = (p(50) - p(31)).dot(down) * per_canthus;
     f[Feature::UpperLipHeightImageRight] = (p(52) - p(35)).dot(down) * per_canthus;
     f[Feature::LowerLipHeightImageLeft] = (n.jaw - p(58)).dot(down) * per_canthus;
