@@ -115,7 +115,8 @@ fn raising_one_brow_raises_that_side_and_lowering_it_lowers() {
 fn sideways_chin_is_jaw_and_sideways_lips_are_mouth() {
     let neutral = face::neutral();
     // The chin and lower face to image-right: the subject's left.
-    let mut jaw = face::moved(&neutral, &[6, 7, 8, 9, 10, 55, 56, 57, 58, 59, 65, 66, 67], Vec3::new(6.0, 0.0, 0.0));
+    let mut jaw =
+        face::moved(&neutral, &[6, 7, 8, 9, 10, 55, 56, 57, 58, 59, 65, 66, 67], Vec3::new(6.0, 0.0, 0.0));
     jaw = face::moved(&jaw, &[48, 54, 60, 64], Vec3::new(3.0, 0.0, 0.0));
     let w = map(&jaw).weights;
     assert!(w[B::JawLeft] > 0.3 && w[B::JawRight] == 0.0, "{w:?}");
@@ -154,7 +155,12 @@ fn a_pure_roll_changes_no_expression() {
 
 #[test]
 fn weights_do_not_depend_on_the_face_size_in_pixels() {
-    let lm = face::project(&face::jaw_open(&face::corner_image_left(&face::neutral(), 4.0, 2.0), 12.0), 0.0, 0.0, 0.0);
+    let lm = face::project(
+        &face::jaw_open(&face::corner_image_left(&face::neutral(), 4.0, 2.0), 12.0),
+        0.0,
+        0.0,
+        0.0,
+    );
     let big = lm.map(|_, p| (p - face::ORIGIN) * 2.5 + face::ORIGIN).unwrap();
     let (a, b) = (map_landmarks(&lm).weights, map_landmarks(&big).weights);
     for ((shape, x), (_, y)) in a.iter().zip(b.iter()) {

@@ -93,7 +93,11 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
     if args.mapper == MapperChoice::Solve {
         anyhow::bail!("--mapper solve is not available yet (it needs the generator's avatar landmark basis); use --mapper seed");
     }
-    anyhow::ensure!(args.fps > 0.0 && args.fps.is_finite(), "--fps must be a positive number, got {}", args.fps);
+    anyhow::ensure!(
+        args.fps > 0.0 && args.fps.is_finite(),
+        "--fps must be a positive number, got {}",
+        args.fps
+    );
     let profile = match &args.profile {
         Some(path) => Profile::load(path)?,
         None => Profile::default(),
@@ -109,9 +113,8 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
                     args.input.display()
                 );
             }
-            let calibrated =
-                Calibration::from_lead_in(sequence.frames.iter().map(|f| (f.t_s, &f.landmarks)))
-                    .with_context(|| format!("{}: calibration", args.input.display()))?;
+            let calibrated = Calibration::from_lead_in(sequence.frames.iter().map(|f| (f.t_s, &f.landmarks)))
+                .with_context(|| format!("{}: calibration", args.input.display()))?;
             for warning in &calibrated.warnings {
                 eprintln!("warning: {}: {warning}", args.input.display());
             }

@@ -124,7 +124,7 @@ impl Calibration {
         for (index, (t, lm)) in frames.into_iter().enumerate() {
             if n == 0 {
                 t0 = t;
-            } else if !(t > t_last) {
+            } else if t.is_nan() || t <= t_last {
                 return Err(CalibrationError::NonIncreasing { index, t });
             }
             if t >= t0 + WINDOW_S {
@@ -214,7 +214,8 @@ mod named_features {
         let map = BTreeMap::<String, f32>::deserialize(d)?;
         let mut out = Features::ZERO;
         for (name, value) in &map {
-            let k = Feature::from_name(name).ok_or_else(|| D::Error::custom(format!("unknown measure `{name}`")))?;
+            let k = Feature::from_name(name)
+                .ok_or_else(|| D::Error::custom(format!("unknown measure `{name}`")))?;
             if !value.is_finite() {
                 return Err(D::Error::custom(format!("measure `{name}` is not finite")));
             }

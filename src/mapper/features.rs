@@ -182,8 +182,7 @@ pub fn measure(lm: &Landmarks) -> Features {
     // that the lower lip dropping with the jaw does not widen the "half-width".
     let mouth_middle = (n.uplip + n.downlip) * 0.5;
     let half_width = |corner: Vec2| (corner - mouth_middle).dot(across).abs();
-    f[Feature::MouthWidthRatioImageLeft] =
-        half_width(p(48)) / (left_canthus.distance(n.forehead) + EPSILON);
+    f[Feature::MouthWidthRatioImageLeft] = half_width(p(48)) / (left_canthus.distance(n.forehead) + EPSILON);
     f[Feature::MouthWidthRatioImageRight] =
         half_width(p(54)) / (right_canthus.distance(n.forehead) + EPSILON);
     // §3.6 eq. 23–24: angle between the corner→mouth-middle vector and the mouth line; the sign of

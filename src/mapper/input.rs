@@ -137,9 +137,12 @@ fn read_json_lines(path: &Path, text: &str) -> Sequence {
         let location = format!("{}:{}", path.display(), i + 1);
         match parse_line(line, i as u64, path) {
             Ok(frame) => match frames.last() {
-                Some(last) if !(frame.t_s > last.t_s) => bad.push(BadFrame {
+                Some(last) if frame.t_s <= last.t_s => bad.push(BadFrame {
                     location,
-                    problem: format!("timestamp t = {} does not increase (previous frame: {})", frame.t_s, last.t_s),
+                    problem: format!(
+                        "timestamp t = {} does not increase (previous frame: {})",
+                        frame.t_s, last.t_s
+                    ),
                     good_before: frames.len(),
                 }),
                 _ => frames.push(frame),
@@ -212,9 +215,8 @@ impl Sequence {
         for b in &self.bad {
             // The frame after a bad one tells whether it fell inside the lead-in.
             let next_in_lead_in = self.frames.get(b.good_before).is_some_and(|next| next.t_s < lead_in_end);
-            let fatal = self.kind == InputKind::SingleFrame
-                || b.good_before == 0
-                || (calibrating && next_in_lead_in);
+            let fatal =
+                self.kind == InputKind::SingleFrame || b.good_before == 0 || (calibrating && next_in_lead_in);
             if fatal {
                 let mut b = b.clone();
                 if calibrating && b.good_before > 0 {

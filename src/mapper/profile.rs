@@ -198,10 +198,13 @@ impl Profile {
         }
         let mut profile = Self { bias: file.bias, rotation: file.rotation, rules: [None; Blendshape::COUNT] };
         for (name, params) in &file.outputs {
-            let shape = Blendshape::from_name(name).ok_or_else(|| invalid(format!("unknown output `{name}`")))?;
+            let shape =
+                Blendshape::from_name(name).ok_or_else(|| invalid(format!("unknown output `{name}`")))?;
             profile.set_params(shape, *params).map_err(|e| invalid(e.to_string()))?;
         }
-        if let Some(missing) = Blendshape::ALL.iter().find(|&&b| role(b) == Role::Rule && profile.params(b).is_none()) {
+        if let Some(missing) =
+            Blendshape::ALL.iter().find(|&&b| role(b) == Role::Rule && profile.params(b).is_none())
+        {
             return Err(invalid(format!("output {missing} is missing")));
         }
         Ok(profile)

@@ -83,7 +83,7 @@ impl Ramp {
     #[inline]
     pub fn apply(&self, r: f32) -> f32 {
         let u = (r - self.ignore) * self.inv_span;
-        if !(u > 0.0) {
+        if u.is_nan() || u <= 0.0 {
             0.0
         } else if u >= 1.0 {
             1.0

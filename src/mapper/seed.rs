@@ -44,7 +44,11 @@ impl Seed {
     ///
     /// # Errors
     /// Degenerate profile parameters or an invalid smoothing configuration.
-    pub fn new(profile: &Profile, calibration: &Calibration, smoothing: &Smoothing) -> Result<Self, SeedError> {
+    pub fn new(
+        profile: &Profile,
+        calibration: &Calibration,
+        smoothing: &Smoothing,
+    ) -> Result<Self, SeedError> {
         // Held and bound outputs never read their ramp; the placeholder is never applied.
         let placeholder = super::rel::RelParams::linear(0.0, 1.0).ramp().expect("valid");
         let mut ramps = [placeholder; Blendshape::COUNT];
@@ -104,7 +108,8 @@ impl Seed {
         let lids = |up: F, low: F, inv_span: f32| {
             ((n[up] - f[up]) * inv_span, (f[up] - n[up]) * inv_span, (n[low] - f[low]) * inv_span)
         };
-        let (close, open, rise) = lids(F::UpperLidImageLeft, F::LowerLidImageLeft, self.inv_eye_span_image_left);
+        let (close, open, rise) =
+            lids(F::UpperLidImageLeft, F::LowerLidImageLeft, self.inv_eye_span_image_left);
         w[B::EyeBlinkR] = r(B::EyeBlinkR).apply(close);
         w[B::EyeOpenR] = r(B::EyeOpenR).apply(open);
         w[B::EyeSquintR] = r(B::EyeSquintR).apply(rise);
@@ -176,7 +181,8 @@ impl Seed {
             }
         };
         // eq. 14: a face tipping down (pitch > 0) lengthens the projected nose against the face.
-        let pitch = (rot.pitch_gain * (f[F::VerticalRotation] / n[F::VerticalRotation] - 1.0)).atan().to_degrees();
+        let pitch =
+            (rot.pitch_gain * (f[F::VerticalRotation] / n[F::VerticalRotation] - 1.0)).atan().to_degrees();
         // eq. 16: the nose tip moving image-right (yaw > 0 by the README convention).
         let yaw = (rot.yaw_gain * (f[F::HorizontalRotation] - n[F::HorizontalRotation])).atan().to_degrees();
         // eq. 15: counter-clockwise on screen is positive roll.

@@ -82,7 +82,7 @@ impl MovingAverage {
             return Err(SmoothingError::Window(weights.len()));
         }
         let sum: f32 = weights.iter().sum();
-        if weights.iter().any(|w| !w.is_finite() || *w < 0.0) || !(sum > 0.0) || !sum.is_finite() {
+        if weights.iter().any(|w| !w.is_finite() || *w < 0.0) || sum <= 0.0 || !sum.is_finite() {
             return Err(SmoothingError::Weights(weights.to_vec()));
         }
         Ok(Self {
@@ -175,7 +175,7 @@ impl OneEuro {
             return x;
         };
         let dt = t_s - t_prev;
-        if !(dt > 0.0) {
+        if dt.is_nan() || dt <= 0.0 {
             return x_prev;
         }
         let dx = (x - x_prev) / dt;

@@ -40,7 +40,8 @@ pub fn neutral() -> [Vec3; COUNT] {
         p[31 + k] = Vec3::new(x, y, z);
     }
     // 36–41 image-left eye: 36 outer, 37–38 upper lid, 39 inner, 40–41 lower lid.
-    let eye = [(-47.0, -20.0), (-37.0, -25.0), (-27.0, -25.0), (-17.0, -20.0), (-27.0, -15.0), (-37.0, -15.0)];
+    let eye =
+        [(-47.0, -20.0), (-37.0, -25.0), (-27.0, -25.0), (-17.0, -20.0), (-27.0, -15.0), (-37.0, -15.0)];
     for (k, &(x, y)) in eye.iter().enumerate() {
         p[36 + k] = Vec3::new(x, y, -10.0);
     }
@@ -68,8 +69,16 @@ pub fn neutral() -> [Vec3; COUNT] {
         p[48 + k] = Vec3::new(x, y, 12.0 - x.abs() * 0.4);
     }
     // 60–67 inner lip: 60 / 64 corners, 61–63 upper (62 centre), 65–67 lower (66 centre).
-    let inner =
-        [(-20.0, 45.0), (-8.0, 44.0), (0.0, 44.0), (8.0, 44.0), (20.0, 45.0), (8.0, 46.0), (0.0, 46.0), (-8.0, 46.0)];
+    let inner = [
+        (-20.0, 45.0),
+        (-8.0, 44.0),
+        (0.0, 44.0),
+        (8.0, 44.0),
+        (20.0, 45.0),
+        (8.0, 46.0),
+        (0.0, 46.0),
+        (-8.0, 46.0),
+    ];
     for (k, &(x, y)) in inner.iter().enumerate() {
         p[60 + k] = Vec3::new(x, y, 10.0 - x.abs() * 0.4);
     }
@@ -119,9 +128,9 @@ pub fn jaw_open(points: &[Vec3; COUNT], amount: f32) -> [Vec3; COUNT] {
     for i in [55, 56, 57, 58, 59, 65, 66, 67] {
         p[i].y += amount;
     }
-    for i in 4..=12 {
+    for (i, q) in p.iter_mut().enumerate().take(13).skip(4) {
         // The jaw line follows in proportion to its distance from the ends.
-        p[i].y += amount * (1.0 - ((i as f32 - 8.0) / 5.0).abs());
+        q.y += amount * (1.0 - ((i as f32 - 8.0) / 5.0).abs());
     }
     p
 }

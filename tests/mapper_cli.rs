@@ -1,0 +1,255 @@
+//! `yanimoji map` through the binary: good sequences map, every kind of bad input exits 2 naming
+//! the file and line and leaves no output, a single bad frame late in a sequence is skipped.
+
+mod mapper_common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use mapper_common as face;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("yanimoji-mapper-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// 30 neutral frames (the lead-in) then `extra` frames with the jaw 20 units open, at 30 fps.
+fn sequence_lines(extra: usize) -> Vec<String> {
+    let open = face::project(&face::jaw_open(&face::neutral(), 20.0), 0.0, 0.0, 0.0);
+    let neutral = face::frontal();
+    (0..30 + extra)
+        .map(|i| face::jsonl_line(i, i as f64 / 30.0, if i < 30 { &neutral } else { &open }))
+        .collect()
+}
+
+fn write_lines(path: &Path, lines: &[String]) {
+    std::fs::write(path, lines.join("\n") + "\n").unwrap();
+}
+
+fn map_fails(dir: &Path, lines: &[String], expect_in_error: &str) {
+    let input = dir.join("in.jsonl");
+    let output = dir.join("out.jsonl");
+    write_lines(&input, lines);
+    let out = run(&["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(expect_in_error), "expected `{expect_in_error}` in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!output.exists(), "no output file after an error");
+}
+
+#[test]
+fn a_sequence_maps_every_frame_deterministically() {
+    let dir = temp_dir("good");
+    let input = dir.join("in.jsonl");
+    write_lines(&input, &sequence_lines(15));
+    let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
+    for out in [&a, &b] {
+        let result = run(&["map", "--in", input.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(result.status.code(), Some(0), "{}", stderr(&result));
+    }
+    let text = std::fs::read_to_string(&a).unwrap();
+    assert_eq!(text, std::fs::read_to_string(&b).unwrap(), "byte-identical runs");
+    let lines: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 45);
+    let first = &lines[0];
+    assert_eq!(first["frame"], 0);
+    assert_eq!(first["weights"].as_object().unwrap().len(), 51);
+    assert_eq!(first["weights"]["JawOpen"], 0.0);
+    assert!(
+        first["pose"]["yaw"].is_number()
+            && first["pose"]["pitch"].is_number()
+            && first["pose"]["roll"].is_number()
+    );
+    let last = &lines[44];
+    assert_eq!(last["frame"], 44);
+    assert!(last["weights"]["JawOpen"].as_f64().unwrap() > 0.3, "{last}");
+    // Weights keep the seed's order on output.
+    assert!(text.lines().next().unwrap().contains("{\"EyeBlink_L\":0.0,\"EyeBlink_R\":0.0"));
+    // The average needs three frames to reach the open jaw; One Euro and none also run.
+    assert!(lines[30]["weights"]["JawOpen"].as_f64().unwrap() < last["weights"]["JawOpen"].as_f64().unwrap());
+    for smooth in ["none", "one-euro"] {
+        let r =
+            run(&["map", "--in", input.to_str().unwrap(), "--out", a.to_str().unwrap(), "--smooth", smooth]);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_single_frame_needs_a_saved_calibration() {
+    let dir = temp_dir("single");
+    let input = dir.join("in.jsonl");
+    write_lines(&input, &sequence_lines(1));
+    let calibration = dir.join("calibration.json");
+    let seq_out = dir.join("seq.jsonl");
+    let r = run(&[
+        "map",
+        "--in",
+        input.to_str().unwrap(),
+        "--out",
+        seq_out.to_str().unwrap(),
+        "--save-calibration",
+        calibration.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let smile = face::project(&face::corner_image_right(&face::neutral(), 6.0, 3.0), 0.0, 0.0, 0.0);
+    let single = dir.join("face.json");
+    std::fs::write(&single, smile.to_face_recognition_json().to_string()).unwrap();
+    let out = dir.join("out.jsonl");
+    let r = run(&["map", "--in", single.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(stderr(&r).contains("--calibration"), "{}", stderr(&r));
+    assert!(!out.exists());
+    let r = run(&[
+        "map",
+        "--in",
+        single.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--calibration",
+        calibration.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let line: serde_json::Value =
+        serde_json::from_str(std::fs::read_to_string(&out).unwrap().trim()).unwrap();
+    assert!(line["weights"]["MouthSmile_L"].as_f64().unwrap() > 0.3, "{line}");
+    assert_eq!(line["weights"]["MouthSmile_R"], 0.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_frame_with_67_points_is_an_error_naming_the_line() {
+    let dir = temp_dir("67");
+    let mut lines = sequence_lines(10);
+    let mut short: serde_json::Value = serde_json::from_str(&lines[4]).unwrap();
+    short["landmarks"].as_array_mut().unwrap().pop();
+    lines[4] = short.to_string();
+    map_fails(&dir, &lines, "in.jsonl:5: landmarks: 67 points, expected 68");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn nan_and_infinite_coordinates_are_errors_naming_the_line() {
+    let dir = temp_dir("nan");
+    let mut lines = sequence_lines(10);
+    lines[2] = lines[2].replacen("[[", "[[NaN,1.0],[", 1).replacen("],[", "],", 1);
+    map_fails(&dir, &lines, "in.jsonl:3:");
+    let mut lines = sequence_lines(10);
+    lines[5] = lines[5].replacen("[[", "[[1e999,1.0],[", 1).replacen("],[", "],", 1);
+    map_fails(&dir, &lines, "in.jsonl:6: invalid JSON");
+    // What a writer makes of an infinite float: null.
+    let mut lines = sequence_lines(10);
+    let mut v: serde_json::Value = serde_json::from_str(&lines[6]).unwrap();
+    v["landmarks"][12] = serde_json::json!([f64::INFINITY, 2.0]);
+    lines[6] = v.to_string();
+    map_fails(&dir, &lines, "in.jsonl:7: landmarks[12]: not a pair of finite numbers");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_non_increasing_timestamp_in_the_lead_in_is_an_error() {
+    let dir = temp_dir("time");
+    let mut lines = sequence_lines(10);
+    lines[9] = face::jsonl_line(9, 8.0 / 30.0, &face::frontal());
+    map_fails(&dir, &lines, "in.jsonl:10: timestamp");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_sequence_shorter_than_the_calibration_window_is_an_error() {
+    let dir = temp_dir("short");
+    let lines: Vec<String> = sequence_lines(0).into_iter().take(29).collect();
+    map_fails(&dir, &lines, "shorter than the 1 s calibration window");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_single_bad_frame_late_in_a_sequence_is_skipped_and_reported() {
+    let dir = temp_dir("skip");
+    let input = dir.join("in.jsonl");
+    let output = dir.join("out.jsonl");
+    let mut lines = sequence_lines(50);
+    lines[60] = "{\"frame\": 60, \"t\": 2.0, \"landmarks\": [[1, 2]]}".into();
+    write_lines(&input, &lines);
+    let r = run(&["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(0), "{err}");
+    assert!(err.contains("warning: skipped") && err.contains("in.jsonl:61:"), "{err}");
+    assert!(err.contains("skipped 1 bad frame"), "{err}");
+    let text = std::fs::read_to_string(&output).unwrap();
+    assert_eq!(text.lines().count(), 79);
+    assert!(!text.contains("\"frame\":60,"));
+    // Many bad frames are an error, not a silently gappy output.
+    for line in lines.iter_mut().skip(40).step_by(5) {
+        *line = "not json".into();
+    }
+    std::fs::remove_file(&output).unwrap();
+    map_fails(&dir, &lines, "frames are bad");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_moving_lead_in_warns() {
+    let dir = temp_dir("moving");
+    let input = dir.join("in.jsonl");
+    let output = dir.join("out.jsonl");
+    let mut lines = sequence_lines(5);
+    for (i, line) in lines.iter_mut().enumerate().take(30).skip(15) {
+        // The chin drops 30 px for half the lead-in: a standard deviation of 15 px, 0.11 IOD.
+        let talking = face::project(&face::jaw_open(&face::neutral(), 20.0), 0.0, 0.0, 0.0);
+        *line = face::jsonl_line(i, i as f64 / 30.0, &talking);
+    }
+    write_lines(&input, &lines);
+    let r = run(&["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning") && err.contains("lead-in is not still") && err.contains("landmark 8"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_pts_folder_is_a_sequence_and_solve_is_not_available_yet() {
+    let dir = temp_dir("pts");
+    let folder = dir.join("frames");
+    std::fs::create_dir_all(&folder).unwrap();
+    for i in 0..31 {
+        std::fs::write(folder.join(format!("frame{i:03}.pts")), face::frontal().to_pts()).unwrap();
+    }
+    let output = dir.join("out.jsonl");
+    let r = run(&["map", "--in", folder.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let text = std::fs::read_to_string(&output).unwrap();
+    assert_eq!(text.lines().count(), 31);
+    assert!(text.lines().nth(30).unwrap().starts_with("{\"frame\":30,\"t\":1.0,"));
+    std::fs::write(folder.join("frame005.pts"), "version: 1\nn_points: 67\n{\n}\n").unwrap();
+    let r = run(&["map", "--in", folder.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("frame005.pts") && err.contains("n_points is 67"), "{err}");
+    let r = run(&[
+        "map",
+        "--in",
+        folder.to_str().unwrap(),
+        "--out",
+        dir.join("x").to_str().unwrap(),
+        "--mapper",
+        "solve",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(stderr(&r).contains("not available yet"), "{}", stderr(&r));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
