@@ -4,7 +4,7 @@
 use proptest::prelude::*;
 use yanimoji::mapper::features::{Features, FEATURE_COUNT};
 use yanimoji::mapper::rel::RelParams;
-use yanimoji::mapper::smooth::{MovingAverage, OneEuro, OneEuroParams, Smoother, Smoothing};
+use yanimoji::mapper::smooth::{MovingAverage, OneEuro, OneEuroBank, OneEuroParams, Smoother, Smoothing};
 
 proptest! {
     #[test]
@@ -128,6 +128,24 @@ fn every_smoother_keeps_a_constant_sequence_fixed() {
             for (a, b) in f.0.iter().zip(constant.0) {
                 assert!((a - b).abs() < 1e-5, "{smoothing:?}: {a} != {b}");
             }
+        }
+    }
+}
+
+#[test]
+fn the_one_euro_bank_computes_what_single_filters_compute() {
+    let params = OneEuroParams { min_cutoff_hz: 0.7, beta: 3.0, d_cutoff_hz: 1.2 };
+    let mut bank = OneEuroBank::new(params).unwrap();
+    let mut singles = [OneEuro::new(params).unwrap(); FEATURE_COUNT];
+    for i in 0..200u64 {
+        let t = i as f64 / 30.0 + 0.001 * noise(1000 + i).abs();
+        let mut f =
+            Features(std::array::from_fn(|k| (0.3 * noise(i * 31 + k as u64) + (k as f64) * 0.1) as f32));
+        let expected: Vec<f32> =
+            singles.iter_mut().zip(f.0).map(|(s, x)| s.filter(t, f64::from(x)) as f32).collect();
+        bank.apply(t, &mut f);
+        for (a, b) in f.0.iter().zip(&expected) {
+            assert!((a - b).abs() < 1e-5, "frame {i}: {a} vs {b}");
         }
     }
 }

@@ -192,6 +192,66 @@ impl OneEuro {
     }
 }
 
+/// One Euro filters for every measure sharing one clock, so the per-frame terms (`1/dt`, the speed
+/// filter's alpha) are computed once per frame, not once per measure: the same arithmetic as
+/// [`OneEuro`] with one division per measure.
+#[derive(Clone, Debug)]
+pub struct OneEuroBank {
+    params: OneEuroParams,
+    t_prev: Option<f64>,
+    x_prev: [f64; FEATURE_COUNT],
+    dx_prev: [f64; FEATURE_COUNT],
+}
+
+impl OneEuroBank {
+    /// A bank with no history.
+    ///
+    /// # Errors
+    /// As [`OneEuro::new`].
+    pub fn new(params: OneEuroParams) -> Result<Self, SmoothingError> {
+        OneEuro::new(params)?;
+        Ok(Self { params, t_prev: None, x_prev: [0.0; FEATURE_COUNT], dx_prev: [0.0; FEATURE_COUNT] })
+    }
+
+    /// Filters every measure of `features`, taken at `t_s`, in place.
+    pub fn apply(&mut self, t_s: f64, features: &mut Features) {
+        let Some(t_prev) = self.t_prev else {
+            self.t_prev = Some(t_s);
+            for (p, x) in self.x_prev.iter_mut().zip(features.0) {
+                *p = f64::from(x);
+            }
+            self.dx_prev = [0.0; FEATURE_COUNT];
+            return;
+        };
+        let dt = t_s - t_prev;
+        if dt.is_nan() || dt <= 0.0 {
+            for (x, p) in features.0.iter_mut().zip(self.x_prev) {
+                *x = p as f32;
+            }
+            return;
+        }
+        self.t_prev = Some(t_s);
+        let inv_dt = 1.0 / dt;
+        let alpha_d = OneEuro::alpha(self.params.d_cutoff_hz, dt);
+        let two_pi_dt = 2.0 * PI * dt;
+        for ((x, x_prev), dx_prev) in features.0.iter_mut().zip(&mut self.x_prev).zip(&mut self.dx_prev) {
+            let value = f64::from(*x);
+            let dx = (value - *x_prev) * inv_dt;
+            let edx = *dx_prev + alpha_d * (dx - *dx_prev);
+            // alpha(fc) = 1 / (1 + tau/Te) = k / (k + 1) with k = 2π·fc·Te.
+            let k = two_pi_dt * (self.params.min_cutoff_hz + self.params.beta * edx.abs());
+            let out = *x_prev + k / (k + 1.0) * (value - *x_prev);
+            (*x_prev, *dx_prev) = (out, edx);
+            *x = out as f32;
+        }
+    }
+
+    /// Forgets the history.
+    pub fn reset(&mut self) {
+        self.t_prev = None;
+    }
+}
+
 /// The running state of a [`Smoothing`] over whole [`Features`].
 #[derive(Clone, Debug)]
 pub enum Smoother {
@@ -199,8 +259,8 @@ pub enum Smoother {
     None,
     /// Seed §3.2.
     Average(MovingAverage),
-    /// One filter per measure.
-    OneEuro(Box<[OneEuro; FEATURE_COUNT]>),
+    /// One Euro on every measure.
+    OneEuro(OneEuroBank),
 }
 
 impl Smoother {
@@ -212,7 +272,7 @@ impl Smoother {
         Ok(match smoothing {
             Smoothing::None => Self::None,
             Smoothing::Average { weights } => Self::Average(MovingAverage::new(weights)?),
-            Smoothing::OneEuro(params) => Self::OneEuro(Box::new([OneEuro::new(*params)?; FEATURE_COUNT])),
+            Smoothing::OneEuro(params) => Self::OneEuro(OneEuroBank::new(*params)?),
         })
     }
 
@@ -221,11 +281,7 @@ impl Smoother {
         match self {
             Self::None => {}
             Self::Average(average) => *features = average.push(features),
-            Self::OneEuro(filters) => {
-                for (filter, x) in filters.iter_mut().zip(features.0.iter_mut()) {
-                    *x = filter.filter(t_s, f64::from(*x)) as f32;
-                }
-            }
+            Self::OneEuro(bank) => bank.apply(t_s, features),
         }
     }
 
@@ -234,7 +290,7 @@ impl Smoother {
         match self {
             Self::None => {}
             Self::Average(average) => average.reset(),
-            Self::OneEuro(filters) => filters.iter_mut().for_each(OneEuro::reset),
+            Self::OneEuro(bank) => bank.reset(),
         }
     }
 }
