@@ -260,7 +260,7 @@ pub enum Smoother {
     /// Seed §3.2.
     Average(MovingAverage),
     /// One Euro on every measure.
-    OneEuro(OneEuroBank),
+    OneEuro(Box<OneEuroBank>),
 }
 
 impl Smoother {
@@ -272,7 +272,7 @@ impl Smoother {
         Ok(match smoothing {
             Smoothing::None => Self::None,
             Smoothing::Average { weights } => Self::Average(MovingAverage::new(weights)?),
-            Smoothing::OneEuro(params) => Self::OneEuro(OneEuroBank::new(*params)?),
+            Smoothing::OneEuro(params) => Self::OneEuro(Box::new(OneEuroBank::new(*params)?)),
         })
     }
 
