@@ -5,6 +5,7 @@
 //! time (§3.2), [`calibration`] holds the neutral reference of the first second (§2.3, §3.3),
 //! [`rel`] scales changes into [0, 1] (§3.1), [`profile`] holds the parameters θ and bias C (§4),
 //! and [`seed`] applies the rules and bindings (§3.5–§3.9). [`input`] reads landmark sequences.
+//! [`solve`] is the model-based solver's core (pose and bounded weights by reprojection).
 
 pub mod calibration;
 pub mod features;
@@ -13,6 +14,7 @@ pub mod profile;
 pub mod rel;
 pub mod seed;
 pub mod smooth;
+pub mod solve;
 
 pub use calibration::{Calibrated, Calibration, CalibrationError, CalibrationWarning};
 pub use profile::{Profile, ProfileError};
