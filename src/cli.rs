@@ -23,4 +23,6 @@ pub enum Command {
     Avatar(commands::avatar::AvatarCommand),
     /// Ray-trace a morphed, posed avatar to PNG or EXR (one frame, or a sharded sequence).
     Render(Box<commands::render::RenderArgs>),
+    /// Map landmarks to blendshape weights and head pose (the seed mapper).
+    Map(commands::map::MapArgs),
 }
