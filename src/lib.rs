@@ -25,6 +25,7 @@
 pub mod avatar;
 pub mod blendshape;
 pub mod camera;
+pub mod face;
 pub mod landmarks;
 pub mod output;
 pub mod pose;

@@ -1,0 +1,202 @@
+//! Jaw points 0–16: `anchored` keeps them on their surface anchors; `silhouette` slides them to the
+//! visible outline of the posed head, where real detectors put them.
+//!
+//! Silhouette method. At load, each jaw point gets a ring of candidate vertices: the face-surface
+//! vertices in a narrow wedge around the anchor's direction from the face centre (angle in the
+//! frontal xy plane), within a depth window in front of the ear and a radial window that leaves out
+//! eyes, teeth and neck, and whose normals face outwards. Per sample, the candidates are morphed
+//! (their own linear basis), warped, posed and projected; the jaw point is the support point of
+//! the projected ring along the image direction from the face centre to the anchor, i.e. the
+//! farthest candidate along that direction. A maximum of a smooth surface's projection along a
+//! direction lies on its occluding contour (normal ⟂ view ray), so no normals are needed per
+//! sample. A soft arg-max (temperature [`SOFTNESS_PX`]) makes the point move continuously with the
+//! pose instead of hopping from vertex to vertex.
+
+use glam::{Affine3A, Vec2, Vec3, Vec3A};
+
+use crate::blendshape::{Blendshape, Weights};
+use crate::camera::Camera;
+
+use super::identity::IdentityWarp;
+use super::model::MeshBasis;
+
+/// Where the jaw points 0–16 go.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Contour {
+    /// On their surface anchors.
+    #[default]
+    Anchored,
+    /// On the visible outline of the posed head.
+    Silhouette,
+}
+
+/// Temperature of the soft arg-max, in pixels: candidates within a pixel or so of the extreme
+/// share the point.
+pub const SOFTNESS_PX: f32 = 0.5;
+
+const NO_SLOT: u16 = u16::MAX;
+const MAX_PER_RING: usize = 400;
+
+/// The candidate rings of the 17 jaw points.
+#[derive(Clone, Debug)]
+pub(crate) struct Rings {
+    /// The face centre the directions are measured from (model space).
+    pub(crate) centre: Vec3,
+    /// Candidates of jaw point j are `start[j]..start[j + 1]`.
+    start: [u32; 18],
+    /// Mesh vertex index of each candidate.
+    pub(crate) vertex: Vec<u32>,
+    base: Vec<Vec3>,
+    slot_of: [u16; Blendshape::COUNT],
+    deltas: Vec<Vec<Vec3>>,
+}
+
+fn angle_about(p: Vec3, c: Vec3) -> f32 {
+    (p.y - c.y).atan2(p.x - c.x)
+}
+
+fn angle_gap(a: f32, b: f32) -> f32 {
+    let d = (a - b).rem_euclid(std::f32::consts::TAU);
+    d.min(std::f32::consts::TAU - d)
+}
+
+impl Rings {
+    /// The face centre: on the mid-plane at the nose tip's height, at the depth of the jaw ends.
+    pub(crate) fn centre_of(anchors: &[Vec3; 68]) -> Vec3 {
+        let mid_x = 0.5 * (anchors[0].x + anchors[16].x);
+        Vec3::new(mid_x, anchors[30].y, 0.5 * (anchors[0].z + anchors[16].z))
+    }
+
+    /// Chooses each jaw point's candidate vertices on the neutral mesh.
+    pub(crate) fn select(anchors: &[Vec3; 68], mesh: &MeshBasis) -> Self {
+        let centre = Self::centre_of(anchors);
+        let depth = (anchors[30].z - centre.z).abs().max(1e-3);
+        let angles: Vec<f32> = (0..17).map(|j| angle_about(anchors[j], centre)).collect();
+        let mut rings = Rings {
+            centre,
+            start: [0; 18],
+            vertex: Vec::new(),
+            base: Vec::new(),
+            slot_of: [NO_SLOT; Blendshape::COUNT],
+            deltas: Vec::new(),
+        };
+        let positions = &mesh.neutral.positions;
+        let normals = &mesh.neutral.normals;
+        for j in 0..17usize {
+            let neighbour_gap: f32 = [j.checked_sub(1), (j < 16).then_some(j + 1)]
+                .into_iter()
+                .flatten()
+                .map(|k| angle_gap(angles[j], angles[k]))
+                .fold(f32::INFINITY, f32::min);
+            let half_wedge = (0.5 * neighbour_gap).clamp(1.5f32.to_radians(), 6f32.to_radians());
+            let anchor = anchors[j];
+            let radius = Vec2::new(anchor.x - centre.x, anchor.y - centre.y).length();
+            let mut ring: Vec<u32> = (0..positions.len() as u32)
+                .filter(|&v| {
+                    let (p, n) = (positions[v as usize], normals[v as usize]);
+                    let out = Vec2::new(p.x - centre.x, p.y - centre.y);
+                    let r = out.length();
+                    angle_gap(angle_about(p, centre), angles[j]) <= half_wedge
+                        && (0.6 * radius..=1.25 * radius).contains(&r)
+                        && (anchor.z - 0.15 * depth..=anchor.z + 0.8 * depth).contains(&p.z)
+                        && Vec2::new(n.x, n.y).dot(out) > 0.0
+                })
+                .collect();
+            if ring.len() > MAX_PER_RING {
+                let stride = ring.len().div_ceil(MAX_PER_RING);
+                ring = ring.into_iter().step_by(stride).collect();
+            }
+            rings.start[j] = rings.vertex.len() as u32;
+            rings.vertex.extend(ring);
+        }
+        rings.start[17] = rings.vertex.len() as u32;
+        rings.base = rings.vertex.iter().map(|&v| positions[v as usize]).collect();
+        for (shape, dp, _) in &mesh.deltas {
+            let d: Vec<Vec3> = rings.vertex.iter().map(|&v| dp[v as usize]).collect();
+            if d.iter().any(|x| *x != Vec3::ZERO) {
+                rings.slot_of[shape.index()] = rings.deltas.len() as u16;
+                rings.deltas.push(d);
+            }
+        }
+        rings
+    }
+
+    /// Number of candidates of jaw point `j`.
+    pub(crate) fn len_of(&self, j: usize) -> usize {
+        (self.start[j + 1] - self.start[j]) as usize
+    }
+
+    /// The silhouette jaw points in pixels, and for each the candidate index of the extreme
+    /// (`None` when the ring is empty and the anchor is kept).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn silhouette(
+        &self,
+        weights: &Weights,
+        warp: Option<&IdentityWarp>,
+        world_from_model: &Affine3A,
+        camera: &Camera,
+        camera_from_world: &Affine3A,
+        anchors_px: &[Vec2; 68],
+    ) -> ([Vec2; 17], [Option<u32>; 17]) {
+        let mut active = [(0u16, 0f32); Blendshape::COUNT];
+        let mut n_active = 0;
+        for (shape, w) in weights.nonzero() {
+            let slot = self.slot_of[shape.index()];
+            if slot != NO_SLOT {
+                active[n_active] = (slot, w);
+                n_active += 1;
+            }
+        }
+        let camera_from_model = *camera_from_world * *world_from_model;
+        let project = |p: Vec3| -> Option<Vec2> {
+            let q = camera_from_model.transform_point3a(Vec3A::from(p));
+            (q.z < 0.0).then(|| {
+                let inv = -1.0 / q.z;
+                Vec2::new(
+                    camera.principal_px.x + camera.focal_px * q.x * inv,
+                    camera.principal_px.y - camera.focal_px * q.y * inv,
+                )
+            })
+        };
+        let warped = |p: Vec3| warp.map_or(p, |w| w.apply(p));
+        let centre_px = project(warped(self.centre));
+        let mut points = [Vec2::ZERO; 17];
+        let mut extremes = [None; 17];
+        for j in 0..17 {
+            points[j] = anchors_px[j];
+            let Some(c) = centre_px else { continue };
+            let Some(u) = (anchors_px[j] - c).try_normalize() else { continue };
+            let (lo, hi) = (self.start[j] as usize, self.start[j + 1] as usize);
+            // The ring's projections live in a stack buffer: the per-sample path never allocates.
+            let mut projected = [Vec2::NAN; MAX_PER_RING];
+            let mut best = (f32::NEG_INFINITY, 0usize);
+            for (k, i) in (lo..hi).enumerate() {
+                let mut p = self.base[i];
+                for &(slot, w) in &active[..n_active] {
+                    p += self.deltas[slot as usize][i] * w;
+                }
+                if let Some(q) = project(warped(p)) {
+                    projected[k] = q;
+                    let s = (q - c).dot(u);
+                    if s > best.0 {
+                        best = (s, i);
+                    }
+                }
+            }
+            if best.0 == f32::NEG_INFINITY {
+                continue;
+            }
+            let (mut sum, mut total) = (Vec2::ZERO, 0.0);
+            for q in projected[..hi - lo].iter().filter(|q| q.is_finite()) {
+                let weight = (((*q - c).dot(u) - best.0) / SOFTNESS_PX).exp();
+                if weight > 1e-4 {
+                    sum += *q * weight;
+                    total += weight;
+                }
+            }
+            points[j] = sum / total;
+            extremes[j] = Some(best.1 as u32);
+        }
+        (points, extremes)
+    }
+}
