@@ -21,4 +21,6 @@ pub enum Command {
     /// Build, inspect or validate glTF avatars.
     #[command(subcommand)]
     Avatar(commands::avatar::AvatarCommand),
+    /// Synthetic 68-point landmark frames with exact ground truth (weights, pose, identity).
+    Synth(commands::synth::SynthArgs),
 }

@@ -1,6 +1,7 @@
 //! One file per subcommand: flags → library calls → files. Nothing in the library depends on this.
 
 pub mod avatar;
+pub mod synth;
 
 use crate::cli::{Cli, Command};
 
@@ -17,5 +18,6 @@ pub enum Outcome {
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
+        Command::Synth(args) => synth::run(args),
     }
 }

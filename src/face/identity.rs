@@ -220,8 +220,8 @@ impl IdentityWarp {
         if id.eye_spacing != 0.0 {
             let half_shift = 0.5 * id.eye_spacing * f.inner_eye_gap;
             // Right eye (−X) moves to −X, left eye to +X; the bumps cancel on the mid-plane.
-            d.x += half_shift
-                * (bump(p, f.eye_centres[1], eye_radius) - bump(p, f.eye_centres[0], eye_radius));
+            d.x +=
+                half_shift * (bump(p, f.eye_centres[1], eye_radius) - bump(p, f.eye_centres[0], eye_radius));
         }
         if id.eye_size != 0.0 {
             for &c in &f.eye_centres {
@@ -232,7 +232,8 @@ impl IdentityWarp {
             d.y += id.nose_length * (p.y - f.nasion.y) * bump(p, f.nose_centre, 0.6 * f.nose_length);
         }
         if id.mouth_width != 0.0 {
-            d.x += id.mouth_width * (p.x - f.mouth_centre.x) * bump(p, f.mouth_centre, 1.2 * f.mouth_half_width);
+            d.x +=
+                id.mouth_width * (p.x - f.mouth_centre.x) * bump(p, f.mouth_centre, 1.2 * f.mouth_half_width);
         }
         if id.jaw_width != 0.0 {
             // 1 below the mouth, 0 above the nose base.

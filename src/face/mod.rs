@@ -15,6 +15,7 @@ pub mod noise;
 pub mod plot;
 pub mod presets;
 pub mod random;
+pub mod record;
 pub mod rng;
 pub mod sequence;
 

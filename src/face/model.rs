@@ -60,7 +60,8 @@ impl FaceModel {
         for shape in Blendshape::ALL {
             let unit = Weights::NEUTRAL.with(shape, 1.0);
             let moved = anchors_for(unit).unwrap_or(neutral_anchors);
-            for (d, (m, n)) in anchor_deltas[shape.index()].iter_mut().zip(moved.iter().zip(&neutral_anchors)) {
+            for (d, (m, n)) in anchor_deltas[shape.index()].iter_mut().zip(moved.iter().zip(&neutral_anchors))
+            {
                 *d = *m - *n;
             }
             let mesh = avatar.morph(&MorphWeights::from(unit));
@@ -86,7 +87,8 @@ impl FaceModel {
         mesh: &MeshBasis,
     ) -> Result<Self, ModelError> {
         let n = mesh.neutral.positions.len();
-        if mesh.neutral.normals.len() != n || mesh.deltas.iter().any(|(_, p, q)| p.len() != n || q.len() != n) {
+        if mesh.neutral.normals.len() != n || mesh.deltas.iter().any(|(_, p, q)| p.len() != n || q.len() != n)
+        {
             return Err(ModelError::Shape(format!("{n} positions but normals or deltas of another length")));
         }
         let centroid = neutral_anchors.iter().copied().sum::<Vec3>() / 68.0;

@@ -114,7 +114,13 @@ pub fn render(landmarks: &Landmarks, width_px: u32, height_px: u32, scale: f32) 
     for i in 0..68 {
         let p = at(i);
         if let Some(circle) = PathBuilder::from_circle(p.x, p.y, dot) {
-            pixmap.fill_path(&circle, &paint([255, 255, 255]), FillRule::Winding, Transform::identity(), None);
+            pixmap.fill_path(
+                &circle,
+                &paint([255, 255, 255]),
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
         }
         let cell = scale.max(1.0).round();
         draw_number(&mut pixmap, i, p.x + dot + 1.0, p.y - 6.0 * cell, cell, [255, 230, 90]);
@@ -150,7 +156,8 @@ mod tests {
 
     #[test]
     fn points_are_drawn_at_their_positions() {
-        let points = std::array::from_fn(|i| Vec2::new(10.0 + (i % 17) as f32 * 7.0, 10.0 + (i / 17) as f32 * 20.0));
+        let points =
+            std::array::from_fn(|i| Vec2::new(10.0 + (i % 17) as f32 * 7.0, 10.0 + (i / 17) as f32 * 20.0));
         let landmarks = Landmarks::new(points).unwrap();
         let pixmap = render(&landmarks, 140, 100, 2.0).unwrap();
         let p = landmarks.point(20) * 2.0;

@@ -96,13 +96,15 @@ impl Preset {
                 both(both(n, BrowsUL, 0.7), EyeOpenL, 0.6).with(BrowsUC, 0.8).with(JawOpen, 0.5)
             }
             Preset::Anger => both(both(both(n, BrowsDL, 0.8), EyeSquintL, 0.5), MouthPressL, 0.5),
-            Preset::Sadness => both(both(n, BrowsDL, 0.3), MouthFrownL, 0.7)
-                .with(BrowsUC, 0.7)
-                .with(ChinLowerRaise, 0.3),
+            Preset::Sadness => {
+                both(both(n, BrowsDL, 0.3), MouthFrownL, 0.7).with(BrowsUC, 0.7).with(ChinLowerRaise, 0.3)
+            }
             Preset::Disgust => both(both(both(n, SneerL, 0.8), LipsUpperUpL, 0.5), MouthFrownL, 0.3),
-            Preset::Fear => both(both(both(both(n, BrowsUL, 0.4), BrowsDL, 0.3), EyeOpenL, 0.7), LipsStretchL, 0.6)
-                .with(BrowsUC, 0.8)
-                .with(JawOpen, 0.3),
+            Preset::Fear => {
+                both(both(both(both(n, BrowsUL, 0.4), BrowsDL, 0.3), EyeOpenL, 0.7), LipsStretchL, 0.6)
+                    .with(BrowsUC, 0.8)
+                    .with(JawOpen, 0.3)
+            }
             Preset::WinkLeft => n.with(EyeBlinkL, 1.0).with(CheekSquintL, 0.3),
             Preset::WinkRight => n.with(EyeBlinkR, 1.0).with(CheekSquintR, 0.3),
             Preset::Kiss => n.with(LipsPucker, 0.9).with(ChinUpperRaise, 0.2),

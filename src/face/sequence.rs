@@ -168,7 +168,8 @@ impl Sequence {
         check("fps", spec.fps, spec.fps > 0.0, "a number > 0")?;
         check("lead-in", spec.lead_in_s, spec.lead_in_s >= 1.0, "at least 1 s")?;
         let b = spec.bounds;
-        for (name, v) in [("yaw bound", b.yaw_deg), ("pitch bound", b.pitch_deg), ("roll bound", b.roll_deg)] {
+        for (name, v) in [("yaw bound", b.yaw_deg), ("pitch bound", b.pitch_deg), ("roll bound", b.roll_deg)]
+        {
             check(name, v, v >= 0.0, "a number ≥ 0")?;
         }
         check("translation bound", b.translation_m, b.translation_m >= 0.0, "a number ≥ 0")?;
