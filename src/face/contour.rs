@@ -98,7 +98,7 @@ impl Rings {
                     let r = out.length();
                     angle_gap(angle_about(p, centre), angles[j]) <= half_wedge
                         && (0.6 * radius..=1.25 * radius).contains(&r)
-                        && (anchor.z - 0.15 * depth..=anchor.z + 0.8 * depth).contains(&p.z)
+                        && (anchor.z - 0.4 * depth..=anchor.z + 0.8 * depth).contains(&p.z)
                         && Vec2::new(n.x, n.y).dot(out) > 0.0
                 })
                 .collect();
