@@ -25,10 +25,14 @@
 pub mod avatar;
 pub mod blendshape;
 pub mod camera;
+pub mod compare;
 pub mod face;
+pub mod golden;
 pub mod landmarks;
+pub mod mapper;
 pub mod output;
 pub mod pose;
+pub mod sheet;
 
 pub use blendshape::{Blendshape, Weights};
 pub use camera::Camera;
