@@ -52,7 +52,8 @@ fn curves_are_smooth_bounded_and_keep_the_exclusions() {
         assert!((pair[1].pose.yaw - pair[0].pose.yaw).abs() < 1.6, "frame {}", pair[1].index);
     }
     // Events reach full weight (the hold) and go back to neutral between events.
-    let peak = frames.iter().map(|f| f.weights.iter().map(|(_, w)| w).fold(0.0, f32::max)).fold(0.0, f32::max);
+    let peak =
+        frames.iter().map(|f| f.weights.iter().map(|(_, w)| w).fold(0.0, f32::max)).fold(0.0, f32::max);
     assert!(peak > 0.5);
     assert!(frames.iter().skip(seq.lead_in_frames() + 1).any(|f| f.weights == Weights::NEUTRAL));
 }
@@ -86,7 +87,8 @@ fn fixed_flags_hold_on_every_frame_and_one_frame_has_no_lead_in() {
         assert_eq!((f.weights, f.pose.yaw, f.pose.roll), (smile, 20.0, -5.0), "frame {}", f.index);
     }
     assert!(seq.frames().any(|f| f.pose.pitch != 0.0), "unfixed pitch still moves");
-    let one = Sequence::new(SequenceSpec { weights: Some(smile), yaw: Some(20.0), ..spec(1, 30.0, 4) }).unwrap();
+    let one =
+        Sequence::new(SequenceSpec { weights: Some(smile), yaw: Some(20.0), ..spec(1, 30.0, 4) }).unwrap();
     assert_eq!(one.lead_in_frames(), 0);
     let f = one.frame(0);
     assert_eq!((f.weights, f.pose), (smile, HeadPose::from_degrees(20.0, 0.0, 0.0)));
@@ -96,12 +98,16 @@ fn fixed_flags_hold_on_every_frame_and_one_frame_has_no_lead_in() {
 fn bad_specs_are_errors() {
     assert_eq!(Sequence::new(spec(0, 30.0, 0)).unwrap_err(), SequenceError::NoFrames);
     for fps in [0.0, -1.0, f32::NAN, f32::INFINITY] {
-        assert!(matches!(Sequence::new(spec(10, fps, 0)), Err(SequenceError::Bad { name: "fps", .. })), "{fps}");
+        assert!(
+            matches!(Sequence::new(spec(10, fps, 0)), Err(SequenceError::Bad { name: "fps", .. })),
+            "{fps}"
+        );
     }
     let short = SequenceSpec { lead_in_s: 0.5, ..spec(10, 30.0, 0) };
     assert!(Sequence::new(short).is_err());
     let nan_yaw = SequenceSpec { yaw: Some(f32::NAN), ..spec(10, 30.0, 0) };
     assert!(Sequence::new(nan_yaw).is_err());
-    let heavy = SequenceSpec { weights: Some(Weights::NEUTRAL.with(Blendshape::JawOpen, 1.5)), ..spec(10, 30.0, 0) };
+    let heavy =
+        SequenceSpec { weights: Some(Weights::NEUTRAL.with(Blendshape::JawOpen, 1.5)), ..spec(10, 30.0, 0) };
     assert!(Sequence::new(heavy).is_err());
 }

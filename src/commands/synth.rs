@@ -118,7 +118,7 @@ fn noise_from(args: &SynthArgs) -> anyhow::Result<Noise> {
         None if args.noise_px == 0.0 => Noise::None,
         None => Noise::Pixels(args.noise_px),
     };
-    Ok(noise.validated().context(if args.noise_iod.is_some() { "--noise-iod" } else { "--noise-px" })?)
+    noise.validated().context(if args.noise_iod.is_some() { "--noise-iod" } else { "--noise-px" })
 }
 
 /// Runs `synth`.

@@ -53,7 +53,7 @@ impl FaceModel {
     pub fn from_avatar(avatar: &Avatar) -> Result<Self, ModelError> {
         let name = avatar.source().display().to_string();
         let anchors_for = |w: Weights| avatar.morph_anchors(&MorphWeights::from(w));
-        let neutral_anchors = anchors_for(Weights::NEUTRAL).ok_or_else(|| ModelError::NoAnchors(name))?;
+        let neutral_anchors = anchors_for(Weights::NEUTRAL).ok_or(ModelError::NoAnchors(name))?;
         let neutral = avatar.morph(&MorphWeights::from(Weights::NEUTRAL));
         let mut anchor_deltas = Box::new([[Vec3::ZERO; 68]; Blendshape::COUNT]);
         let mut deltas = Vec::new();

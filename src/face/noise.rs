@@ -55,11 +55,19 @@ pub fn box_muller(u1: f64, u2: f64) -> (f64, f64) {
 }
 
 /// The noise offset (pixels) of landmark `point` in sample `sample` under `seed`, for σ = 1.
+///
+/// One 64-bit hash gives both uniforms (24 bits each) and the transform runs in f32: the f64
+/// version cost 3.4 µs of a 6.5 µs sample (68 logarithms, square roots and sine-cosines).
 #[must_use]
 pub fn unit_offset(seed: u64, sample: u64, point: usize) -> Vec2 {
-    let base = (sample * 68 + point as u64) * 2;
-    let (x, y) = box_muller(rng::unit(seed, stream::NOISE, base), rng::unit(seed, stream::NOISE, base + 1));
-    Vec2::new(x as f32, y as f32)
+    let h = rng::hash(seed, stream::NOISE, sample * 68 + point as u64);
+    let scale = 1.0 / (1u32 << 24) as f32;
+    // u1 in (0, 1] so the logarithm is finite; 24 bits cut the tails at 5.8σ (probability 1e-8).
+    let u1 = ((h >> 40) as f32 + 1.0) * scale;
+    let u2 = ((h >> 8) & 0xFF_FFFF) as f32 * scale;
+    let r = (-2.0 * u1.ln()).sqrt();
+    let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+    Vec2::new(r * c, r * s)
 }
 
 /// Adds noise of σ `sigma_px` to every point.
