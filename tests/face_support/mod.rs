@@ -3,6 +3,8 @@
 //! pipeline (basis, warp, pose, camera, contour, noise) can be checked without the bundled avatar.
 #![allow(dead_code)]
 
+pub mod glb;
+
 use glam::{Vec2, Vec3};
 use yanimoji::avatar::PosedMesh;
 use yanimoji::face::{FaceModel, Generator, MeshBasis};
