@@ -25,4 +25,6 @@ pub enum Command {
     Render(Box<commands::render::RenderArgs>),
     /// Map landmarks to blendshape weights and head pose (the seed mapper).
     Map(commands::map::MapArgs),
+    /// Synthetic 68-point landmark frames with exact ground truth (weights, pose, identity).
+    Synth(commands::synth::SynthArgs),
 }

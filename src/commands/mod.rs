@@ -4,6 +4,7 @@ pub mod avatar;
 pub mod avatar_info;
 pub mod render;
 pub mod map;
+pub mod synth;
 
 use crate::cli::{Cli, Command};
 
@@ -22,5 +23,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Avatar(command) => avatar::run(command),
         Command::Render(args) => render::run(*args),
         Command::Map(args) => map::run(args),
+        Command::Synth(args) => synth::run(args),
     }
 }
