@@ -27,6 +27,7 @@ pub mod blendshape;
 pub mod camera;
 pub mod compare;
 pub mod golden;
+pub mod face;
 pub mod landmarks;
 pub mod mapper;
 pub mod output;
