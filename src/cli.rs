@@ -23,4 +23,6 @@ pub enum Command {
     Avatar(commands::avatar::AvatarCommand),
     /// Synthetic 68-point landmark frames with exact ground truth (weights, pose, identity).
     Synth(commands::synth::SynthArgs),
+    /// Map landmarks to blendshape weights and head pose (the seed mapper).
+    Map(commands::map::MapArgs),
 }

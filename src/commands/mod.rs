@@ -3,6 +3,7 @@
 pub mod avatar;
 pub mod avatar_info;
 pub mod synth;
+pub mod map;
 
 use crate::cli::{Cli, Command};
 
@@ -20,5 +21,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
         Command::Synth(args) => synth::run(args),
+        Command::Map(args) => map::run(args),
     }
 }
