@@ -74,7 +74,9 @@ impl Identity {
         ]
     }
 
-    fn from_array(a: [f32; 7]) -> Self {
+    /// From the seven values in declaration order.
+    #[must_use]
+    pub fn from_array(a: [f32; 7]) -> Self {
         Identity {
             face_width: a[0],
             face_length: a[1],

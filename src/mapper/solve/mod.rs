@@ -4,6 +4,9 @@
 pub mod basis;
 mod cholesky;
 pub mod gauss_newton;
+mod solver;
+
+pub use solver::{Solve, SolveCalibration, SolveSettings};
 
 pub use basis::{Column, LinearBasis};
 pub use gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};

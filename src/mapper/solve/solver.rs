@@ -1,0 +1,246 @@
+//! The `Solve` mapper: calibrates identity and pose on the neutral lead-in, then fits every frame's
+//! pose and bounded weights to its landmarks, warm-started from the previous frame.
+
+use glam::{DQuat, DVec2, DVec3, EulerRot, Vec3};
+
+use super::basis::{Column, LinearBasis};
+use super::gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
+use crate::blendshape::{Blendshape, Weights};
+use crate::camera::Camera;
+use crate::face::identity::{Identity, SIGMA};
+use crate::face::FaceModel;
+use crate::landmarks::Landmarks;
+use crate::mapper::{Mapper, MapperOutput};
+use crate::pose::HeadPose;
+
+/// How the solver weighs data against its priors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveSettings {
+    /// Ridge on every weight, in px² per unit² (the data term is in px²).
+    pub ridge_px2: f64,
+    /// Extra ridge on the weaker member of each confusable pair (`faces.md` §3), so the pair
+    /// shares weight smoothly instead of trading it.
+    pub confusable_ridge_px2: f64,
+    /// Weight of jaw-line points 0–16 except the chin 8: 1 for anchored contours; lower when the
+    /// detector slides them along the silhouette.
+    pub jaw_outline_weight: f64,
+    /// Gauss–Newton steps for a frame without a warm start.
+    pub cold_steps: u32,
+    /// Gauss–Newton steps for a warm-started frame.
+    pub warm_steps: u32,
+}
+
+impl Default for SolveSettings {
+    fn default() -> Self {
+        Self { ridge_px2: 0.05, confusable_ridge_px2: 1.0, jaw_outline_weight: 1.0, cold_steps: 30, warm_steps: 12 }
+    }
+}
+
+/// The weaker member of each confusable pair of `faces.md` §3 (both sides where sided).
+const CONFUSABLE_WEAKER: [Blendshape; 12] = [
+    Blendshape::CheekSquintL,
+    Blendshape::CheekSquintR,
+    Blendshape::MouthDimpleL,
+    Blendshape::MouthDimpleR,
+    Blendshape::LipsPucker,
+    Blendshape::SneerL,
+    Blendshape::SneerR,
+    Blendshape::EyeUpL,
+    Blendshape::EyeUpR,
+    Blendshape::MouthLeft,
+    Blendshape::MouthRight,
+    Blendshape::Puff,
+];
+
+/// What calibration found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveCalibration {
+    /// The estimated face shape.
+    pub identity: Identity,
+    /// The lead-in's mean head pose.
+    pub pose: HeadPose,
+    /// Root-mean-square reprojection residual of the fitted neutral face, pixels.
+    pub rms_residual_px: f64,
+}
+
+/// The model-based mapper.
+#[derive(Clone, Debug)]
+pub struct Solve {
+    model: FaceModel,
+    projector: Projector,
+    settings: SolveSettings,
+    landmark_weights: [f64; 68],
+    basis: LinearBasis,
+    shapes: Vec<Blendshape>,
+    calibrated: Estimate,
+    previous: Option<Estimate>,
+    work: Workspace,
+    calibration: Option<SolveCalibration>,
+}
+
+fn dvec(v: Vec3) -> DVec3 {
+    v.as_dvec3()
+}
+
+impl Solve {
+    /// A solver for the avatar's face model seen through `camera`, uncalibrated (neutral identity).
+    #[must_use]
+    pub fn new(model: FaceModel, camera: &Camera, settings: SolveSettings) -> Self {
+        let mut landmark_weights = [1.0; 68];
+        for (i, w) in landmark_weights.iter_mut().enumerate().take(17) {
+            if i != 8 {
+                *w = settings.jaw_outline_weight;
+            }
+        }
+        let (basis, shapes) = expression_basis(&model, &Identity::NEUTRAL, &settings);
+        let calibrated = Estimate::initial(&basis);
+        Self {
+            model,
+            projector: Projector::new(camera),
+            settings,
+            landmark_weights,
+            basis,
+            shapes,
+            calibrated,
+            previous: None,
+            work: Workspace::default(),
+            calibration: None,
+        }
+    }
+
+    /// The calibration result, once [`Solve::calibrate`] ran.
+    #[must_use]
+    pub fn calibration(&self) -> Option<&SolveCalibration> {
+        self.calibration.as_ref()
+    }
+
+    /// Estimates identity and pose from neutral frames (the seed's first second, §2.3) and
+    /// rebuilds the expression basis for that identity.
+    pub fn calibrate(&mut self, frames: &[Landmarks]) -> SolveCalibration {
+        let count = frames.len().max(1) as f64;
+        let mut mean = [DVec2::ZERO; 68];
+        for frame in frames {
+            for (m, p) in mean.iter_mut().zip(frame.points()) {
+                *m += p.as_dvec2() / count;
+            }
+        }
+        let frame = self.model.frame();
+        let neutral = self.model.neutral_anchors().map(dvec);
+        let sigma = SIGMA.to_array();
+        // The identity warp is linear in its seven parameters, so each is an exact column.
+        let columns: Vec<Column> = (0..7)
+            .map(|j| {
+                let mut unit = [0.0_f32; 7];
+                unit[j] = 1.0;
+                let warp = Identity::from_array(unit).warp(frame);
+                let deltas = self.model.neutral_anchors().map(|p| dvec(warp.displacement(p)));
+                let s = f64::from(sigma[j]);
+                Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0 }
+            })
+            .collect();
+        let identity_basis = LinearBasis::new(neutral, columns, dvec(self.model.head_pivot()));
+        let mut est = Estimate::initial(&identity_basis);
+        let cost = fit(
+            &identity_basis,
+            &self.projector,
+            &mean,
+            &self.landmark_weights,
+            &mut est,
+            Iterations { max_steps: 60, tolerance: 1e-9 },
+            &mut self.work,
+        );
+        let identity = Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
+        let (basis, shapes) = expression_basis(&self.model, &identity, &self.settings);
+        self.basis = basis;
+        self.shapes = shapes;
+        self.calibrated = Estimate { rotation: est.rotation, translation: est.translation, x: vec![0.0; self.shapes.len()] };
+        self.previous = None;
+        let total_weight: f64 = self.landmark_weights.iter().sum();
+        let calibration = SolveCalibration {
+            identity,
+            pose: to_head_pose(&self.calibrated),
+            rms_residual_px: (cost / total_weight).sqrt(),
+        };
+        self.calibration = Some(calibration);
+        calibration
+    }
+
+    /// Fits one frame, starting from `start`.
+    fn solve_from(&mut self, landmarks: &Landmarks, mut start: Estimate, steps: u32) -> (MapperOutput, Estimate) {
+        let observed = landmarks.points().map(|p| p.as_dvec2());
+        fit(
+            &self.basis,
+            &self.projector,
+            &observed,
+            &self.landmark_weights,
+            &mut start,
+            Iterations { max_steps: steps, tolerance: 1e-7 },
+            &mut self.work,
+        );
+        let mut weights = Weights::NEUTRAL;
+        for (shape, &x) in self.shapes.iter().zip(&start.x) {
+            weights[*shape] = x as f32;
+        }
+        (MapperOutput { weights, pose: to_head_pose(&start) }, start)
+    }
+
+    /// Fits one frame on its own, from the calibrated pose and neutral weights.
+    pub fn solve_single(&mut self, landmarks: &Landmarks) -> MapperOutput {
+        let start = self.calibrated.clone();
+        let steps = self.settings.cold_steps;
+        self.solve_from(landmarks, start, steps).0
+    }
+}
+
+impl Mapper for Solve {
+    fn map(&mut self, _t_s: f64, landmarks: &Landmarks) -> MapperOutput {
+        let (start, steps) = match self.previous.take() {
+            Some(previous) => (previous, self.settings.warm_steps),
+            None => (self.calibrated.clone(), self.settings.cold_steps),
+        };
+        let (output, estimate) = self.solve_from(landmarks, start, steps);
+        self.previous = Some(estimate);
+        output
+    }
+
+    fn reset(&mut self) {
+        self.previous = None;
+    }
+}
+
+fn to_head_pose(est: &Estimate) -> HeadPose {
+    let (yaw, pitch, roll) = est.rotation.to_euler(EulerRot::YXZ);
+    HeadPose {
+        yaw: yaw.to_degrees() as f32,
+        pitch: pitch.to_degrees() as f32,
+        roll: roll.to_degrees() as f32,
+        translation: est.translation.as_vec3(),
+    }
+}
+
+/// The identity-warped landmark basis of every blendshape that moves a landmark: warped neutral
+/// anchors, and deltas carried through the warp's Jacobian at each neutral anchor (exact to first
+/// order in the delta; the warps bend on the scale of centimetres).
+fn expression_basis(model: &FaceModel, identity: &Identity, settings: &SolveSettings) -> (LinearBasis, Vec<Blendshape>) {
+    let warp = identity.warp(model.frame());
+    let neutral_model = model.neutral_anchors();
+    let jacobians: Vec<_> = neutral_model.iter().map(|&p| warp.jacobian(p)).collect();
+    let neutral = neutral_model.map(|p| dvec(warp.apply(p)));
+    let mut columns = Vec::new();
+    let mut shapes = Vec::new();
+    for shape in Blendshape::ALL {
+        let raw = &model.anchor_deltas[shape.index()];
+        if raw.iter().all(|d| d.length() < 1e-6) {
+            continue;
+        }
+        let mut deltas = [DVec3::ZERO; 68];
+        for (i, d) in deltas.iter_mut().enumerate() {
+            *d = dvec(jacobians[i] * raw[i]);
+        }
+        let extra = if CONFUSABLE_WEAKER.contains(&shape) { settings.confusable_ridge_px2 } else { 0.0 };
+        columns.push(Column { deltas, lo: 0.0, hi: 1.0, ridge: settings.ridge_px2 + extra, prior: 0.0 });
+        shapes.push(shape);
+    }
+    let _ = DQuat::IDENTITY;
+    (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
+}
