@@ -27,4 +27,6 @@ pub enum Command {
     Map(commands::map::MapArgs),
     /// Synthetic 68-point landmark frames with exact ground truth (weights, pose, identity).
     Synth(commands::synth::SynthArgs),
+    /// Generate samples with known truth, map them, and report the error per blendshape.
+    Roundtrip(commands::roundtrip::RoundtripArgs),
 }

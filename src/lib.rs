@@ -33,6 +33,7 @@ pub mod mapper;
 pub mod output;
 pub mod pose;
 pub mod render;
+pub mod report;
 pub mod sheet;
 
 pub use blendshape::{Blendshape, Weights};

@@ -2,8 +2,9 @@
 
 pub mod avatar;
 pub mod avatar_info;
-pub mod render;
 pub mod map;
+pub mod render;
+pub mod roundtrip;
 pub mod synth;
 
 use crate::cli::{Cli, Command};
@@ -24,5 +25,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Render(args) => render::run(*args),
         Command::Map(args) => map::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Roundtrip(args) => roundtrip::run(args),
     }
 }

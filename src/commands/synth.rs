@@ -186,6 +186,15 @@ pub fn run(args: SynthArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
+impl From<ContourChoice> for Contour {
+    fn from(choice: ContourChoice) -> Self {
+        match choice {
+            ContourChoice::Anchored => Contour::Anchored,
+            ContourChoice::Silhouette => Contour::Silhouette,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use clap::Parser;

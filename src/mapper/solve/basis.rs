@@ -17,6 +17,10 @@ pub struct Column {
     pub ridge: f64,
     /// Where the ridge pulls.
     pub prior: f64,
+    /// Lasso weight (px² per unit) on `x − prior`, for variables bounded below by their prior
+    /// (`lo == prior`, as weights are): a constant push towards the prior, which keeps inactive
+    /// shapes at exactly zero under landmark noise. Must be 0 when `lo < prior`.
+    pub l1: f64,
 }
 
 /// `anchors(x) = neutral + Σ_k x_k · columns[k].deltas`, with the per-landmark sparsity the

@@ -117,7 +117,7 @@ fn cost(
         total += weights[i] * (projector.project(world) - observed[i]).length_squared();
     }
     for (c, &x) in basis.columns.iter().zip(&est.x) {
-        total += c.ridge * (x - c.prior).powi(2);
+        total += c.ridge * (x - c.prior).powi(2) + c.l1 * (x - c.prior).abs();
     }
     total
 }
@@ -262,6 +262,8 @@ fn accumulate(
     }
     for (k, c) in basis.columns.iter().enumerate() {
         work.hessian[(6 + k) * n + 6 + k] += c.ridge;
-        work.gradient[6 + k] += c.ridge * (est.x[k] - c.prior);
+        // The lasso only acts where x ≥ prior (see `Column::l1`), so its gradient is constant; at
+        // x = prior it decides, with the data, whether the active set pins the variable there.
+        work.gradient[6 + k] += c.ridge * (est.x[k] - c.prior) + c.l1;
     }
 }

@@ -37,7 +37,7 @@ mod tests {
                         *d = DVec3::new(next(), next(), next()) * 0.02;
                     }
                 }
-                Column { deltas, lo: 0.0, hi: 1.0, ridge: 0.0, prior: 0.0 }
+                Column { deltas, lo: 0.0, hi: 1.0, ridge: 0.0, prior: 0.0, l1: 0.0 }
             })
             .collect();
         LinearBasis::new(neutral, columns, DVec3::new(0.0, -0.05, -0.08))

@@ -21,6 +21,8 @@ pub struct SolveSettings {
     /// Extra ridge on the weaker member of each confusable pair (`faces.md` §3), so the pair
     /// shares weight smoothly instead of trading it.
     pub confusable_ridge_px2: f64,
+    /// Lasso on every weight, px² per unit: keeps inactive shapes at zero under noise.
+    pub lasso_px2: f64,
     /// Weight of jaw-line points 0–16 except the chin 8: 1 for anchored contours; lower when the
     /// detector slides them along the silhouette.
     pub jaw_outline_weight: f64,
@@ -32,7 +34,14 @@ pub struct SolveSettings {
 
 impl Default for SolveSettings {
     fn default() -> Self {
-        Self { ridge_px2: 0.05, confusable_ridge_px2: 1.0, jaw_outline_weight: 1.0, cold_steps: 30, warm_steps: 12 }
+        Self {
+            ridge_px2: 0.05,
+            lasso_px2: 6.0,
+            confusable_ridge_px2: 1.0,
+            jaw_outline_weight: 1.0,
+            cold_steps: 30,
+            warm_steps: 12,
+        }
     }
 }
 
@@ -135,7 +144,7 @@ impl Solve {
                 let warp = Identity::from_array(unit).warp(frame);
                 let deltas = self.model.neutral_anchors().map(|p| dvec(warp.displacement(p)));
                 let s = f64::from(sigma[j]);
-                Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0 }
+                Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0, l1: 0.0 }
             })
             .collect();
         let identity_basis = LinearBasis::new(neutral, columns, dvec(self.model.head_pivot()));
@@ -149,11 +158,16 @@ impl Solve {
             Iterations { max_steps: 60, tolerance: 1e-9 },
             &mut self.work,
         );
-        let identity = Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
+        let identity =
+            Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
         let (basis, shapes) = expression_basis(&self.model, &identity, &self.settings);
         self.basis = basis;
         self.shapes = shapes;
-        self.calibrated = Estimate { rotation: est.rotation, translation: est.translation, x: vec![0.0; self.shapes.len()] };
+        self.calibrated = Estimate {
+            rotation: est.rotation,
+            translation: est.translation,
+            x: vec![0.0; self.shapes.len()],
+        };
         self.previous = None;
         let total_weight: f64 = self.landmark_weights.iter().sum();
         let calibration = SolveCalibration {
@@ -166,7 +180,12 @@ impl Solve {
     }
 
     /// Fits one frame, starting from `start`.
-    fn solve_from(&mut self, landmarks: &Landmarks, mut start: Estimate, steps: u32) -> (MapperOutput, Estimate) {
+    fn solve_from(
+        &mut self,
+        landmarks: &Landmarks,
+        mut start: Estimate,
+        steps: u32,
+    ) -> (MapperOutput, Estimate) {
         let observed = landmarks.points().map(|p| p.as_dvec2());
         fit(
             &self.basis,
@@ -221,7 +240,11 @@ fn to_head_pose(est: &Estimate) -> HeadPose {
 /// The identity-warped landmark basis of every blendshape that moves a landmark: warped neutral
 /// anchors, and deltas carried through the warp's Jacobian at each neutral anchor (exact to first
 /// order in the delta; the warps bend on the scale of centimetres).
-fn expression_basis(model: &FaceModel, identity: &Identity, settings: &SolveSettings) -> (LinearBasis, Vec<Blendshape>) {
+fn expression_basis(
+    model: &FaceModel,
+    identity: &Identity,
+    settings: &SolveSettings,
+) -> (LinearBasis, Vec<Blendshape>) {
     let warp = identity.warp(model.frame());
     let neutral_model = model.neutral_anchors();
     let jacobians: Vec<_> = neutral_model.iter().map(|&p| warp.jacobian(p)).collect();
@@ -238,7 +261,14 @@ fn expression_basis(model: &FaceModel, identity: &Identity, settings: &SolveSett
             *d = dvec(jacobians[i] * raw[i]);
         }
         let extra = if CONFUSABLE_WEAKER.contains(&shape) { settings.confusable_ridge_px2 } else { 0.0 };
-        columns.push(Column { deltas, lo: 0.0, hi: 1.0, ridge: settings.ridge_px2 + extra, prior: 0.0 });
+        columns.push(Column {
+            deltas,
+            lo: 0.0,
+            hi: 1.0,
+            ridge: settings.ridge_px2 + extra,
+            prior: 0.0,
+            l1: settings.lasso_px2,
+        });
         shapes.push(shape);
     }
     let _ = DQuat::IDENTITY;

@@ -1,0 +1,152 @@
+//! `yanimoji roundtrip`: generate samples with known truth, map them, and report the error per
+//! blendshape as a table (stdout), JSON, CSV and a PNG chart.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+use clap::{Args, ValueEnum};
+
+use yanimoji::avatar::{self, observability};
+use yanimoji::blendshape::Blendshape;
+use yanimoji::face::{Generator, Noise};
+use yanimoji::mapper::solve::SolveSettings;
+use yanimoji::mapper::Profile;
+use yanimoji::output::atomic;
+use yanimoji::report::{self, MapperChoice, RoundTripSpec};
+
+use super::synth::{ContourChoice, IdentityChoice};
+use super::Outcome;
+
+/// `--mapper`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MapperName {
+    /// The 2018 YAnimoji algorithm.
+    Seed,
+    /// The model-based solver.
+    Solve,
+}
+
+/// Flags of `roundtrip`.
+#[derive(Debug, Args)]
+pub struct RoundtripArgs {
+    /// Which mapper to measure.
+    #[arg(long, value_enum, default_value_t = MapperName::Solve)]
+    pub mapper: MapperName,
+    /// A seed-mapper profile JSON (θ and C); the built-in default otherwise.
+    #[arg(long)]
+    pub profile: Option<PathBuf>,
+    /// Number of samples.
+    #[arg(long, default_value_t = 1000)]
+    pub count: usize,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Gaussian landmark noise σ in pixels.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise_px: f32,
+    /// Yaw drawn uniformly within ±this, degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub max_yaw: f32,
+    /// Pitch drawn uniformly within ±this, degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub max_pitch: f32,
+    /// Roll drawn uniformly within ±this, degrees.
+    #[arg(long, default_value_t = 10.0)]
+    pub max_roll: f32,
+    /// Random identities (a new one every 20 samples, each with its own calibration) or the
+    /// avatar as built.
+    #[arg(long, value_enum, default_value_t = IdentityChoice::Random)]
+    pub identity: IdentityChoice,
+    /// Jaw points on their anchors or on the visible outline.
+    #[arg(long, value_enum, default_value_t = ContourChoice::Anchored)]
+    pub contour: ContourChoice,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the table as CSV here.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Draw the errors by blendshape to this PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Solve: ridge on every weight, px² (default from `SolveSettings`).
+    #[arg(long)]
+    pub ridge_px2: Option<f64>,
+    /// Solve: lasso on every weight, px² (default from `SolveSettings`).
+    #[arg(long)]
+    pub lasso_px2: Option<f64>,
+    /// The avatar.
+    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    pub avatar: PathBuf,
+}
+
+/// Runs `roundtrip`.
+pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
+    if args.count == 0 {
+        bail!("--count must be at least 1");
+    }
+    for (flag, v) in [
+        ("--noise-px", args.noise_px),
+        ("--max-yaw", args.max_yaw),
+        ("--max-pitch", args.max_pitch),
+        ("--max-roll", args.max_roll),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{flag} must be a finite number ≥ 0, got {v}");
+        }
+    }
+    if args.max_yaw >= 80.0 || args.max_pitch >= 80.0 {
+        bail!("--max-yaw and --max-pitch must stay below 80° (the face turns away from the camera)");
+    }
+    let mapper = match args.mapper {
+        MapperName::Seed => MapperChoice::Seed(Box::new(match &args.profile {
+            Some(path) => Profile::load(path)?,
+            None => Profile::default(),
+        })),
+        MapperName::Solve => {
+            let defaults = SolveSettings::default();
+            MapperChoice::Solve(SolveSettings {
+                ridge_px2: args.ridge_px2.unwrap_or(defaults.ridge_px2),
+                lasso_px2: args.lasso_px2.unwrap_or(defaults.lasso_px2),
+                ..defaults
+            })
+        }
+    };
+    let avatar = avatar::load(&args.avatar)?;
+    let generator = Generator::from_avatar(&avatar)?;
+    let table = observability::observability(&avatar).with_context(|| {
+        format!("{}: no landmark anchors, so no observability table", args.avatar.display())
+    })?;
+    let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
+    for row in &table.rows {
+        if let Some(b) = row.blendshape {
+            classes[b.index()] = row.class;
+        }
+    }
+    let spec = RoundTripSpec {
+        count: args.count,
+        seed: args.seed,
+        noise: Noise::Pixels(args.noise_px),
+        max_yaw_deg: args.max_yaw,
+        max_pitch_deg: args.max_pitch,
+        max_roll_deg: args.max_roll,
+        random_identity: args.identity == IdentityChoice::Random,
+        contour: args.contour.into(),
+        ..RoundTripSpec::default()
+    };
+    let result = report::run(&generator, &classes, &spec, &mapper)?;
+    print!("{}", report::table::text(&result));
+    if let Some(path) = &args.json {
+        let mut json = serde_json::to_vec_pretty(&result)?;
+        json.push(b'\n');
+        atomic::write(path, &json)?;
+    }
+    if let Some(path) = &args.csv {
+        atomic::write(path, report::table::csv(&result).as_bytes())?;
+    }
+    if let Some(path) = &args.plot {
+        let png = report::plot::chart(&result).encode_png().context("encoding the plot")?;
+        atomic::write(path, &png)?;
+    }
+    Ok(Outcome::Ok)
+}

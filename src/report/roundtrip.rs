@@ -1,0 +1,278 @@
+//! The round trip: generate samples with known truth, map them, and measure the error blendshape
+//! by blendshape. Each identity gets its own one-second neutral, frontal calibration lead-in
+//! (seed §2.3), then independent single-frame samples with random expressions and poses.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::stats::{blendshape_stats, BlendshapeStats, Summary};
+use crate::avatar::observability::ObservabilityClass;
+use crate::blendshape::{Blendshape, Weights};
+use crate::face::rng;
+use crate::face::{Contour, FaceParams, Generator, Identity, Noise, RandomExpression};
+use crate::landmarks::Landmarks;
+use crate::mapper::solve::{Solve, SolveSettings};
+use crate::mapper::{Calibration, Mapper, Profile, Seed, Smoothing};
+use crate::pose::HeadPose;
+
+/// What to generate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoundTripSpec {
+    /// Number of samples (calibration frames not counted).
+    pub count: usize,
+    /// Seed of everything random.
+    pub seed: u64,
+    /// Landmark noise.
+    pub noise: Noise,
+    /// Yaw drawn uniformly in ±this, degrees.
+    pub max_yaw_deg: f32,
+    /// Pitch drawn uniformly in ±this, degrees.
+    pub max_pitch_deg: f32,
+    /// Roll drawn uniformly in ±this, degrees.
+    pub max_roll_deg: f32,
+    /// Random identities (one per `samples_per_identity`) or the avatar as built.
+    pub random_identity: bool,
+    /// Samples sharing one identity and its calibration.
+    pub samples_per_identity: usize,
+    /// Jaw contour of the generated landmarks.
+    pub contour: Contour,
+    /// Frame rate of the lead-in; it lasts one second.
+    pub fps: f64,
+}
+
+impl Default for RoundTripSpec {
+    fn default() -> Self {
+        Self {
+            count: 1000,
+            seed: 1,
+            noise: Noise::None,
+            max_yaw_deg: 30.0,
+            max_pitch_deg: 30.0,
+            max_roll_deg: 10.0,
+            random_identity: true,
+            samples_per_identity: 20,
+            contour: Contour::Anchored,
+            fps: 30.0,
+        }
+    }
+}
+
+/// Which mapper to measure.
+#[derive(Clone, Debug)]
+pub enum MapperChoice {
+    /// The 2018 algorithm with this profile.
+    Seed(Box<Profile>),
+    /// The model-based solver.
+    Solve(SolveSettings),
+}
+
+impl MapperChoice {
+    /// `seed` or `solve`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            MapperChoice::Seed(_) => "seed",
+            MapperChoice::Solve(_) => "solve",
+        }
+    }
+}
+
+/// One sample's truth and what the mapper recovered.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleResult {
+    /// The generated parameters.
+    pub params: FaceParams,
+    /// The landmarks the mapper saw.
+    pub landmarks: Landmarks,
+    /// Recovered weights.
+    pub weights: Weights,
+    /// Recovered pose.
+    pub pose: HeadPose,
+}
+
+/// The whole report.
+#[derive(Clone, Debug, Serialize)]
+pub struct RoundTrip {
+    /// `seed` or `solve`.
+    pub mapper: String,
+    /// Number of samples.
+    pub count: usize,
+    /// One row per blendshape, seed order.
+    pub blendshapes: Vec<BlendshapeStats>,
+    /// Headline numbers.
+    pub summary: Summary,
+    /// The samples (not serialised; for plots and sheets).
+    #[serde(skip)]
+    pub samples: Vec<SampleResult>,
+}
+
+/// Why a round trip could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum RoundTripError {
+    /// A generated point fell off the camera.
+    #[error("sample {sample}: landmark {point} is off the camera")]
+    OffCamera {
+        /// Sample index.
+        sample: usize,
+        /// Landmark index.
+        point: usize,
+    },
+    /// The seed mapper could not be calibrated or built.
+    #[error("seed mapper: {0}")]
+    Seed(String),
+}
+
+const POSE_STREAM: u64 = 16;
+
+fn sample_params(spec: &RoundTripSpec, identity: Identity, index: usize) -> FaceParams {
+    let u = |k: u64| rng::unit(spec.seed, POSE_STREAM, index as u64 * 4 + k) as f32 * 2.0 - 1.0;
+    FaceParams {
+        weights: RandomExpression::default().draw(spec.seed, index as u64),
+        pose: HeadPose::from_degrees(
+            u(0) * spec.max_yaw_deg,
+            u(1) * spec.max_pitch_deg,
+            u(2) * spec.max_roll_deg,
+        ),
+        identity,
+        noise: spec.noise,
+        contour: spec.contour,
+        seed: spec.seed,
+        sample: (1 << 40) + index as u64,
+        camera: None,
+    }
+}
+
+/// A mapper calibrated on one identity's lead-in.
+enum Calibrated {
+    Seed(Box<Seed>),
+    Solve(Box<Solve>),
+}
+
+impl Calibrated {
+    fn map(&mut self, t_s: f64, landmarks: &Landmarks) -> (Weights, HeadPose) {
+        let out = match self {
+            Calibrated::Seed(m) => {
+                m.reset();
+                m.map(t_s, landmarks)
+            }
+            Calibrated::Solve(m) => m.solve_single(landmarks),
+        };
+        (out.weights, out.pose)
+    }
+}
+
+fn calibrate(
+    generator: &Generator,
+    mapper: &MapperChoice,
+    lead_in: &[(f64, Landmarks)],
+) -> Result<Calibrated, RoundTripError> {
+    Ok(match mapper {
+        MapperChoice::Seed(profile) => {
+            let calibrated = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+            let seed = Seed::new(profile, &calibrated.calibration, &Smoothing::None)
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+            Calibrated::Seed(Box::new(seed))
+        }
+        MapperChoice::Solve(settings) => {
+            let mut solve = Solve::new(generator.model().clone(), generator.camera(), *settings);
+            let frames: Vec<Landmarks> = lead_in.iter().map(|(_, l)| *l).collect();
+            solve.calibrate(&frames);
+            Calibrated::Solve(Box::new(solve))
+        }
+    })
+}
+
+/// Runs the round trip. `classes` is the avatar's observability class per blendshape.
+///
+/// # Errors
+/// A sample off the camera, or a seed calibration failure.
+pub fn run(
+    generator: &Generator,
+    classes: &[ObservabilityClass; Blendshape::COUNT],
+    spec: &RoundTripSpec,
+    mapper: &MapperChoice,
+) -> Result<RoundTrip, RoundTripError> {
+    let per = spec.samples_per_identity.max(1);
+    let groups: Vec<usize> = (0..spec.count.div_ceil(per)).collect();
+    let lead_in_frames = spec.fps.round().max(2.0) as usize;
+    let results: Result<Vec<Vec<SampleResult>>, RoundTripError> = groups
+        .par_iter()
+        .map(|&g| {
+            let identity =
+                if spec.random_identity { Identity::random(spec.seed, g as u64) } else { Identity::NEUTRAL };
+            let lead_in: Vec<(f64, Landmarks)> = (0..lead_in_frames)
+                .map(|k| {
+                    let params = FaceParams {
+                        identity,
+                        noise: spec.noise,
+                        contour: spec.contour,
+                        seed: spec.seed,
+                        sample: ((g as u64) << 20) + k as u64,
+                        ..FaceParams::default()
+                    };
+                    let sample = generator
+                        .generate(&params)
+                        .map_err(|_| RoundTripError::OffCamera { sample: g * per, point: 0 })?;
+                    Ok((k as f64 / spec.fps, sample.landmarks))
+                })
+                .collect::<Result<_, RoundTripError>>()?;
+            let mut mapper = calibrate(generator, mapper, &lead_in)?;
+            let t = lead_in_frames as f64 / spec.fps;
+            (g * per..((g + 1) * per).min(spec.count))
+                .map(|i| {
+                    let params = sample_params(spec, identity, i);
+                    let sample = generator.generate(&params).map_err(|e| RoundTripError::OffCamera {
+                        sample: i,
+                        point: match e {
+                            crate::face::GenerateError::OffCamera(p) => p,
+                        },
+                    })?;
+                    let (weights, pose) = mapper.map(t, &sample.landmarks);
+                    Ok(SampleResult { params, landmarks: sample.landmarks, weights, pose })
+                })
+                .collect()
+        })
+        .collect();
+    let samples: Vec<SampleResult> = results?.into_iter().flatten().collect();
+    Ok(summarise(mapper.name(), classes, samples))
+}
+
+/// Statistics of finished samples.
+#[must_use]
+pub fn summarise(
+    mapper: &str,
+    classes: &[ObservabilityClass; Blendshape::COUNT],
+    samples: Vec<SampleResult>,
+) -> RoundTrip {
+    let blendshapes: Vec<BlendshapeStats> = Blendshape::ALL
+        .iter()
+        .map(|&b| {
+            let pairs: Vec<(f32, f32)> =
+                samples.iter().map(|s| (s.params.weights[b], s.weights[b])).collect();
+            blendshape_stats(b, classes[b.index()], &pairs)
+        })
+        .collect();
+    let mean_of = |rows: &mut dyn Iterator<Item = &BlendshapeStats>| {
+        let (sum, n) = rows.fold((0.0_f64, 0usize), |(s, n), r| (s + f64::from(r.mae), n + 1));
+        (sum / n.max(1) as f64) as f32
+    };
+    let mae_strong_moderate =
+        mean_of(&mut blendshapes.iter().filter(|r| matches!(r.observability, 'S' | 'M')));
+    let mae_all = mean_of(&mut blendshapes.iter());
+    let n = samples.len().max(1) as f64;
+    let mut per_axis = [0.0_f64; 3];
+    for s in &samples {
+        let (t, r) = (s.params.pose, s.pose);
+        per_axis[0] += f64::from((t.yaw - r.yaw).abs()) / n;
+        per_axis[1] += f64::from((t.pitch - r.pitch).abs()) / n;
+        per_axis[2] += f64::from((t.roll - r.roll).abs()) / n;
+    }
+    let summary = Summary {
+        mae_strong_moderate,
+        mae_all,
+        pose_mae_deg: (per_axis.iter().sum::<f64>() / 3.0) as f32,
+        pose_mae_yaw_pitch_roll_deg: per_axis.map(|v| v as f32),
+    };
+    RoundTrip { mapper: mapper.to_owned(), count: samples.len(), blendshapes, summary, samples }
+}

@@ -1,0 +1,77 @@
+//! The round trip as text: a table grouped by observability class, a pose line and a summary
+//! line; and as CSV.
+
+use std::fmt::Write as _;
+
+use super::roundtrip::RoundTrip;
+use super::stats::BlendshapeStats;
+
+fn class_rank(c: char) -> usize {
+    "SMWU".find(c).unwrap_or(4)
+}
+
+fn opt(v: Option<f32>, digits: usize) -> String {
+    v.map_or_else(|| "-".to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// Rows ordered by class (S, M, W, U), then by the seed's order.
+#[must_use]
+pub fn ordered(report: &RoundTrip) -> Vec<&BlendshapeStats> {
+    let mut rows: Vec<&BlendshapeStats> = report.blendshapes.iter().collect();
+    rows.sort_by_key(|r| class_rank(r.observability));
+    rows
+}
+
+/// The printed table.
+#[must_use]
+pub fn text(report: &RoundTrip) -> String {
+    let mut out = format!(
+        "round trip: mapper {}, {} samples (classes from the avatar's observability table)\n\
+         {:<2} {:<16} {:>7} {:>7} {:>7} {:>8} {:>7}\n",
+        report.mapper, report.count, "", "blendshape", "MAE", "max", "r", "act.acc", "active"
+    );
+    for r in ordered(report) {
+        let _ = writeln!(
+            out,
+            "{:<2} {:<16} {:>7.4} {:>7.3} {:>7} {:>8} {:>7}",
+            r.observability,
+            r.name,
+            r.mae,
+            r.max_error,
+            opt(r.pearson, 3),
+            opt(r.activation_accuracy, 3),
+            r.active_samples
+        );
+    }
+    let s = &report.summary;
+    let [y, p, ro] = s.pose_mae_yaw_pitch_roll_deg;
+    let _ =
+        writeln!(out, "head pose MAE: {:.3}° (yaw {y:.3}°, pitch {p:.3}°, roll {ro:.3}°)", s.pose_mae_deg);
+    let _ = writeln!(
+        out,
+        "summary: mae_strong_moderate {:.4}, mae_all {:.4}, pose_mae_deg {:.3}",
+        s.mae_strong_moderate, s.mae_all, s.pose_mae_deg
+    );
+    out
+}
+
+/// The table as CSV, one row per blendshape in class order.
+#[must_use]
+pub fn csv(report: &RoundTrip) -> String {
+    let mut out =
+        String::from("name,observability,mae,max_error,pearson,activation_accuracy,active_samples\n");
+    for r in ordered(report) {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{}",
+            r.name,
+            r.observability,
+            r.mae,
+            r.max_error,
+            r.pearson.map_or(String::new(), |v| v.to_string()),
+            r.activation_accuracy.map_or(String::new(), |v| v.to_string()),
+            r.active_samples
+        );
+    }
+    out
+}
