@@ -8,6 +8,11 @@
 use gltf::accessor::{sparse::IndexType, Accessor, DataType};
 use gltf::buffer::View;
 
+/// Largest element count accepted for an accessor without a bufferView (all zeros until sparse
+/// substitution): its size is not bounded by any file, so a damaged count could exhaust memory.
+/// 2²⁴ vertices is far beyond any avatar.
+const MAX_VIEWLESS_ELEMENTS: usize = 1 << 24;
+
 /// The bytes of `view`, checked against its buffer's loaded data.
 pub(super) fn view_bytes<'b>(view: &View<'_>, buffers: &'b [Vec<u8>]) -> Result<&'b [u8], String> {
     let buffer = view.buffer().index();
@@ -108,6 +113,9 @@ fn read_with<T: Copy + Default>(
                     out.push(decode(&bytes[at..at + component_size]));
                 }
             }
+        }
+        None if count > MAX_VIEWLESS_ELEMENTS => {
+            return Err(format!("{name}: {count} elements without a bufferView is implausibly many"))
         }
         None => out.resize(total, T::default()),
     }

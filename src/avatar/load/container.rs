@@ -102,6 +102,7 @@ fn parse(json: &[u8]) -> Result<Document, String> {
         if !version.starts_with("2.") {
             return Err(format!("glTF version {version:?}, expected 2.x"));
         }
+        precheck(&root)?;
         Document::from_json(root).map_err(|e| match e {
             gltf::Error::Validation(errors) => {
                 let shown: Vec<String> =
@@ -112,6 +113,31 @@ fn parse(json: &[u8]) -> Result<Document, String> {
         })
     });
     parsed.unwrap_or_else(|_| Err("gltf-rs panicked while parsing this file (malformed glTF)".into()))
+}
+
+/// Checks what gltf-rs indexes or unwraps before (or without) validating it: the POSITION
+/// accessor index (read by its validation hook) and each image's source.
+fn precheck(root: &gltf::json::Root) -> Result<(), String> {
+    use gltf::json::validation::Checked;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive.attributes.get(&Checked::Valid(gltf::Semantic::Positions));
+            if let Some(index) = position.filter(|i| i.value() >= root.accessors.len()) {
+                return Err(format!(
+                    "mesh {m} primitive {p}: POSITION accessor {} does not exist",
+                    index.value()
+                ));
+            }
+        }
+    }
+    for (i, image) in root.images.iter().enumerate() {
+        match (&image.buffer_view, &image.mime_type, &image.uri) {
+            (Some(_), Some(_), _) | (None, _, Some(_)) => {}
+            (Some(_), None, _) => return Err(format!("image {i} has a bufferView but no mimeType")),
+            (None, _, None) => return Err(format!("image {i} has neither a uri nor a bufferView")),
+        }
+    }
+    Ok(())
 }
 
 /// The bytes behind a URI: a `data:` URI, a `file:` path or a path relative to `base_dir`.

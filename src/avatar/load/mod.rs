@@ -125,10 +125,16 @@ fn build(path: &Path) -> Result<Avatar, String> {
                             normal: normal_m * target.normals[v] / normal_scales[v],
                         })
                         .collect();
+                    if deltas.iter().any(|d| !d.position.is_finite() || !d.normal.is_finite()) {
+                        return Err(format!(
+                            "{label} primitive {p}: morph target {} is not finite in world space",
+                            slot.index
+                        ));
+                    }
                     let moves_normals = deltas.iter().any(|d| d.normal != Vec3::ZERO);
-                    SparseTarget { slot: slot.clone(), deltas, moves_normals }
+                    Ok(SparseTarget { slot: slot.clone(), deltas, moves_normals })
                 })
-                .collect();
+                .collect::<Result<_, String>>()?;
             deformation.parts.push(Part {
                 instance,
                 first_vertex: first,
