@@ -3,7 +3,6 @@
 //! grid face with 51 sparse targets (each moving ~400 of its 10 201 vertices).
 
 #[path = "../tests/avatar_support/mod.rs"]
-#[allow(dead_code)]
 mod avatar_support;
 
 use std::hint::black_box;

@@ -153,7 +153,8 @@ fn names_and_weights_that_do_not_match_the_targets() {
 #[test]
 fn bad_landmark_anchors() {
     let dir = temp_dir("bad-landmarks");
-    let cases: [(&str, &dyn Fn(&mut serde_json::Value), &str); 5] = [
+    type Edit = dyn Fn(&mut serde_json::Value);
+    let cases: [(&str, &Edit, &str); 5] = [
         ("count.glb", &|l| drop(l.as_array_mut().unwrap().pop()), "landmarks has 67 entries, expected 68"),
         (
             "triangle.glb",
