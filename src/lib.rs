@@ -26,10 +26,13 @@ pub mod avatar;
 pub mod blendshape;
 pub mod camera;
 pub mod compare;
+pub mod face;
 pub mod golden;
 pub mod landmarks;
+pub mod mapper;
 pub mod output;
 pub mod pose;
+pub mod render;
 pub mod sheet;
 
 pub use blendshape::{Blendshape, Weights};

@@ -2,6 +2,9 @@
 
 pub mod avatar;
 pub mod avatar_info;
+pub mod render;
+pub mod map;
+pub mod synth;
 
 use crate::cli::{Cli, Command};
 
@@ -18,5 +21,8 @@ pub enum Outcome {
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
+        Command::Render(args) => render::run(*args),
+        Command::Map(args) => map::run(args),
+        Command::Synth(args) => synth::run(args),
     }
 }
