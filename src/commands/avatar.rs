@@ -28,7 +28,11 @@ pub enum AvatarCommand {
 /// Runs an `avatar` subcommand.
 pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
     match command {
-        AvatarCommand::Build { out } => anyhow::bail!("avatar build: not written yet ({})", out.display()),
+        AvatarCommand::Build { out } => {
+            yanimoji::avatar::build::write_glb(&out)?;
+            println!("wrote {}", out.display());
+            Ok(Outcome::Ok)
+        }
         AvatarCommand::Info { path, .. } => {
             anyhow::bail!("avatar info: not written yet ({})", path.display())
         }
