@@ -144,16 +144,9 @@ fn place(model: &Model) -> Vec<(u32, u32)> {
             .max_by(|&a, &b| pos(a).z.total_cmp(&pos(b).z));
         set!(k, SKIN, frontmost.unwrap_or(0));
     }
-    // Brows 22..26 (inner to outer, +X) on the brow's upper edge.
-    let brow = &model.brows.part.positions;
-    for (k, u) in [(22, 0.02), (23, 0.25), (24, 0.5), (25, 0.75), (26, 0.98)] {
-        let x = 0.015 + (0.059 - 0.015) * u;
-        let target = DVec3::new(x, brows::centre_y(u) + 0.4 * brows::thickness(u), 0.0);
-        let nearest = (0..brow.len() as u32).filter(|&b| brow[b as usize].x > 0.0).min_by(|&a, &b| {
-            let d = |i: u32| (brow[i as usize] - target).truncate().length();
-            d(a).total_cmp(&d(b))
-        });
-        set!(k, BROWS, nearest.unwrap_or(0));
+    // Brows 22..26 (inner to outer, +X) on the brow strip's upper edge.
+    for (k, quarter) in [(22, 0), (23, 1), (24, 2), (25, 3), (26, 4)] {
+        set!(k, BROWS, brows::upper_edge(quarter * brows::STEPS_ALONG / 4));
     }
     // Nose: 27 nasion .. 30 tip on the midline; 33 subnasale the deepest midline point between
     // tip and mouth; 34, 35 across the nostril base.

@@ -120,8 +120,8 @@ pub fn head_sdf(p: DVec3) -> f64 {
     d = smin(d, sphere(p, v(0.047, -0.02, 0.04), 0.024), 0.015);
     d = smin(d, ellipsoid(p, v(0.0, -0.062, 0.062), v(0.034, 0.03, 0.03)), 0.015);
     let socket = ellipsoid(p, v(EYE_CENTRE.x, 0.0005, 0.068), v(0.0155, 0.0135, 0.019));
-    d = smax(d, -socket, 0.008);
-    d = smin(d, sphere(p, EYE_CENTRE, LID_RADIUS_M), 0.006);
+    d = smax(d, -socket, 0.012);
+    d = smin(d, sphere(p, EYE_CENTRE, LID_RADIUS_M), 0.009);
     let bridge = round_cone(p, v(0.0, 0.006, 0.078), v(0.0, -0.026, 0.094), 0.006, 0.009);
     let tip = sphere(p, v(0.0, -0.027, 0.091), 0.0105);
     let ala = sphere(p, v(0.0135, -0.033, 0.081), 0.0075);

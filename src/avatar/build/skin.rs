@@ -128,13 +128,13 @@ impl Skin {
 /// Upper lid margin height above the slit at `s` along the eye (0 inner, 1 outer).
 #[must_use]
 pub fn upper_lid_opening(s: f64) -> f64 {
-    0.0046 * (std::f64::consts::PI * s).sin().powf(0.8)
+    0.0051 * (std::f64::consts::PI * s).sin().powf(0.8)
 }
 
 /// Lower lid margin depth below the slit.
 #[must_use]
 pub fn lower_lid_opening(s: f64) -> f64 {
-    0.0036 * (std::f64::consts::PI * s).sin().powf(1.2)
+    0.0038 * (std::f64::consts::PI * s).sin().powf(1.2)
 }
 
 /// How much of a lid margin's motion a row `distance_m` away from the slit shares.
