@@ -122,6 +122,11 @@ pub fn head_sdf(p: DVec3) -> f64 {
     let socket = ellipsoid(p, v(EYE_CENTRE.x, 0.0005, 0.068), v(0.0155, 0.0135, 0.019));
     d = smax(d, -socket, 0.012);
     d = smin(d, sphere(p, EYE_CENTRE, LID_RADIUS_M), 0.009);
+    // The ear: a flattened lobe on the side of the head with a bowl (the concha) on its outer
+    // face; seen from the axis it stays star-shaped, so it is a relief rather than a free flap.
+    let ear = ellipsoid(p, v(0.071, -0.014, -0.016), v(0.013, 0.029, 0.016));
+    let ear = smax(ear, -sphere(p, v(0.087, -0.017, -0.011), 0.0105), 0.004);
+    d = smin(d, ear, 0.006);
     let bridge = round_cone(p, v(0.0, 0.006, 0.078), v(0.0, -0.026, 0.094), 0.006, 0.009);
     let tip = sphere(p, v(0.0, -0.027, 0.091), 0.0105);
     let ala = sphere(p, v(0.0135, -0.033, 0.081), 0.0075);

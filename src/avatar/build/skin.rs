@@ -66,7 +66,7 @@ pub struct Skin {
     pub mouth_corner_col: usize,
 }
 
-const COLUMNS: usize = 108;
+const COLUMNS: usize = 112;
 
 impl Skin {
     /// Index of the grid vertex at (row, column).
@@ -184,12 +184,14 @@ fn rows() -> (Vec<Row>, usize, usize) {
     (rows, eye_row, mouth_row)
 }
 
-/// Column azimuths: dense (≈ 1.15°) across the face, |azimuth| < 0.65 rad, sparse (≈ 6.5°) round
-/// the back, with a smooth change of density; exactly symmetric (`az[N − j] = −az[j]`).
+/// Column azimuths: dense (≈ 1.15°) across the face, |azimuth| < 0.65 rad, denser again over the
+/// ears (≈ 76°), sparse (≈ 9°) round the back, with smooth changes of density; exactly
+/// symmetric (`az[N − j] = −az[j]`).
 fn azimuths() -> Vec<f64> {
     let density = |az: f64| {
         let t = ((0.75 - az) / 0.2).clamp(0.0, 1.0);
-        8.8 + (49.8 - 8.8) * t * t * (3.0 - 2.0 * t)
+        let ear = 20.0 * (-((az - 1.33) / 0.2).powi(2)).exp();
+        6.5 + (49.8 - 6.5) * t * t * (3.0 - 2.0 * t) + ear
     };
     let steps = 4000;
     let mut cumulative = vec![0.0; steps + 1];
