@@ -18,7 +18,7 @@ fn check(scene: &Scene, label: &str) {
         // Origins on a shell around the 0.1 m sphere, aimed near its centre; some start inside.
         let origin = random_unit(i, 1) * (0.05 + 0.25 * unit_f32(hash(&[i, 9])));
         let target = random_unit(i, 2) * 0.08;
-        let ray = Ray::new(origin, (Vec3A::from(target) - origin).normalize(), 0.0, f32::INFINITY);
+        let ray = Ray::new(origin, (target - origin).normalize(), 0.0, f32::INFINITY);
         let ours = scene.intersect(&ray);
         let theirs = scene.intersect_with_obvhs(&ray);
         match (ours, theirs) {

@@ -374,6 +374,7 @@ fn read_sequence(path: &Path) -> anyhow::Result<Vec<(MorphWeights, HeadPose)>> {
 pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     let size = parse_size(&args.size)?;
     let settings = settings_for(&args)?;
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let sequence_out = args.sequence.is_some();
     let format = if sequence_out {
         check_directory(&args.out, "--out")?;
@@ -395,7 +396,6 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         }
         (None, None) => MorphWeights::default(),
     };
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
     let neutral = avatar.morph(&MorphWeights::default());

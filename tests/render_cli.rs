@@ -1,0 +1,197 @@
+//! The `render` command end to end: good renders to PNG, EXR and a sharded sequence; bad input
+//! exits 2 with a clear message and leaves no file.
+
+mod render_support;
+
+use std::path::Path;
+use std::process::Command;
+
+fn yanimoji(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).env("RAYON_NUM_THREADS", "2").output().unwrap()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn renders_png_exr_and_sharded_sequences() {
+    let dir = render_support::temp_dir("cli-ok");
+    let glb = dir.join("quad.glb");
+    render_support::write_quad_glb(&glb, render_support::QUAD, Some((render_support::DELTA, "JawOpen")));
+    let glb = glb.to_str().unwrap();
+    let png = dir.join("a.png");
+    let out = yanimoji(&[
+        "render",
+        "--avatar",
+        glb,
+        "--size",
+        "40x30",
+        "--spp",
+        "2",
+        "--weights",
+        "JawOpen=0.5",
+        "--yaw",
+        "-20",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let image = image::open(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (40, 30));
+    assert!(!image.color().has_alpha());
+    let transparent = dir.join("t.png");
+    let out = yanimoji(&[
+        "render",
+        "--avatar",
+        glb,
+        "--size",
+        "16x16",
+        "--spp",
+        "1",
+        "--transparent",
+        "--tonemap",
+        "filmic",
+        "--weights",
+        "0=1",
+        "--out",
+        transparent.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rgba = image::open(&transparent).unwrap().to_rgba8();
+    assert_eq!(rgba.get_pixel(0, 0)[3], 0, "corner is background");
+    assert_eq!(rgba.get_pixel(8, 8)[3], 255, "centre is the quad");
+    let exr = dir.join("a.exr");
+    let out = yanimoji(&[
+        "render",
+        "--avatar",
+        glb,
+        "--size",
+        "16x12",
+        "--spp",
+        "1",
+        "--exr-float",
+        "--light-dir",
+        "0,0,1",
+        "--light-irradiance",
+        "2",
+        "--out",
+        exr.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata(&exr).unwrap().len() > 100);
+
+    let frames = dir.join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    let seq = dir.join("seq.jsonl");
+    std::fs::write(
+        &seq,
+        "{\"weights\":{\"JawOpen\":0.0},\"pose\":{\"yaw\":0,\"pitch\":0,\"roll\":0}}\n\
+         {\"truth\":{\"JawOpen\":1.0},\"pose\":{\"yaw\":10,\"pitch\":0,\"roll\":5}}\n\
+         {\"weights\":{}}\n",
+    )
+    .unwrap();
+    for shard in ["0/2", "1/2"] {
+        let out = yanimoji(&[
+            "render",
+            "--avatar",
+            glb,
+            "--size",
+            "12x12",
+            "--spp",
+            "1",
+            "--sequence",
+            seq.to_str().unwrap(),
+            "--shard",
+            shard,
+            "--out",
+            frames.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert_eq!(files_in(&frames), ["frame_00000.png", "frame_00001.png", "frame_00002.png"]);
+    let whole = dir.join("whole");
+    std::fs::create_dir(&whole).unwrap();
+    let out = yanimoji(&[
+        "render",
+        "--avatar",
+        glb,
+        "--size",
+        "12x12",
+        "--spp",
+        "1",
+        "--threads",
+        "1",
+        "--sequence",
+        seq.to_str().unwrap(),
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    for name in files_in(&whole) {
+        assert_eq!(
+            std::fs::read(whole.join(&name)).unwrap(),
+            std::fs::read(frames.join(&name)).unwrap(),
+            "{name}: shards and threads agree"
+        );
+    }
+    assert_ne!(
+        std::fs::read(whole.join("frame_00000.png")).unwrap(),
+        std::fs::read(whole.join("frame_00001.png")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_input_exits_2_with_a_message_and_no_file() {
+    let dir = render_support::temp_dir("cli-bad");
+    let glb = dir.join("quad.glb");
+    render_support::write_quad_glb(&glb, render_support::QUAD, None);
+    std::fs::write(dir.join("broken.glb"), b"glTF not really").unwrap();
+    let glb = glb.to_str().unwrap();
+    let broken = dir.join("broken.glb");
+    let png = dir.join("out.png");
+    let png = png.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--size", "0x0"], "at least 1"),
+        (vec!["--size", "100000x100000"], "too large"),
+        (vec!["--size", "banana"], "WIDTHxHEIGHT"),
+        (vec!["--spp", "0"], "--spp 0"),
+        (vec!["--weights", "NotAShape=1"], "NotAShape"),
+        (vec!["--weights", "JawOpen=abc"], "JawOpen"),
+        (vec!["--light-dir", "0,0"], "three numbers"),
+        (vec!["--shard", "3/2", "--sequence", "x.jsonl"], "--shard"),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["render", "--avatar", glb, "--out", png];
+        args.extend(extra.iter().copied());
+        let out = yanimoji(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert!(stderr.contains(expected), "{extra:?}: {stderr}");
+    }
+    let other: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--avatar", broken.to_str().unwrap(), "--out", png], "broken.glb"),
+        (vec!["--avatar", "no/such/avatar.glb", "--out", png], "avatar.glb"),
+        (vec!["--avatar", glb, "--out", "/nonexistent-dir-yanimoji/out.png"], "does not exist"),
+    ];
+    for (extra, expected) in other {
+        let mut args = vec!["render", "--size", "8x8", "--spp", "1"];
+        args.extend(extra.iter().copied());
+        let out = yanimoji(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert!(stderr.contains(expected), "{extra:?}: {stderr}");
+    }
+    let wrong_ext = dir.join("out.jpg");
+    let out = yanimoji(&["render", "--avatar", glb, "--size", "8x8", "--out", wrong_ext.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(".png or .exr"));
+    assert_eq!(files_in(&dir), ["broken.glb", "quad.glb"], "no output and no temporary file left");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
