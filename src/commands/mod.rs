@@ -3,6 +3,8 @@
 pub mod avatar;
 pub mod avatar_info;
 pub mod render;
+pub mod map;
+pub mod synth;
 
 use crate::cli::{Cli, Command};
 
@@ -20,5 +22,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
         Command::Render(args) => render::run(*args),
+        Command::Map(args) => map::run(args),
+        Command::Synth(args) => synth::run(args),
     }
 }
