@@ -162,6 +162,7 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
         (vec!["--size", "100000x100000"], "too large"),
         (vec!["--size", "banana"], "WIDTHxHEIGHT"),
         (vec!["--spp", "0"], "--spp 0"),
+        (vec!["--preset", "grin"], "unknown preset"),
         (vec!["--weights", "NotAShape=1"], "NotAShape"),
         (vec!["--weights", "JawOpen=abc"], "JawOpen"),
         (vec!["--light-dir", "0,0"], "three numbers"),

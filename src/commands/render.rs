@@ -14,6 +14,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
 use yanimoji::camera::Camera;
+use yanimoji::face::presets::Preset;
 use yanimoji::output::exr::{self, ExrPrecision};
 use yanimoji::output::png::{self, Tonemap};
 use yanimoji::render::{framing, DirectionalLight, Environment, Film, Integrator, Scene, Settings};
@@ -34,8 +35,12 @@ pub struct RenderArgs {
     #[arg(long, conflicts_with = "weights_file")]
     pub weights: Option<String>,
     /// Morph weights from a JSON object of names to numbers.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "preset")]
     pub weights_file: Option<PathBuf>,
+    /// A named expression (neutral, smile, surprise, anger, sadness, disgust, fear, wink_left,
+    /// wink_right, kiss, jaw_left, jaw_right).
+    #[arg(long, conflicts_with = "weights")]
+    pub preset: Option<String>,
     /// Head yaw in degrees (positive: nose to image-right).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub yaw: f32,
@@ -394,7 +399,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
                 .with_context(|| format!("--weights-file {}", file.display()))?
                 .into()
         }
-        (None, None) => MorphWeights::default(),
+        (None, None) => match &args.preset {
+            Some(name) => name.parse::<Preset>().context("--preset")?.weights().into(),
+            None => MorphWeights::default(),
+        },
     };
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
