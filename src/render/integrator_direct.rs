@@ -1,11 +1,9 @@
 //! Direct lighting: each directional light through a shadow ray, plus the environment through one
-//! cosine-sampled ambient-occlusion ray per sample whose range is a fraction of the scene size.
-
-use std::f32::consts::PI;
+//! BRDF-sampled ambient-occlusion ray per sample whose range is a fraction of the scene size.
 
 use glam::{Vec2, Vec3, Vec3A};
 
-use super::brdf::{cosine_hemisphere, Frame};
+use super::brdf::Frame;
 use super::scene::{Scene, SurfacePoint};
 use super::settings::Settings;
 use super::traverse::Ray;
@@ -64,6 +62,7 @@ pub fn radiance(
     settings: &Settings,
     ray: &Ray,
     sky_sample: Vec2,
+    lobe_choice: f32,
     epsilon: f32,
 ) -> Option<Vec3> {
     let hit = scene.intersect(ray)?;
@@ -71,14 +70,16 @@ pub fn radiance(
     let towards_viewer = -ray.direction.normalize();
     let (frame, v) = shading_frame(&point, towards_viewer);
     let mut sum = light_sum(scene, settings, &point, &frame, v, epsilon);
-    let l = cosine_hemisphere(sky_sample);
-    let l_world = frame.to_world(l);
-    if l_world.dot(point.geometric_normal) > 0.0 {
-        let (lo, hi) = scene.bounds();
-        let ao_range = settings.ao_distance_fraction * (hi - lo).length();
-        if !scene.occluded(&spawn_ray(&point, l_world, epsilon, ao_range)) {
-            // Cosine sampling: f · L · cos / (cos / π) = f · L · π.
-            sum += point.material.eval(v, l) * settings.environment.radiance(l_world) * PI;
+    // The sky through one BRDF-sampled ray: cosine sampling made glossy highlights sparkle.
+    if let Some(l) = point.material.sample(v, sky_sample, lobe_choice) {
+        let l_world = frame.to_world(l);
+        let pdf = point.material.pdf(v, l);
+        if l_world.dot(point.geometric_normal) > 0.0 && pdf > 0.0 {
+            let (lo, hi) = scene.bounds();
+            let ao_range = settings.ao_distance_fraction * (hi - lo).length();
+            if !scene.occluded(&spawn_ray(&point, l_world, epsilon, ao_range)) {
+                sum += point.material.eval(v, l) * settings.environment.radiance(l_world) * (l.z / pdf);
+            }
         }
     }
     Some(sum)

@@ -44,11 +44,11 @@ pub enum Environment {
 
 impl Environment {
     /// The default sky: a pale blue-grey dome over a darker warm ground, dim enough that the key
-    /// light dominates (a white surface facing up gets about 0.35 from it).
+    /// light dominates (a white surface facing up gets about 0.18 from it, the key gives 0.76).
     pub const DEFAULT_SKY: Environment = Environment::Gradient {
-        zenith: Vec3::new(0.30, 0.35, 0.45),
-        horizon: Vec3::new(0.32, 0.32, 0.33),
-        ground: Vec3::new(0.10, 0.09, 0.08),
+        zenith: Vec3::new(0.16, 0.18, 0.23),
+        horizon: Vec3::new(0.16, 0.16, 0.17),
+        ground: Vec3::new(0.06, 0.055, 0.05),
     };
 
     /// Radiance along unit `direction`.

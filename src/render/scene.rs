@@ -220,9 +220,10 @@ impl Scene {
         let mut reference = |n: &Bvh2Node| {
             if n.is_leaf() {
                 let first = groups.len() as u32;
-                let slots: Vec<u32> = (n.first_index..n.first_index + n.prim_count).collect();
-                for chunk in slots.chunks(4) {
-                    groups.push(TriangleGroup::new(chunk, triangles));
+                let end = n.first_index + n.prim_count;
+                for start in (n.first_index..end).step_by(4) {
+                    let slots: [u32; 4] = std::array::from_fn(|i| (start + i as u32).min(end - 1));
+                    groups.push(TriangleGroup::new(&slots[..(end - start).min(4) as usize], triangles));
                 }
                 ChildRef::leaf(first, groups.len() as u32 - first)
             } else {

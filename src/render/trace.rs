@@ -111,9 +111,14 @@ fn render_pixel(scene: &Scene, camera: &Camera, settings: &Settings, x: u32, y: 
         let (origin, direction) = camera.ray_through(corner + sampler.get_2d(s, 0));
         let ray = Ray::new(origin, direction, 0.0, f32::INFINITY);
         let radiance = match settings.integrator {
-            Integrator::Direct => {
-                integrator_direct::radiance(scene, settings, &ray, sampler.get_2d(s, 1), epsilon)
-            }
+            Integrator::Direct => integrator_direct::radiance(
+                scene,
+                settings,
+                &ray,
+                sampler.get_2d(s, 1),
+                sampler.get_1d(s, 5),
+                epsilon,
+            ),
             Integrator::Path => integrator_path::radiance(scene, settings, &ray, &sampler, s, epsilon),
         };
         let rgba = match radiance {
