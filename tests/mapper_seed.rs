@@ -120,6 +120,7 @@ fn sideways_chin_is_jaw_and_sideways_lips_are_mouth() {
     jaw = face::moved(&jaw, &[48, 54, 60, 64], Vec3::new(3.0, 0.0, 0.0));
     let w = map(&jaw).weights;
     assert!(w[B::JawLeft] > 0.3 && w[B::JawRight] == 0.0, "{w:?}");
+    assert_eq!(w[B::JawOpen], 0.0, "66 sliding across under 62 is not an opening");
     assert_eq!(w[B::MouthLeft], 0.0, "the mouth only followed the jaw");
     let lips: Vec<usize> = (48..68).collect();
     let w = map(&face::moved(&neutral, &lips, Vec3::new(-6.0, 0.0, 0.0))).weights;

@@ -161,8 +161,11 @@ pub fn measure(lm: &Landmarks) -> Features {
     let down = Vec2::new(-across.y, across.x);
     let per_canthus = 1.0 / canthus_distance;
 
-    // §3.5 eq. 14: nose length against face length less the mouth opening.
-    let mouth_height = n.uplip.distance(n.downlip);
+    // §3.5 eq. 14: nose length against face length less the mouth opening. The opening ‖uplip −
+    // downlip‖ is taken along the face's vertical: a jaw moved sideways slides 66 across under 62,
+    // and the Euclidean distance would read that as opening (measured on the generator's jaw_left:
+    // 12 px across, 0 px down, JawOpen 0.2).
+    let mouth_height = (n.downlip - n.uplip).dot(down).max(0.0);
     let face_length = n.jaw.distance(n.forehead) - mouth_height + EPSILON;
     f[Feature::VerticalRotation] = n.nosetip.distance(n.forehead) / face_length;
     // §3.5 eq. 15: the angle of the chin line 1→15, y negated because image y points down, so a
