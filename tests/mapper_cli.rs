@@ -253,3 +253,49 @@ fn a_pts_folder_is_a_sequence_and_solve_is_not_available_yet() {
     assert!(stderr(&r).contains("not available yet"), "{}", stderr(&r));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_profile_file_is_used_and_a_bad_one_is_named() {
+    let dir = temp_dir("profile");
+    let input = dir.join("in.jsonl");
+    write_lines(&input, &sequence_lines(3));
+    let mut profile = yanimoji::mapper::Profile::default();
+    profile.bias = 0.25;
+    let good = dir.join("profile.json");
+    std::fs::write(&good, profile.to_json_string()).unwrap();
+    let output = dir.join("out.jsonl");
+    let r = run(&[
+        "map",
+        "--in",
+        input.to_str().unwrap(),
+        "--out",
+        output.to_str().unwrap(),
+        "--profile",
+        good.to_str().unwrap(),
+        "--smooth",
+        "none",
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let first: serde_json::Value =
+        serde_json::from_str(std::fs::read_to_string(&output).unwrap().lines().next().unwrap()).unwrap();
+    // A neutral frame: every rule output is the bias C (eq. 33), held outputs stay 0.
+    assert_eq!(first["weights"]["EyeBlink_L"], 0.25);
+    assert_eq!(first["weights"]["Puff"], 0.0);
+    std::fs::remove_file(&output).unwrap();
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, profile.to_json_string().replace("\"amplifier\": 1.0", "\"amplifier\": -1.0"))
+        .unwrap();
+    let r = run(&[
+        "map",
+        "--in",
+        input.to_str().unwrap(),
+        "--out",
+        output.to_str().unwrap(),
+        "--profile",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(stderr(&r).contains("bad.json") && stderr(&r).contains("amplifier"), "{}", stderr(&r));
+    assert!(!output.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
