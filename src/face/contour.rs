@@ -35,7 +35,9 @@ pub enum Contour {
 pub const SOFTNESS_PX: f32 = 0.5;
 
 const NO_SLOT: u16 = u16::MAX;
-const MAX_PER_RING: usize = 400;
+// Bounds the per-sample cost whatever the mesh density: 17 × 192 candidates at ~30 ns each
+// (morph, pose, project) is ≤ 100 µs, twice the 5k samples/s target.
+const MAX_PER_RING: usize = 192;
 
 /// The candidate rings of the 17 jaw points.
 #[derive(Clone, Debug)]
