@@ -9,6 +9,7 @@
 
 pub mod camera_defaults;
 pub mod contour;
+pub mod frame;
 pub mod identity;
 pub mod model;
 pub mod noise;
