@@ -21,6 +21,10 @@ pub enum Command {
     /// Build, inspect or validate glTF avatars.
     #[command(subcommand)]
     Avatar(commands::avatar::AvatarCommand),
+    /// Ray-trace a morphed, posed avatar to PNG or EXR (one frame, or a sharded sequence).
+    Render(Box<commands::render::RenderArgs>),
+    /// Map landmarks to blendshape weights and head pose (the seed mapper).
+    Map(commands::map::MapArgs),
     /// Synthetic 68-point landmark frames with exact ground truth (weights, pose, identity).
     Synth(commands::synth::SynthArgs),
 }
