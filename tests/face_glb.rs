@@ -28,10 +28,16 @@ fn from_avatar_matches_the_model_built_from_its_parts() {
     let from_file = Generator::from_avatar(&avatar).unwrap();
     // The same head by hand: anchors at the chosen vertices, deltas from the same fields.
     let mesh = face_support::mesh(glb::RINGS, glb::SEGMENTS);
-    let anchors = glb::anchor_vertices().map(|v| mesh.positions[v]);
+    let anchors = glb::anchor_points(&mesh);
     let mut deltas = Box::new([[Vec3::ZERO; 68]; Blendshape::COUNT]);
     for s in face_support::SHAPES {
-        deltas[s.index()] = anchors.map(|a| face_support::field(s, a));
+        // The file's anchors move with their triangle's vertices.
+        let mut moved = mesh.clone();
+        for p in &mut moved.positions {
+            *p += face_support::field(s, *p);
+        }
+        let moved = glb::anchor_points(&moved);
+        deltas[s.index()] = std::array::from_fn(|i| moved[i] - anchors[i]);
     }
     let basis = MeshBasis {
         deltas: face_support::SHAPES
@@ -107,4 +113,34 @@ fn synth_writes_jsonl_pts_and_plots_deterministically() {
     let fr = run(&["--format", "face_recognition", "--contour", "silhouette"]);
     let v: serde_json::Value = serde_json::from_slice(&fr).unwrap();
     assert_eq!(v["chin"].as_array().unwrap().len(), 17);
+}
+
+#[test]
+fn the_renderer_sees_each_landmark_where_the_generator_put_it() {
+    use yanimoji::render::{traverse::Ray, Scene};
+    let path = written("render");
+    let avatar = yanimoji::avatar::load(&path).unwrap();
+    let g = Generator::from_avatar(&avatar).unwrap();
+    let params = FaceParams {
+        weights: Weights::NEUTRAL.with(Blendshape::JawOpen, 0.5),
+        pose: HeadPose::from_degrees(15.0, -5.0, 3.0),
+        identity: Identity::random(5, 0),
+        ..FaceParams::default()
+    };
+    let sample = g.generate(&params).unwrap();
+    // The renderer's geometry: morph, warp, pose; its BVH; rays from the sample's own camera.
+    let mut mesh = avatar.morph(&MorphWeights::from(params.weights));
+    g.identity_warp(&params.identity).warp_mesh(&mut mesh);
+    let posed = mesh.transformed(&g.pose_transform(&params.pose));
+    let scene = Scene::build(avatar.topology(), &posed, avatar.materials(), avatar.textures());
+    let anchors = g.posed_anchors(&params);
+    for i in 17..68 {
+        let (origin, direction) = sample.camera.ray_through(sample.landmarks.point(i));
+        let hit =
+            scene.intersect(&Ray::new(origin, direction, 0.0, f32::INFINITY)).expect("the ray hits the head");
+        let seen = Vec3::from(origin + direction * hit.t);
+        // The first surface along the landmark's ray is the landmark's own point (0.2 mm: the
+        // warp bends triangles by less than that).
+        assert!(seen.distance(anchors[i]) < 2e-4, "point {i}: {} mm off", 1e3 * seen.distance(anchors[i]));
+    }
 }

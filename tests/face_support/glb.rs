@@ -44,6 +44,19 @@ pub fn anchor_vertices() -> [usize; 68] {
     })
 }
 
+/// Barycentric weights of each anchor in its triangle: inside, not on a vertex (a real avatar's
+/// anchors sit inside triangles, and a ray exactly through a shared vertex is a degenerate case).
+pub const BARYCENTRIC: [f32; 3] = [0.6, 0.25, 0.15];
+
+/// The anchors' positions on `mesh` (the neutral head of this resolution).
+pub fn anchor_points(mesh: &yanimoji::avatar::PosedMesh) -> [Vec3; 68] {
+    let tris = triangles();
+    anchor_vertices().map(|v| {
+        let t = tris[2 * v];
+        (0..3).map(|k| mesh.positions[t[k] as usize] * BARYCENTRIC[k]).sum()
+    })
+}
+
 /// The head pivot written to the file.
 pub fn pivot() -> Vec3 {
     CENTRE - Vec3::new(0.0, 0.08, 0.02)
@@ -97,7 +110,7 @@ pub fn write(path: &Path) {
     let indices = accessors.len() - 1;
     let landmarks: Vec<_> = anchor_vertices()
         .iter()
-        .map(|&v| json!({"primitive": 0, "triangle": 2 * v, "barycentric": [1.0, 0.0, 0.0]}))
+        .map(|&v| json!({"primitive": 0, "triangle": 2 * v, "barycentric": BARYCENTRIC}))
         .collect();
     let names: Vec<&str> = SHAPES.iter().map(|s: &Blendshape| s.seed_name()).collect();
     let doc = json!({
