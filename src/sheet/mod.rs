@@ -1,3 +1,10 @@
-//! Expression sheets: grids of rendered tiles with labels, and round-trip sheets.
+//! Expression sheets: grids of rendered, labelled tiles of one avatar, and round-trip sheets.
 
+pub mod expression;
 pub mod grid;
+pub mod roundtrip;
+pub mod tiles;
+
+pub use expression::{blendshape_entries, preset_entries, render_sheet, Entry, Sheet};
+pub use roundtrip::render_roundtrip_sheet;
+pub use tiles::TileRenderer;
