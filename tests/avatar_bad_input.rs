@@ -25,7 +25,8 @@ fn expect_error(path: &Path, problem: &str) {
 fn triangle(edit: impl FnOnce(&mut GltfBuilder, usize)) -> GltfBuilder {
     let mut gltf = GltfBuilder::new();
     let position = gltf.vec3s(&TRIANGLE);
-    let mesh = gltf.push("meshes", json!({"name": "Face", "primitives": [{"attributes": {"POSITION": position}}]}));
+    let mesh =
+        gltf.push("meshes", json!({"name": "Face", "primitives": [{"attributes": {"POSITION": position}}]}));
     gltf.root_node(json!({"mesh": mesh}));
     edit(&mut gltf, mesh);
     gltf
@@ -115,7 +116,10 @@ fn morph_target_counts_differ_between_primitives() {
             {"attributes": {"POSITION": position}, "targets": [{"POSITION": delta}]}]}),
     );
     gltf.root_node(json!({"mesh": mesh}));
-    expect_error(&gltf.write_glb(&dir, "targets.glb"), "mesh 0 (\"Face\"): primitive 0 has 2 morph targets but primitive 1 has 1");
+    expect_error(
+        &gltf.write_glb(&dir, "targets.glb"),
+        "mesh 0 (\"Face\"): primitive 0 has 2 morph targets but primitive 1 has 1",
+    );
 }
 
 #[test]
@@ -151,9 +155,17 @@ fn bad_landmark_anchors() {
     let dir = temp_dir("bad-landmarks");
     let cases: [(&str, &dyn Fn(&mut serde_json::Value), &str); 5] = [
         ("count.glb", &|l| drop(l.as_array_mut().unwrap().pop()), "landmarks has 67 entries, expected 68"),
-        ("triangle.glb", &|l| l[5]["triangle"] = json!(1_000_000), "landmarks[5].triangle 1000000 is out of range"),
+        (
+            "triangle.glb",
+            &|l| l[5]["triangle"] = json!(1_000_000),
+            "landmarks[5].triangle 1000000 is out of range",
+        ),
         ("primitive.glb", &|l| l[7]["primitive"] = json!(3), "landmarks[7].primitive 3 is out of range"),
-        ("sum.glb", &|l| l[9]["barycentric"] = json!([0.5, 0.5, 0.5]), "landmarks[9].barycentric sums to 1.5"),
+        (
+            "sum.glb",
+            &|l| l[9]["barycentric"] = json!([0.5, 0.5, 0.5]),
+            "landmarks[9].barycentric sums to 1.5",
+        ),
         ("nan.glb", &|l| l[2]["barycentric"] = json!([0.5, "x", 0.5]), "landmarks[2].barycentric"),
     ];
     for (name, edit, problem) in cases {

@@ -22,7 +22,11 @@ fn assert_positions(actual: &[Vec3], expected: &[[f32; 3]]) {
 const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 
 /// One triangle mesh with the given targets and mesh extras, placed by `node`.
-fn triangle_mesh(gltf: &mut GltfBuilder, targets: Vec<serde_json::Value>, extras: serde_json::Value) -> usize {
+fn triangle_mesh(
+    gltf: &mut GltfBuilder,
+    targets: Vec<serde_json::Value>,
+    extras: serde_json::Value,
+) -> usize {
     let position = gltf.vec3s(&TRIANGLE);
     gltf.push(
         "meshes",
@@ -43,7 +47,10 @@ fn sparse_targets_with_and_without_a_base_view() {
     let avatar = avatar::load(&gltf.write_glb(&dir, "sparse.glb")).unwrap();
     let weights = MorphWeights { by_index: vec![(0, 0.5), (1, 0.25)], ..Default::default() };
     // p = p0 + 0.5 Δ0 + 0.25 Δ1.
-    assert_positions(&avatar.morph(&weights).positions, &[[0.0, 1.0, 0.0], [1.25, 0.0, 0.0], [0.25, 1.0, 1.0]]);
+    assert_positions(
+        &avatar.morph(&weights).positions,
+        &[[0.0, 1.0, 0.0], [1.25, 0.0, 0.0], [0.25, 1.0, 1.0]],
+    );
 }
 
 #[test]
@@ -55,7 +62,10 @@ fn u8_u16_u32_and_absent_indices_give_the_same_triangles() {
         let mut gltf = GltfBuilder::new();
         let position = gltf.vec3s(&quad);
         let indices = gltf.indices(&[0, 1, 2, 0, 2, 3], component);
-        let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "indices": indices}]}));
+        let mesh = gltf.push(
+            "meshes",
+            json!({"primitives": [{"attributes": {"POSITION": position}, "indices": indices}]}),
+        );
         gltf.root_node(json!({"mesh": mesh}));
         let avatar = avatar::load(&gltf.write_glb(&dir, &format!("indices{component}.glb"))).unwrap();
         triangles.push(avatar.topology().triangles.clone());
@@ -78,7 +88,8 @@ fn strips_and_fans_follow_the_spec_formulas() {
     let five: Vec<[f32; 3]> = (0..5).map(|i| [i as f32, (i % 2) as f32, 0.0]).collect();
     let mut gltf = GltfBuilder::new();
     let position = gltf.vec3s(&five);
-    let strip = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "mode": 5}]}));
+    let strip =
+        gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "mode": 5}]}));
     let fan = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "mode": 6}]}));
     gltf.root_node(json!({"mesh": strip}));
     gltf.root_node(json!({"mesh": fan}));
@@ -96,7 +107,8 @@ fn nested_trs_and_matrix_nodes_place_morphed_vertices() {
     let dir = temp_dir("nodes");
     let mut gltf = GltfBuilder::new();
     let delta = gltf.vec3s(&[[0.0, 1.0, 0.0]; 3]);
-    let mesh = triangle_mesh(&mut gltf, vec![json!({"POSITION": delta})], json!({"targetNames": ["JawOpen"]}));
+    let mesh =
+        triangle_mesh(&mut gltf, vec![json!({"POSITION": delta})], json!({"targetNames": ["JawOpen"]}));
     let child = gltf.push("nodes", json!({"mesh": mesh, "translation": [1.0, 0.0, 0.0]}));
     let half = std::f32::consts::FRAC_1_SQRT_2;
     gltf.root_node(json!({
@@ -112,7 +124,14 @@ fn nested_trs_and_matrix_nodes_place_morphed_vertices() {
     // (0,1,0) → (1,2,0) → (2,4,0) → (−4,2,0) → (−3,4,3). Matrix node: 3 (p + (0,1,0)) + (10,0,0).
     assert_positions(
         &posed.positions,
-        &[[-1.0, 4.0, 3.0], [-1.0, 6.0, 3.0], [-3.0, 4.0, 3.0], [10.0, 3.0, 0.0], [13.0, 3.0, 0.0], [10.0, 6.0, 0.0]],
+        &[
+            [-1.0, 4.0, 3.0],
+            [-1.0, 6.0, 3.0],
+            [-3.0, 4.0, 3.0],
+            [10.0, 3.0, 0.0],
+            [13.0, 3.0, 0.0],
+            [10.0, 6.0, 0.0],
+        ],
     );
     assert_eq!(avatar.mesh_instances().len(), 2);
     assert_eq!(avatar.morph_targets().len(), 1, "one mesh, one target slot, however often it is placed");
@@ -125,7 +144,8 @@ fn normals_use_the_inverse_transpose_and_mirrors_keep_ccw_winding() {
     let position = gltf.vec3s(&TRIANGLE);
     let s = std::f32::consts::FRAC_1_SQRT_2;
     let normal = gltf.vec3s(&[[s, s, 0.0]; 3]);
-    let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position, "NORMAL": normal}}]}));
+    let mesh = gltf
+        .push("meshes", json!({"primitives": [{"attributes": {"POSITION": position, "NORMAL": normal}}]}));
     gltf.root_node(json!({"mesh": mesh, "scale": [1.0, 2.0, 1.0]}));
     gltf.root_node(json!({"mesh": mesh, "scale": [-1.0, 1.0, 1.0]}));
     let avatar = avatar::load(&gltf.write_glb(&dir, "normals.glb")).unwrap();
@@ -143,7 +163,8 @@ fn missing_normals_are_smooth_and_area_weighted() {
     let mut gltf = GltfBuilder::new();
     let position = gltf.vec3s(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -2.0]]);
     let indices = gltf.indices(&[0, 1, 2, 0, 3, 1], U16);
-    let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "indices": indices}]}));
+    let mesh = gltf
+        .push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "indices": indices}]}));
     gltf.root_node(json!({"mesh": mesh}));
     let avatar = avatar::load(&gltf.write_glb(&dir, "computed.glb")).unwrap();
     let n = avatar.morph(&MorphWeights::default()).normals;
@@ -175,7 +196,14 @@ fn two_primitives_share_a_target_driven_by_an_arkit_name() {
     let posed = avatar.morph(&Weights::NEUTRAL.with(Blendshape::JawOpen, 0.5).into());
     assert_positions(
         &posed.positions,
-        &[[0.0, -0.5, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 2.5]],
+        &[
+            [0.0, -0.5, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [0.0, 1.0, 2.5],
+        ],
     );
 }
 
@@ -241,7 +269,8 @@ fn landmark_anchors_follow_the_morphed_surface() {
     let posed = avatar.morph(&weights);
     let fast = avatar.morph_anchors(&weights).unwrap();
     for (j, (anchor, p)) in anchors.iter().zip(fast).enumerate() {
-        let [a, b, c] = avatar.topology().triangles[anchor.triangle as usize].map(|v| posed.positions[v as usize]);
+        let [a, b, c] =
+            avatar.topology().triangles[anchor.triangle as usize].map(|v| posed.positions[v as usize]);
         let slow = anchor.barycentric.x * a + anchor.barycentric.y * b + anchor.barycentric.z * c;
         assert!(close(slow, p), "anchor {j}: {p} != {slow}");
     }

@@ -82,7 +82,8 @@ impl GltfBuilder {
         let column = |c: usize| values.iter().skip(c).step_by(n).copied();
         let min: Vec<f32> = (0..n).map(|c| column(c).fold(f32::INFINITY, f32::min)).collect();
         let max: Vec<f32> = (0..n).map(|c| column(c).fold(f32::NEG_INFINITY, f32::max)).collect();
-        let mut accessor = json!({"bufferView": view, "componentType": F32, "count": values.len() / n, "type": type_});
+        let mut accessor =
+            json!({"bufferView": view, "componentType": F32, "count": values.len() / n, "type": type_});
         if !values.is_empty() && values.iter().all(|v| v.is_finite()) {
             accessor["min"] = json!(min);
             accessor["max"] = json!(max);
@@ -104,12 +105,21 @@ impl GltfBuilder {
             _ => values.iter().flat_map(|&v| v.to_le_bytes()).collect(),
         };
         let view = self.view(&bytes);
-        self.push("accessors", json!({"bufferView": view, "componentType": component, "count": values.len(), "type": "SCALAR"}))
+        self.push(
+            "accessors",
+            json!({"bufferView": view, "componentType": component, "count": values.len(), "type": "SCALAR"}),
+        )
     }
 
     /// A sparse VEC3 accessor of `count` elements: zeros (no bufferView) unless `base` is given,
     /// with `values` substituted at `indices` (u16).
-    pub fn sparse_vec3s(&mut self, count: usize, base: Option<&[[f32; 3]]>, indices: &[u16], values: &[[f32; 3]]) -> usize {
+    pub fn sparse_vec3s(
+        &mut self,
+        count: usize,
+        base: Option<&[[f32; 3]]>,
+        indices: &[u16],
+        values: &[[f32; 3]],
+    ) -> usize {
         let index_bytes: Vec<u8> = indices.iter().flat_map(|v| v.to_le_bytes()).collect();
         let value_bytes: Vec<u8> = values.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
         let index_view = self.view(&index_bytes);
@@ -210,14 +220,21 @@ pub fn grid_face(n: usize, targets: usize) -> GltfBuilder {
         let first = k * band;
         let count = (band * 2).min(positions.len() - first);
         let deltas: Vec<[f32; 3]> = (0..positions.len())
-            .map(|v| if v >= first && v < first + count { [0.0, 0.0, 0.01 * (1 + k % 3) as f32] } else { [0.0; 3] })
+            .map(|v| {
+                if v >= first && v < first + count {
+                    [0.0, 0.0, 0.01 * (1 + k % 3) as f32]
+                } else {
+                    [0.0; 3]
+                }
+            })
             .collect();
         let normal_deltas: Vec<[f32; 3]> = (0..positions.len())
             .map(|v| if v >= first && v < first + count { [0.01, 0.0, 0.0] } else { [0.0; 3] })
             .collect();
         target_json.push(json!({"POSITION": gltf.vec3s(&deltas), "NORMAL": gltf.vec3s(&normal_deltas)}));
     }
-    let names: Vec<&str> = yanimoji::Blendshape::ALL.iter().cycle().take(targets).map(|b| b.seed_name()).collect();
+    let names: Vec<&str> =
+        yanimoji::Blendshape::ALL.iter().cycle().take(targets).map(|b| b.seed_name()).collect();
     let triangle_count = indices.len() / 3;
     let landmarks: Vec<Value> = (0..68)
         .map(|l| json!({"primitive": 0, "triangle": (l * 7919) % triangle_count, "barycentric": [0.25, 0.25, 0.5]}))
