@@ -57,6 +57,17 @@ const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
     ]
 };
 
+/// The 29 rule outputs (those with [`RelParams`]), in the seed's order.
+pub const RULE_OUTPUTS: [Blendshape; 29] = {
+    let mut out = [Blendshape::JawOpen; 29];
+    let mut i = 0;
+    while i < DEFAULT_RULES.len() {
+        out[i] = DEFAULT_RULES[i].0;
+        i += 1;
+    }
+    out
+};
+
 /// The role of `shape` in the seed mapper.
 #[must_use]
 pub fn role(shape: Blendshape) -> Role {

@@ -3,7 +3,7 @@
 
 use super::calibration::Calibration;
 use super::features::{measure, Feature, Features};
-use super::profile::{Profile, ProfileError, RotationParams};
+use super::profile::{Profile, ProfileError, RotationParams, RULE_OUTPUTS};
 use super::rel::Ramp;
 use super::smooth::{Smoother, Smoothing, SmoothingError};
 use super::{Mapper, MapperOutput};
@@ -71,36 +71,41 @@ impl Seed {
     /// Maps already measured (and smoothed) features; pure.
     #[must_use]
     pub fn map_features(&self, f: &Features) -> MapperOutput {
+        let inputs = self.rule_inputs(f);
+        MapperOutput { weights: combine(&self.ramps, self.bias, &inputs), pose: self.pose(f) }
+    }
+
+    /// The argument of every rule output's ramp (§3.1: the relative change `x/y − 1`, or the
+    /// difference `x − y` for near-zero measures), 0 for bound and held outputs. It does not depend
+    /// on the profile, so `fit` measures it once per sample and tries many θ on it.
+    #[must_use]
+    pub fn rule_inputs(&self, f: &Features) -> RuleInputs {
         let n = &self.neutral;
-        let r = |b: Blendshape| &self.ramps[b.index()];
-        let mut w = Weights::NEUTRAL;
+        let ratio = |x: f32, y: f32| x / y - 1.0;
+        let mut r = [0.0_f32; Blendshape::COUNT];
+        let mut set = |b: Blendshape, v: f32| r[b.index()] = v;
 
         // §3.6 eq. 19–22: smile from one half of the mouth widening against its canthus. The seed's
         // `mouth_left_width` is image-left (corner 48), i.e. the subject's RIGHT: MouthSmile_R.
-        let smile_r = r(B::MouthSmileR).rel(f[F::MouthWidthRatioImageLeft], n[F::MouthWidthRatioImageLeft]);
-        let smile_l = r(B::MouthSmileL).rel(f[F::MouthWidthRatioImageRight], n[F::MouthWidthRatioImageRight]);
-        // §3.6 eq. 23–24 and the exclusion: frown (the corner dropping below the mouth middle) is
-        // only valid where no smile is detected, per side.
-        let frown_r = r(B::MouthFrownR).delta(f[F::CornerDropImageLeft], n[F::CornerDropImageLeft]);
-        let frown_l = r(B::MouthFrownL).delta(f[F::CornerDropImageRight], n[F::CornerDropImageRight]);
-        w[B::MouthSmileR] = smile_r;
-        w[B::MouthSmileL] = smile_l;
-        w[B::MouthFrownR] = if smile_r > 0.0 { 0.0 } else { frown_r };
-        w[B::MouthFrownL] = if smile_l > 0.0 { 0.0 } else { frown_l };
+        set(B::MouthSmileR, ratio(f[F::MouthWidthRatioImageLeft], n[F::MouthWidthRatioImageLeft]));
+        set(B::MouthSmileL, ratio(f[F::MouthWidthRatioImageRight], n[F::MouthWidthRatioImageRight]));
+        // §3.6 eq. 23–24: frown, the corner dropping below the mouth middle (exclusion in `combine`).
+        set(B::MouthFrownR, f[F::CornerDropImageLeft] - n[F::CornerDropImageLeft]);
+        set(B::MouthFrownL, f[F::CornerDropImageRight] - n[F::CornerDropImageRight]);
 
         // §3.7: funnel = the mouth–canthus ratio (eq. 18) shrinking against its initial value, i.e.
         // rel(initial, current); jaw opening = eq. 25's mouth height over face length, against its
         // (near-zero) neutral, hence a difference.
-        w[B::LipsFunnel] = r(B::LipsFunnel).rel(n[F::MouthCanthusRatio], f[F::MouthCanthusRatio]);
-        w[B::JawOpen] = r(B::JawOpen).delta(f[F::MouthAbsolutePercent], n[F::MouthAbsolutePercent]);
+        set(B::LipsFunnel, ratio(n[F::MouthCanthusRatio], f[F::MouthCanthusRatio]));
+        set(B::JawOpen, f[F::MouthAbsolutePercent] - n[F::MouthAbsolutePercent]);
 
         // §3.8: brow height over nose length against neutral; up = rel(current, initial). BrowsD
         // (seed silent) is the same measure going down, rel(initial, current). Image-left brow
         // 17–21 is the subject's right.
-        w[B::BrowsUR] = r(B::BrowsUR).rel(f[F::BrowHeightImageLeft], n[F::BrowHeightImageLeft]);
-        w[B::BrowsUL] = r(B::BrowsUL).rel(f[F::BrowHeightImageRight], n[F::BrowHeightImageRight]);
-        w[B::BrowsDR] = r(B::BrowsDR).rel(n[F::BrowHeightImageLeft], f[F::BrowHeightImageLeft]);
-        w[B::BrowsDL] = r(B::BrowsDL).rel(n[F::BrowHeightImageRight], f[F::BrowHeightImageRight]);
+        set(B::BrowsUR, ratio(f[F::BrowHeightImageLeft], n[F::BrowHeightImageLeft]));
+        set(B::BrowsUL, ratio(f[F::BrowHeightImageRight], n[F::BrowHeightImageRight]));
+        set(B::BrowsDR, ratio(n[F::BrowHeightImageLeft], f[F::BrowHeightImageLeft]));
+        set(B::BrowsDL, ratio(n[F::BrowHeightImageRight], f[F::BrowHeightImageRight]));
 
         // Seed silent — eyes: the fraction of the neutral lid opening (upper + lower) the upper lid
         // has closed (blink) or opened (wide), and the lower lid has risen (squint). Eye 36–41 is
@@ -110,59 +115,40 @@ impl Seed {
         };
         let (close, open, rise) =
             lids(F::UpperLidImageLeft, F::LowerLidImageLeft, self.inv_eye_span_image_left);
-        w[B::EyeBlinkR] = r(B::EyeBlinkR).apply(close);
-        w[B::EyeOpenR] = r(B::EyeOpenR).apply(open);
-        w[B::EyeSquintR] = r(B::EyeSquintR).apply(rise);
+        set(B::EyeBlinkR, close);
+        set(B::EyeOpenR, open);
+        set(B::EyeSquintR, rise);
         let (close, open, rise) =
             lids(F::UpperLidImageRight, F::LowerLidImageRight, self.inv_eye_span_image_right);
-        w[B::EyeBlinkL] = r(B::EyeBlinkL).apply(close);
-        w[B::EyeOpenL] = r(B::EyeOpenL).apply(open);
-        w[B::EyeSquintL] = r(B::EyeSquintL).apply(rise);
+        set(B::EyeBlinkL, close);
+        set(B::EyeOpenL, open);
+        set(B::EyeSquintL, rise);
 
         // Seed silent — jaw and mouth sideways: chin 8 and the corner midpoint across the face from
         // the nasion, in canthus distances. Image-right (+) is the subject's left.
         let chin = f[F::ChinShift] - n[F::ChinShift];
         let mouth = f[F::MouthShift] - n[F::MouthShift];
-        w[B::JawLeft] = r(B::JawLeft).apply(chin);
-        w[B::JawRight] = r(B::JawRight).apply(-chin);
+        set(B::JawLeft, chin);
+        set(B::JawRight, -chin);
         // The mouth follows the jaw; only its shift beyond the chin's is MouthLeft/Right.
-        w[B::MouthLeft] = r(B::MouthLeft).apply(mouth - chin.max(0.0));
-        w[B::MouthRight] = r(B::MouthRight).apply(-mouth + chin.min(0.0));
+        set(B::MouthLeft, mouth - chin.max(0.0));
+        set(B::MouthRight, -mouth + chin.min(0.0));
         // Seed silent — lips together: the chin dropped (nose base 33 to chin 8) more than the inner
         // lips parted, both in canthus distances.
         let gap_growth = f[F::InnerLipGap] - n[F::InnerLipGap];
-        w[B::LipsTogether] = r(B::LipsTogether).apply((f[F::ChinDrop] - n[F::ChinDrop]) - gap_growth);
+        set(B::LipsTogether, (f[F::ChinDrop] - n[F::ChinDrop]) - gap_growth);
         // Seed silent — lips: upper lip (50 / 52) rising towards the nostril wing (31 / 35), lower lip
         // (58 / 56) dropping towards the chin, lip thickness 51–62 / 57–66 rolling in.
-        w[B::LipsUpperUpR] =
-            r(B::LipsUpperUpR).rel(n[F::UpperLipHeightImageLeft], f[F::UpperLipHeightImageLeft]);
-        w[B::LipsUpperUpL] =
-            r(B::LipsUpperUpL).rel(n[F::UpperLipHeightImageRight], f[F::UpperLipHeightImageRight]);
-        w[B::LipsLowerDownR] =
-            r(B::LipsLowerDownR).rel(n[F::LowerLipHeightImageLeft], f[F::LowerLipHeightImageLeft]);
-        w[B::LipsLowerDownL] =
-            r(B::LipsLowerDownL).rel(n[F::LowerLipHeightImageRight], f[F::LowerLipHeightImageRight]);
-        w[B::LipsUpperClose] = r(B::LipsUpperClose).rel(n[F::UpperLipThickness], f[F::UpperLipThickness]);
-        w[B::LipsLowerClose] = r(B::LipsLowerClose).rel(n[F::LowerLipThickness], f[F::LowerLipThickness]);
+        set(B::LipsUpperUpR, ratio(n[F::UpperLipHeightImageLeft], f[F::UpperLipHeightImageLeft]));
+        set(B::LipsUpperUpL, ratio(n[F::UpperLipHeightImageRight], f[F::UpperLipHeightImageRight]));
+        set(B::LipsLowerDownR, ratio(n[F::LowerLipHeightImageLeft], f[F::LowerLipHeightImageLeft]));
+        set(B::LipsLowerDownL, ratio(n[F::LowerLipHeightImageRight], f[F::LowerLipHeightImageRight]));
+        set(B::LipsUpperClose, ratio(n[F::UpperLipThickness], f[F::UpperLipThickness]));
+        set(B::LipsLowerClose, ratio(n[F::LowerLipThickness], f[F::LowerLipThickness]));
         // Seed silent — sneer: the nostril wing rising towards the inner eye corner (31–39 / 35–42).
-        w[B::SneerR] = r(B::SneerR).rel(n[F::NostrilEyeImageLeft], f[F::NostrilEyeImageLeft]);
-        w[B::SneerL] = r(B::SneerL).rel(n[F::NostrilEyeImageRight], f[F::NostrilEyeImageRight]);
-
-        // §4 eq. 33: g(x) = f(x|θ) + C on every rule output, kept in [0, 1]; held outputs stay 0.
-        if self.bias != 0.0 {
-            for shape in Blendshape::ALL {
-                if super::profile::role(shape) == super::profile::Role::Rule {
-                    w[shape] = (w[shape] + self.bias).clamp(0.0, 1.0);
-                }
-            }
-        }
-        // §3.9 bindings, after the bias so that they hold exactly.
-        w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
-        w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
-        w[B::EyeUpL] = w[B::EyeOpenL];
-        w[B::EyeUpR] = w[B::EyeOpenR];
-
-        MapperOutput { weights: w, pose: self.pose(f) }
+        set(B::SneerR, ratio(n[F::NostrilEyeImageLeft], f[F::NostrilEyeImageLeft]));
+        set(B::SneerL, ratio(n[F::NostrilEyeImageRight], f[F::NostrilEyeImageRight]));
+        r
     }
 
     /// §3.5 eq. 14–16: the rotation ratios against their neutral values, turned into angles by the
@@ -189,6 +175,40 @@ impl Seed {
         let roll = (f[F::FrontRotationRad] - n[F::FrontRotationRad]).to_degrees();
         HeadPose::from_degrees(scaled(yaw), scaled(pitch), scaled(roll))
     }
+}
+
+/// The argument of each output's ramp, seed order (see [`Seed::rule_inputs`]).
+pub type RuleInputs = [f32; Blendshape::COUNT];
+
+/// The rules' second half: each rule output's ramp on its input (§3.1), the smile/frown exclusion
+/// (§3.6), the bias C (§4 eq. 33) and the bindings (§3.9). `ramps` is indexed like the weights;
+/// entries of bound and held outputs are never read.
+#[must_use]
+pub fn combine(ramps: &[Ramp; Blendshape::COUNT], bias: f32, inputs: &RuleInputs) -> Weights {
+    let mut w = Weights::NEUTRAL;
+    for &shape in &RULE_OUTPUTS {
+        let i = shape.index();
+        w[shape] = ramps[i].apply(inputs[i]);
+    }
+    // §3.6: frown is only valid where no smile is detected, per side.
+    if w[B::MouthSmileR] > 0.0 {
+        w[B::MouthFrownR] = 0.0;
+    }
+    if w[B::MouthSmileL] > 0.0 {
+        w[B::MouthFrownL] = 0.0;
+    }
+    // §4 eq. 33: g(x) = f(x|θ) + C on every rule output, kept in [0, 1]; held outputs stay 0.
+    if bias != 0.0 {
+        for &shape in &RULE_OUTPUTS {
+            w[shape] = (w[shape] + bias).clamp(0.0, 1.0);
+        }
+    }
+    // §3.9 bindings, after the bias so that they hold exactly.
+    w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
+    w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
+    w[B::EyeUpL] = w[B::EyeOpenL];
+    w[B::EyeUpR] = w[B::EyeOpenR];
+    w
 }
 
 impl Mapper for Seed {
