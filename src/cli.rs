@@ -29,4 +29,6 @@ pub enum Command {
     Synth(commands::synth::SynthArgs),
     /// Generate samples with known truth, map them, and report the error per blendshape.
     Roundtrip(commands::roundtrip::RoundtripArgs),
+    /// Fit the seed mapper's profile (θ and bias C, seed §4) on generated samples.
+    Fit(commands::fit::FitArgs),
 }

@@ -2,6 +2,7 @@
 
 pub mod avatar;
 pub mod avatar_info;
+pub mod fit;
 pub mod map;
 pub mod render;
 pub mod roundtrip;
@@ -26,5 +27,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Map(args) => map::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Roundtrip(args) => roundtrip::run(args),
+        Command::Fit(args) => fit::run(args),
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod calibration;
 pub mod features;
+pub mod fit;
 pub mod input;
 pub mod profile;
 pub mod rel;

@@ -180,16 +180,28 @@ impl Seed {
 /// The argument of each output's ramp, seed order (see [`Seed::rule_inputs`]).
 pub type RuleInputs = [f32; Blendshape::COUNT];
 
-/// The rules' second half: each rule output's ramp on its input (§3.1), the smile/frown exclusion
-/// (§3.6), the bias C (§4 eq. 33) and the bindings (§3.9). `ramps` is indexed like the weights;
-/// entries of bound and held outputs are never read.
+/// The rules' second half: each rule output's ramp on its input (§3.1), then [`finish`].
+/// `ramps` is indexed like the weights; entries of bound and held outputs are never read.
 #[must_use]
 pub fn combine(ramps: &[Ramp; Blendshape::COUNT], bias: f32, inputs: &RuleInputs) -> Weights {
+    finish(ramped(ramps, inputs), bias)
+}
+
+/// Each rule output's ramp on its input (§3.1); bound and held outputs 0.
+#[must_use]
+pub fn ramped(ramps: &[Ramp; Blendshape::COUNT], inputs: &RuleInputs) -> Weights {
     let mut w = Weights::NEUTRAL;
     for &shape in &RULE_OUTPUTS {
         let i = shape.index();
         w[shape] = ramps[i].apply(inputs[i]);
     }
+    w
+}
+
+/// From the ramped rule outputs to the 51 weights: the smile/frown exclusion (§3.6), the bias C
+/// (§4 eq. 33) and the bindings (§3.9). No `powf`, so `fit` can rerun it per candidate θ.
+#[must_use]
+pub fn finish(mut w: Weights, bias: f32) -> Weights {
     // §3.6: frown is only valid where no smile is detected, per side.
     if w[B::MouthSmileR] > 0.0 {
         w[B::MouthFrownR] = 0.0;

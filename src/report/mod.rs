@@ -1,5 +1,6 @@
 //! Reports that measure the mapper against the generator's ground truth.
 
+pub mod fit_set;
 pub mod plot;
 pub mod roundtrip;
 mod stats;

@@ -142,6 +142,63 @@ fn sample_params(spec: &RoundTripSpec, identity: Identity, index: usize) -> Face
     }
 }
 
+/// The identity of sample group `group` (one per `samples_per_identity` samples).
+#[must_use]
+pub fn group_identity(spec: &RoundTripSpec, group: usize) -> Identity {
+    if spec.random_identity {
+        Identity::random(spec.seed, group as u64)
+    } else {
+        Identity::NEUTRAL
+    }
+}
+
+/// Frames in the one-second lead-in at `spec.fps`.
+#[must_use]
+pub fn lead_in_frames(spec: &RoundTripSpec) -> usize {
+    spec.fps.round().max(2.0) as usize
+}
+
+/// The one-second neutral, frontal calibration lead-in of sample group `group` (seed §2.3):
+/// `(t_s, landmarks)` per frame, with the spec's noise and contour.
+///
+/// # Errors
+/// A lead-in point off the camera (reported as the group's first sample).
+pub fn lead_in(
+    generator: &Generator,
+    spec: &RoundTripSpec,
+    group: usize,
+    identity: Identity,
+) -> Result<Vec<(f64, Landmarks)>, RoundTripError> {
+    let per = spec.samples_per_identity.max(1);
+    (0..lead_in_frames(spec))
+        .map(|k| {
+            let params = FaceParams {
+                identity,
+                noise: spec.noise,
+                contour: spec.contour,
+                seed: spec.seed,
+                sample: ((group as u64) << 20) + k as u64,
+                ..FaceParams::default()
+            };
+            let sample = generator
+                .generate(&params)
+                .map_err(|_| RoundTripError::OffCamera { sample: group * per, point: 0 })?;
+            Ok((k as f64 / spec.fps, sample.landmarks))
+        })
+        .collect()
+}
+
+/// A seed mapper with `profile`, calibrated on `lead_in`, unsmoothed (samples are single frames).
+///
+/// # Errors
+/// The lead-in cannot calibrate, or the profile is unusable.
+pub fn calibrate_seed(profile: &Profile, lead_in: &[(f64, Landmarks)]) -> Result<Seed, RoundTripError> {
+    let calibrated = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))
+        .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+    Seed::new(profile, &calibrated.calibration, &Smoothing::None)
+        .map_err(|e| RoundTripError::Seed(e.to_string()))
+}
+
 /// A mapper calibrated on one identity's lead-in.
 enum Calibrated {
     Seed(Box<Seed>),
@@ -167,13 +224,7 @@ fn calibrate(
     lead_in: &[(f64, Landmarks)],
 ) -> Result<Calibrated, RoundTripError> {
     Ok(match mapper {
-        MapperChoice::Seed(profile) => {
-            let calibrated = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))
-                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
-            let seed = Seed::new(profile, &calibrated.calibration, &Smoothing::None)
-                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
-            Calibrated::Seed(Box::new(seed))
-        }
+        MapperChoice::Seed(profile) => Calibrated::Seed(Box::new(calibrate_seed(profile, lead_in)?)),
         MapperChoice::Solve(settings) => {
             let mut solve = Solve::new(generator.model().clone(), generator.camera(), *settings);
             let frames: Vec<Landmarks> = lead_in.iter().map(|(_, l)| *l).collect();
@@ -195,28 +246,12 @@ pub fn run(
 ) -> Result<RoundTrip, RoundTripError> {
     let per = spec.samples_per_identity.max(1);
     let groups: Vec<usize> = (0..spec.count.div_ceil(per)).collect();
-    let lead_in_frames = spec.fps.round().max(2.0) as usize;
+    let lead_in_frames = lead_in_frames(spec);
     let results: Result<Vec<Vec<SampleResult>>, RoundTripError> = groups
         .par_iter()
         .map(|&g| {
-            let identity =
-                if spec.random_identity { Identity::random(spec.seed, g as u64) } else { Identity::NEUTRAL };
-            let lead_in: Vec<(f64, Landmarks)> = (0..lead_in_frames)
-                .map(|k| {
-                    let params = FaceParams {
-                        identity,
-                        noise: spec.noise,
-                        contour: spec.contour,
-                        seed: spec.seed,
-                        sample: ((g as u64) << 20) + k as u64,
-                        ..FaceParams::default()
-                    };
-                    let sample = generator
-                        .generate(&params)
-                        .map_err(|_| RoundTripError::OffCamera { sample: g * per, point: 0 })?;
-                    Ok((k as f64 / spec.fps, sample.landmarks))
-                })
-                .collect::<Result<_, RoundTripError>>()?;
+            let identity = group_identity(spec, g);
+            let lead_in = lead_in(generator, spec, g, identity)?;
             let mut mapper = calibrate(generator, mapper, &lead_in)?;
             let t = lead_in_frames as f64 / spec.fps;
             (g * per..((g + 1) * per).min(spec.count))

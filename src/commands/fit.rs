@@ -1,0 +1,64 @@
+//! `yanimoji fit`: fit the seed mapper's θ and bias C on generated samples (seed §4) and write the
+//! profile JSON.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Args;
+
+use yanimoji::avatar;
+use yanimoji::face::Generator;
+use yanimoji::output::atomic;
+use yanimoji::report::fit_set::{self, FitSpec};
+
+use super::Outcome;
+
+/// Flags of `fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// Number of generated samples (a third sweeps, a third random, a third zero-control).
+    #[arg(long, default_value_t = FitSpec::default().samples)]
+    pub samples: usize,
+    /// Seed of everything random (identities, levels, expressions).
+    #[arg(long, default_value_t = FitSpec::default().seed)]
+    pub seed: u64,
+    /// The avatar the samples are generated from.
+    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    pub avatar: PathBuf,
+    /// Where to write the profile JSON.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `fit`.
+pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
+    if args.samples < 3 {
+        bail!(
+            "--samples must be at least 3 (one sweep, one random and one zero-control sample), got {}",
+            args.samples
+        );
+    }
+    let started = Instant::now();
+    let avatar = avatar::load(&args.avatar)?;
+    let generator = Generator::from_avatar(&avatar)
+        .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
+    let spec = FitSpec { samples: args.samples, seed: args.seed, ..FitSpec::default() };
+    let fitted = fit_set::fit_profile(&generator, &spec)?;
+    atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
+    println!(
+        "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}) < γ; {:.1} s → {}",
+        fitted.samples,
+        fitted.controls,
+        args.samples.div_ceil(spec.samples_per_identity),
+        fitted.slack_start,
+        fitted.slack_theta,
+        fitted.slack_fitted,
+        fitted.profile.bias,
+        fitted.control_max,
+        fitted.control_worst,
+        started.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(Outcome::Ok)
+}

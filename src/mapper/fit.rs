@@ -1,0 +1,396 @@
+//! Seed §4 "parameter determining": θ, every rule output's `rel` parameters, by least total slack
+//! on samples with ground truth (eq. 29–30), then the global bias C on a zero-control set whose
+//! outputs must stay below γ (eq. 31–32), giving g(x) = f(x|θ*) + C* (eq. 33).
+//!
+//! Slack: eq. 29 writes y'ᵢ = f(xᵢ|θ) + δᵢ and eq. 30 minimises Σ δᵢ; a signed sum is unbounded
+//! below, so δᵢ is read as the absolute residual, summed over the 33 outputs θ drives (29 rules and
+//! the 4 bindings, which is what the round trip scores). Held outputs are constant and left out.
+//!
+//! Optimiser: coordinate search, deterministic. For each rule output in seed order, each of
+//! `ignore`, `max`, `amplifier` in turn is scanned on a grid over its feasible range, then refined
+//! by golden-section search around the best grid point; a value is taken only when it lowers the
+//! total slack, so the slack never rises. Several passes, because outputs interact (smile gates
+//! frown, BrowsU_L and BrowsU_R share BrowsU_C). θ stays monotone: `ignore ≥ 0` (0 at neutral),
+//! `max > ignore`, `amplifier` in [0.5, 4], so every ramp rises with its measure in the direction
+//! the rule was designed for; the fit never flips a sign (seed §4: only the direction matters).
+
+use rayon::prelude::*;
+
+use super::profile::{role, Profile, ProfileError, Role, RULE_OUTPUTS};
+use super::rel::{Ramp, RelParams};
+use super::seed::{finish, ramped, RuleInputs};
+use crate::blendshape::{Blendshape, Weights};
+
+/// Seed §4 eq. 31: "γ is recommended to be set smaller than 1e−1".
+pub const GAMMA: f32 = 0.1;
+
+/// One sample with ground truth: the rule inputs a calibrated seed mapper measured on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitSample {
+    /// The argument of every rule output's ramp ([`super::Seed::rule_inputs`]).
+    pub inputs: RuleInputs,
+    /// The weights that made the face (y').
+    pub truth: Weights,
+    /// Part of the zero-control set (every truth weight below γ), eq. 31.
+    pub control: bool,
+}
+
+/// How hard the optimiser searches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitSettings {
+    /// Passes over all rule outputs.
+    pub passes: usize,
+    /// Grid points per coordinate scan.
+    pub grid: usize,
+    /// Golden-section steps after the grid.
+    pub refine: usize,
+    /// Bound on every zero-control output (eq. 31).
+    pub gamma: f32,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        // 3 passes: a fourth changed the bundled avatar's total slack by < 0.1 % (fit --samples 3000).
+        Self { passes: 3, grid: 24, refine: 16, gamma: GAMMA }
+    }
+}
+
+/// The fitted profile and what the fit measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fitted {
+    /// θ* and C*.
+    pub profile: Profile,
+    /// Mean slack per sample and scored output with the starting θ (bias 0).
+    pub slack_start: f64,
+    /// The same with θ*, bias 0.
+    pub slack_theta: f64,
+    /// The same with θ* and C*.
+    pub slack_fitted: f64,
+    /// The largest scored output over the zero-control set with θ* and C* (< γ).
+    pub control_max: f32,
+    /// The output that reads `control_max`.
+    pub control_worst: Blendshape,
+    /// Number of samples, of which `controls` are zero-control samples.
+    pub samples: usize,
+    /// Zero-control samples.
+    pub controls: usize,
+}
+
+/// Why a fit could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// No samples at all.
+    #[error("no fit samples")]
+    NoSamples,
+    /// No zero-control samples to learn C from.
+    #[error("no zero-control samples (eq. 31) to learn the bias C from")]
+    NoControl,
+    /// No bias in [−1, 0.1] keeps every zero-control output below γ.
+    #[error("{shape} reads {value:.3} on a zero-control sample whatever the bias; γ is {gamma}")]
+    Control {
+        /// The worst output.
+        shape: Blendshape,
+        /// Its value at bias −1.
+        value: f32,
+        /// The bound.
+        gamma: f32,
+    },
+    /// A fitted parameter set was refused (a bug).
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+}
+
+/// The outputs θ and C drive: rules and bindings, seed order.
+fn scored() -> Vec<Blendshape> {
+    Blendshape::ALL.iter().copied().filter(|&b| role(b) != Role::Held).collect()
+}
+
+fn residual(w: &Weights, truth: &Weights, scored: &[Blendshape]) -> f64 {
+    scored.iter().map(|&b| f64::from((w[b] - truth[b]).abs())).sum()
+}
+
+fn ramps_of(profile: &Profile) -> Result<[Ramp; Blendshape::COUNT], ProfileError> {
+    let placeholder = RelParams::linear(0.0, 1.0).ramp().expect("valid");
+    let mut ramps = [placeholder; Blendshape::COUNT];
+    for (shape, params) in profile.rules() {
+        ramps[shape.index()] = params.ramp().map_err(|source| ProfileError::Rel { shape, source })?;
+    }
+    Ok(ramps)
+}
+
+/// Mean slack per sample and scored output of `profile` (its θ and C) on `samples`.
+///
+/// # Errors
+/// Degenerate profile parameters.
+pub fn slack(profile: &Profile, samples: &[FitSample]) -> Result<f64, ProfileError> {
+    let ramps = ramps_of(profile)?;
+    let scored = scored();
+    let total: f64 = samples
+        .iter()
+        .map(|s| residual(&finish(ramped(&ramps, &s.inputs), profile.bias), &s.truth, &scored))
+        .sum();
+    Ok(total / (samples.len().max(1) * scored.len()) as f64)
+}
+
+/// A candidate's score, compared lexicographically: feasibility first, then slack.
+#[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
+struct Score {
+    violation: f32,
+    total: f64,
+}
+
+impl Score {
+    const WORST: Self = Self { violation: f32::INFINITY, total: f64::INFINITY };
+}
+
+/// The coordinate search's state: the current θ and every sample's ramped outputs under it.
+struct Search<'a> {
+    samples: &'a [FitSample],
+    scored: Vec<Blendshape>,
+    params: [Option<RelParams>; Blendshape::COUNT],
+    raw: Vec<Weights>,
+    gamma: f32,
+}
+
+// Candidates are rounded so the profile JSON stays short and the value stored is the value scored.
+fn quantise(v: f64) -> f32 {
+    ((v * 1e5).round() / 1e5) as f32
+}
+
+impl Search<'_> {
+    /// The score of output `shape`'s ramp replaced by `params` (bias 0): first how far its largest
+    /// zero-control output is from below γ (eq. 31; its bindings never exceed it and its frown
+    /// exclusion only lowers frown, so this output alone decides), then the total slack.
+    fn score(&self, shape: Blendshape, params: RelParams) -> Score {
+        let Ok(ramp) = params.ramp() else { return Score::WORST };
+        let i = shape.index();
+        // Fixed chunks combined in order: the same score on any thread count.
+        let parts: Vec<(f64, f32)> = self
+            .samples
+            .par_chunks(256)
+            .zip(self.raw.par_chunks(256))
+            .map(|(samples, raw)| {
+                samples.iter().zip(raw).fold((0.0, 0.0_f32), |(total, control_max), (s, r)| {
+                    let mut w = *r;
+                    w[shape] = ramp.apply(s.inputs[i]);
+                    let total = total + residual(&finish(w, 0.0), &s.truth, &self.scored);
+                    (total, if s.control { control_max.max(w[shape]) } else { control_max })
+                })
+            })
+            .collect();
+        let (total, control_max) = parts.iter().fold((0.0, 0.0_f32), |a, b| (a.0 + b.0, a.1.max(b.1)));
+        // Strictly below γ, with a 0.001 margin.
+        Score { violation: (control_max - (self.gamma - 1e-3)).max(0.0), total }
+    }
+
+    /// Scans one coordinate of `shape` over [lo, hi] (log-spaced if `log`), keeps the best value if
+    /// it beats `current`; returns the new score.
+    #[allow(clippy::too_many_arguments)]
+    fn scan(
+        &mut self,
+        shape: Blendshape,
+        settings: &FitSettings,
+        lo: f64,
+        hi: f64,
+        log: bool,
+        set: fn(RelParams, f32) -> RelParams,
+        current: Score,
+    ) -> Score {
+        if !(hi > lo) {
+            return current;
+        }
+        let base = self.params[shape.index()].expect("rule output");
+        let at = |t: f64| if log { (lo.ln() + t * (hi.ln() - lo.ln())).exp() } else { lo + t * (hi - lo) };
+        let eval = |s: &Self, t: f64| {
+            let v = quantise(at(t));
+            (s.score(shape, set(base, v)), v)
+        };
+        let n = settings.grid.max(2);
+        let step = 1.0 / (n - 1) as f64;
+        let mut best = (current, None::<f32>);
+        let mut best_t = 0.0;
+        for k in 0..n {
+            let t = k as f64 * step;
+            let (score, v) = eval(self, t);
+            if score < best.0 {
+                best = (score, Some(v));
+                best_t = t;
+            }
+        }
+        // Golden-section on [best − step, best + step].
+        let (mut a, mut b) = ((best_t - step).max(0.0), (best_t + step).min(1.0));
+        let ratio = 0.5 * (5.0_f64.sqrt() - 1.0);
+        for _ in 0..settings.refine {
+            let (c, d) = (b - ratio * (b - a), a + ratio * (b - a));
+            let (fc, vc) = eval(self, c);
+            let (fd, vd) = eval(self, d);
+            for (score, v) in [(fc, vc), (fd, vd)] {
+                if score < best.0 {
+                    best = (score, Some(v));
+                }
+            }
+            if fc <= fd {
+                b = d;
+            } else {
+                a = c;
+            }
+        }
+        if let Some(v) = best.1 {
+            let params = set(base, v);
+            self.params[shape.index()] = Some(params);
+            let ramp = params.ramp().expect("scored candidates are valid");
+            for (s, r) in self.samples.iter().zip(&mut self.raw) {
+                r[shape] = ramp.apply(s.inputs[shape.index()]);
+            }
+        }
+        best.0
+    }
+}
+
+/// Fits θ (starting from `start`'s θ) and then C on `samples` (seed §4 eq. 29–33).
+///
+/// # Errors
+/// No samples, no zero-control samples, or no bias keeps the zero-control outputs below γ.
+pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Result<Fitted, FitError> {
+    if samples.is_empty() {
+        return Err(FitError::NoSamples);
+    }
+    let controls: Vec<FitSample> = samples.iter().filter(|s| s.control).copied().collect();
+    if controls.is_empty() {
+        return Err(FitError::NoControl);
+    }
+    let mut unbiased = start.clone();
+    unbiased.bias = 0.0;
+    let slack_start = slack(&unbiased, samples)?;
+    // Range coverage (§4: the samples cover "the domain as well as range of f"): minimal slack
+    // alone would switch off a rule whose measure also moves under other shapes (the smile's
+    // mouth width under stretch, dimple and jaw), so θ is kept where a full-strength expression
+    // of the output's own shape reads at least ½ (`max` ≤ twice its measure) and does not fall in
+    // the dead zone (`ignore` ≤ half its measure). Tighter (reach 1, a third registers) raised
+    // MouthSmile's round-trip MAE from 0.07 to 0.11 through false positives.
+    let boxes: Vec<(Blendshape, f64, f64)> = RULE_OUTPUTS
+        .iter()
+        .map(|&shape| {
+            let (max_hi, ignore_hi) = match full_response(samples, shape) {
+                Some(full) => (2.0 * full, full / 2.0),
+                None => (f64::INFINITY, f64::INFINITY),
+            };
+            (shape, max_hi, ignore_hi)
+        })
+        .collect();
+    for &(shape, max_hi, ignore_hi) in &boxes {
+        let p = unbiased.params(shape).expect("rule output");
+        let max = f64::from(p.max).min(max_hi);
+        let ignore = f64::from(p.ignore).min(ignore_hi).min(max * 0.999);
+        unbiased.set_params(shape, RelParams { ignore: quantise(ignore), max: quantise(max), ..p })?;
+    }
+    let ramps = ramps_of(&unbiased)?;
+    let mut search = Search {
+        samples,
+        scored: scored(),
+        params: std::array::from_fn(|i| Blendshape::from_index(i).and_then(|b| unbiased.params(b))),
+        raw: samples.iter().map(|s| ramped(&ramps, &s.inputs)).collect(),
+        gamma: settings.gamma,
+    };
+    for _ in 0..settings.passes {
+        for &(shape, max_hi, ignore_hi) in &boxes {
+            let i = shape.index();
+            // Without a full response on the samples, twice the largest change seen bounds it.
+            let seen = samples.iter().map(|s| s.inputs[i]).fold(0.0_f32, f32::max);
+            let p = search.params[i].expect("rule output");
+            let mut score = search.score(shape, p);
+            // Eq. 31 before coverage: an output that fires on the zero-control set inside its box
+            // (LipsTogether on the bundled avatar) is searched without the box, so one rule does
+            // not force the global C down for all.
+            let relaxed = score.violation > 0.0 || !max_hi.is_finite();
+            let span = if relaxed { 2.0 * f64::from(seen.max(p.max)).max(1e-3) } else { max_hi };
+            let min_gap = span * 1e-3;
+            let hi = f64::from(p.max) - min_gap;
+            let hi = if relaxed { hi } else { hi.min(ignore_hi) };
+            score = search.scan(shape, settings, 0.0, hi, false, |p, v| RelParams { ignore: v, ..p }, score);
+            let p = search.params[i].expect("rule output");
+            let lo = f64::from(p.ignore) + min_gap;
+            score = search.scan(shape, settings, lo, span, false, |p, v| RelParams { max: v, ..p }, score);
+            search.scan(shape, settings, 0.5, 4.0, true, |p, v| RelParams { amplifier: v, ..p }, score);
+        }
+    }
+    let mut profile = unbiased;
+    for shape in RULE_OUTPUTS {
+        profile.set_params(shape, search.params[shape.index()].expect("rule output"))?;
+    }
+    let slack_theta = slack(&profile, samples)?;
+    let (bias, control_max, control_worst) = fit_bias(&profile, &controls, settings.gamma)?;
+    profile.bias = bias;
+    Ok(Fitted {
+        slack_fitted: slack(&profile, samples)?,
+        profile,
+        slack_start,
+        slack_theta,
+        control_max,
+        control_worst,
+        samples: samples.len(),
+        controls: controls.len(),
+    })
+}
+
+/// The median of `shape`'s measure per unit weight over the samples where its own shape is at
+/// least half on and no other rule output's is: what a full-strength expression reads.
+fn full_response(samples: &[FitSample], shape: Blendshape) -> Option<f64> {
+    let i = shape.index();
+    let mut per_unit: Vec<f64> = samples
+        .iter()
+        .filter(|s| s.truth[shape] >= 0.5 && RULE_OUTPUTS.iter().all(|&o| o == shape || s.truth[o] == 0.0))
+        .map(|s| f64::from(s.inputs[i] / s.truth[shape]))
+        .collect();
+    if per_unit.is_empty() {
+        return None;
+    }
+    per_unit.sort_by(f64::total_cmp);
+    let full = per_unit[per_unit.len() / 2];
+    (full > 0.0).then_some(full)
+}
+
+/// Eq. 32: C* = argmin over the zero-control set of Σ |g(x) − y'| on a 0.001 grid in [−0.1, 0.1]
+/// (ties to the smaller |C|), then lowered until every control output is below γ (eq. 31).
+/// Returns C*, the largest control output under it and which output that is.
+fn fit_bias(
+    profile: &Profile,
+    controls: &[FitSample],
+    gamma: f32,
+) -> Result<(f32, f32, Blendshape), FitError> {
+    let ramps = ramps_of(profile)?;
+    let scored = scored();
+    let raw: Vec<Weights> = controls.iter().map(|s| ramped(&ramps, &s.inputs)).collect();
+    let total = |bias: f32| -> f64 {
+        controls.iter().zip(&raw).map(|(s, r)| residual(&finish(*r, bias), &s.truth, &scored)).sum()
+    };
+    let worst = |bias: f32| -> (f32, Blendshape) {
+        raw.iter()
+            .flat_map(|r| {
+                let w = finish(*r, bias);
+                scored.iter().map(move |&b| (w[b], b))
+            })
+            .fold((0.0, Blendshape::JawOpen), |a, b| if b.0 > a.0 { b } else { a })
+    };
+    // Milli-units, outward from 0, so a tie keeps the smaller offset.
+    let mut best = (total(0.0), 0_i32);
+    for k in 1..=100 {
+        for m in [-k, k] {
+            let t = total(m as f32 * 1e-3);
+            if t < best.0 {
+                best = (t, m);
+            }
+        }
+    }
+    let mut m = best.1;
+    while worst(m as f32 * 1e-3).0 >= gamma {
+        if m <= -1000 {
+            let (value, shape) = worst(-1.0);
+            return Err(FitError::Control { shape, value, gamma });
+        }
+        m -= 1;
+    }
+    let bias = m as f32 * 1e-3;
+    let (value, shape) = worst(bias);
+    Ok((bias, value, shape))
+}
