@@ -46,7 +46,7 @@ pub struct MapArgs {
     /// The mapper.
     #[arg(long, value_enum, default_value_t = MapperChoice::Seed)]
     pub mapper: MapperChoice,
-    /// A profile JSON (θ and C); the built-in default profile otherwise.
+    /// A profile JSON (θ and C); the shipped fitted profile (`Profile::fitted`) otherwise.
     #[arg(long)]
     pub profile: Option<PathBuf>,
     /// Temporal smoothing of sequences.
@@ -100,7 +100,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
     );
     let profile = match &args.profile {
         Some(path) => Profile::load(path)?,
-        None => Profile::default(),
+        None => Profile::fitted(),
     };
     let sequence = input::read(&args.input, args.fps)?.accept(args.calibration.is_none())?;
     let calibration = match &args.calibration {

@@ -32,7 +32,7 @@ pub struct RoundtripArgs {
     /// Which mapper to measure.
     #[arg(long, value_enum, default_value_t = MapperName::Solve)]
     pub mapper: MapperName,
-    /// A seed-mapper profile JSON (θ and C); the built-in default otherwise.
+    /// A seed-mapper profile JSON (θ and C); the shipped fitted profile otherwise.
     #[arg(long)]
     pub profile: Option<PathBuf>,
     /// Number of samples.
@@ -101,7 +101,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     let mapper = match args.mapper {
         MapperName::Seed => MapperChoice::Seed(Box::new(match &args.profile {
             Some(path) => Profile::load(path)?,
-            None => Profile::default(),
+            None => Profile::fitted(),
         })),
         MapperName::Solve => {
             let defaults = SolveSettings::default();

@@ -11,7 +11,7 @@
 //! by golden-section search around the best grid point; a value is taken only when it lowers the
 //! total slack, so the slack never rises. Several passes, because outputs interact (smile gates
 //! frown, BrowsU_L and BrowsU_R share BrowsU_C). θ stays monotone: `ignore ≥ 0` (0 at neutral),
-//! `max > ignore`, `amplifier` in [0.5, 4], so every ramp rises with its measure in the direction
+//! `max > ignore`, `amplifier` in [1, 4], so every ramp rises with its measure in the direction
 //! the rule was designed for; the fit never flips a sign (seed §4: only the direction matters).
 
 use rayon::prelude::*;
@@ -23,6 +23,12 @@ use crate::blendshape::{Blendshape, Weights};
 
 /// Seed §4 eq. 31: "γ is recommended to be set smaller than 1e−1".
 pub const GAMMA: f32 = 0.1;
+
+/// The amplifier's range. §3.1 calls it an amplifier, so it only lifts small motions (≥ 1); below
+/// 1 the fit bent MouthSmile and MouthFrown to u² and their own full expression read 0.05.
+pub const AMPLIFIER_MIN: f32 = 1.0;
+/// See [`AMPLIFIER_MIN`]; 4 is already a 4th root.
+pub const AMPLIFIER_MAX: f32 = 4.0;
 
 /// One sample with ground truth: the rule inputs a calibrated seed mapper measured on it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -311,7 +317,15 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
             let p = search.params[i].expect("rule output");
             let lo = f64::from(p.ignore) + min_gap;
             score = search.scan(shape, settings, lo, span, false, |p, v| RelParams { max: v, ..p }, score);
-            search.scan(shape, settings, 0.5, 4.0, true, |p, v| RelParams { amplifier: v, ..p }, score);
+            search.scan(
+                shape,
+                settings,
+                f64::from(AMPLIFIER_MIN),
+                f64::from(AMPLIFIER_MAX),
+                true,
+                |p, v| RelParams { amplifier: v, ..p },
+                score,
+            );
         }
     }
     let mut profile = unbiased;

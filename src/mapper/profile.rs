@@ -162,7 +162,19 @@ struct ProfileFile {
     outputs: BTreeMap<String, RelParams>,
 }
 
+/// The profile fitted on the bundled avatar (`yanimoji fit --out src/mapper/default_profile.json`).
+pub const FITTED_JSON: &str = include_str!("default_profile.json");
+
 impl Profile {
+    /// θ* and C* fitted on the bundled avatar by `yanimoji fit` with its default settings (seed §4):
+    /// what `map` and `roundtrip` use unless `--profile` says otherwise. [`Profile::default`] is the
+    /// unfitted geometric starting point.
+    #[must_use]
+    pub fn fitted() -> Self {
+        Self::from_json_str(FITTED_JSON, Path::new("src/mapper/default_profile.json"))
+            .expect("the shipped profile parses (tested)")
+    }
+
     /// The `rel` parameters of a rule output, `None` for bound and held outputs.
     #[must_use]
     pub fn params(&self, shape: Blendshape) -> Option<RelParams> {
@@ -247,6 +259,13 @@ mod tests {
         assert_eq!(profile.rules().count(), 29);
         let text = profile.to_json_string();
         assert_eq!(Profile::from_json_str(&text, Path::new("p.json")).unwrap(), profile);
+    }
+
+    #[test]
+    fn the_shipped_profile_parses_and_differs_from_the_default() {
+        let fitted = Profile::fitted();
+        assert_eq!(fitted.rules().count(), 29);
+        assert_ne!(fitted, Profile::default());
     }
 
     #[test]

@@ -1,0 +1,187 @@
+//! Seed §4 fitting on the bundled avatar: the fit lowers the slack (also on samples it never saw),
+//! keeps every output monotone, learns a C under which the zero-control set stays below γ, is
+//! deterministic, the shipped profile is the current fit, and `yanimoji fit` refuses bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use yanimoji::blendshape::Blendshape;
+use yanimoji::face::{FaceParams, Generator, Identity};
+use yanimoji::mapper::features::measure;
+use yanimoji::mapper::fit::{self, FitSample, FitSettings, Fitted, GAMMA};
+use yanimoji::mapper::profile::{Role, FITTED_JSON, RULE_OUTPUTS};
+use yanimoji::mapper::seed::{combine, finish, ramped};
+use yanimoji::mapper::{Calibration, Profile, Seed, Smoothing};
+use yanimoji::report::fit_set::{fit_profile, fit_samples, FitSpec};
+use yanimoji::Weights;
+
+fn avatar_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("avatars/yanimoji-head.glb")
+}
+
+fn generator() -> &'static Generator {
+    static GENERATOR: OnceLock<Generator> = OnceLock::new();
+    GENERATOR
+        .get_or_init(|| Generator::from_avatar(&yanimoji::avatar::load(&avatar_path()).unwrap()).unwrap())
+}
+
+/// The shipped settings' samples and fit, computed once for the whole file.
+fn shipped() -> &'static (Vec<FitSample>, Fitted) {
+    static SHIPPED: OnceLock<(Vec<FitSample>, Fitted)> = OnceLock::new();
+    SHIPPED.get_or_init(|| {
+        let samples = fit_samples(generator(), &FitSpec::default()).unwrap();
+        let fitted = fit::fit(&Profile::default(), &samples, &FitSettings::default()).unwrap();
+        (samples, fitted)
+    })
+}
+
+#[test]
+fn the_shipped_profile_is_the_current_fit() {
+    let (_, fitted) = shipped();
+    assert_eq!(
+        fitted.profile.to_json_string(),
+        FITTED_JSON,
+        "src/mapper/default_profile.json is stale: cargo run --release -- fit --out src/mapper/default_profile.json"
+    );
+    assert_eq!(Profile::fitted(), fitted.profile);
+}
+
+#[test]
+fn the_fit_lowers_the_slack_on_its_samples_and_on_unseen_ones() {
+    let (samples, fitted) = shipped();
+    let default = fit::slack(&Profile::default(), samples).unwrap();
+    let after = fit::slack(&fitted.profile, samples).unwrap();
+    assert!((fitted.slack_start - default).abs() < 1e-12);
+    assert!(after < 0.9 * default, "fitted {after} vs default {default}");
+    // Other identities and expressions (another seed): the gain is not memorised.
+    let unseen = fit_samples(generator(), &FitSpec { samples: 900, seed: 77, ..FitSpec::default() }).unwrap();
+    let (default, after) =
+        (fit::slack(&Profile::default(), &unseen).unwrap(), fit::slack(&fitted.profile, &unseen).unwrap());
+    assert!(after < 0.9 * default, "unseen: fitted {after} vs default {default}");
+}
+
+#[test]
+fn fitted_outputs_are_monotone_in_their_measure_and_in_their_shape() {
+    let profile = &shipped().1.profile;
+    for shape in RULE_OUTPUTS {
+        let p = profile.params(shape).unwrap();
+        assert!(
+            p.ignore >= 0.0
+                && p.max > p.ignore
+                && (fit::AMPLIFIER_MIN..=fit::AMPLIFIER_MAX).contains(&p.amplifier),
+            "{shape}: {p:?}"
+        );
+        let ramp = p.ramp().unwrap();
+        assert_eq!(ramp.apply(0.0), 0.0, "{shape} is not 0 at neutral");
+        let values: Vec<f32> = (0..=400).map(|k| ramp.apply(k as f32 * 0.005 * p.max)).collect();
+        assert!(values.windows(2).all(|w| w[1] >= w[0]), "{shape}");
+        assert_eq!(*values.last().unwrap(), 1.0, "{shape} never reaches 1");
+    }
+    // End to end on a random identity: sweeping each seed-defined shape alone never lowers its
+    // output (1e-4 for float noise) and the full shape registers. The fit's coverage box (ignore ≤
+    // ½, max ≤ 2× the median identity's full measure, amplifier ≥ 1) guarantees ≥ ⅓ for the median
+    // identity; 0.2 leaves room for this one's proportions.
+    let identity = Identity::random(5, 0);
+    let face = |weights: Weights| {
+        generator().generate(&FaceParams { weights, identity, ..FaceParams::default() }).unwrap().landmarks
+    };
+    let neutral = face(Weights::NEUTRAL);
+    let lead_in: Vec<_> = (0..30).map(|i| (i as f64 / 30.0, neutral)).collect();
+    let calibration = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l))).unwrap().calibration;
+    let seed = Seed::new(profile, &calibration, &Smoothing::None).unwrap();
+    use Blendshape as B;
+    for shape in [
+        B::JawOpen,
+        B::MouthSmileL,
+        B::MouthSmileR,
+        B::LipsFunnel,
+        B::BrowsUL,
+        B::BrowsUR,
+        B::EyeBlinkL,
+        B::EyeBlinkR,
+    ] {
+        let outputs: Vec<f32> = (0..=20)
+            .map(|k| {
+                seed.map_features(&measure(&face(Weights::NEUTRAL.with(shape, k as f32 / 20.0)))).weights
+                    [shape]
+            })
+            .collect();
+        assert!(outputs.windows(2).all(|w| w[1] >= w[0] - 1e-4), "{shape}: {outputs:?}");
+        assert!(outputs[20] > 0.2, "{shape} at full strength reads {}", outputs[20]);
+    }
+}
+
+#[test]
+fn the_bias_keeps_every_zero_control_output_below_gamma() {
+    let (samples, fitted) = shipped();
+    let profile = &fitted.profile;
+    assert!((-0.1..=0.1).contains(&profile.bias), "C = {}", profile.bias);
+    let mut ramps = [yanimoji::mapper::rel::RelParams::linear(0.0, 1.0).ramp().unwrap(); Blendshape::COUNT];
+    for (shape, p) in profile.rules() {
+        ramps[shape.index()] = p.ramp().unwrap();
+    }
+    let controls: Vec<&FitSample> = samples.iter().filter(|s| s.control).collect();
+    assert_eq!(controls.len(), samples.len() / 3);
+    let mut worst = 0.0_f32;
+    for s in controls {
+        assert!(s.truth.iter().all(|(_, w)| w < GAMMA), "a control sample's truth is not below γ");
+        let w = combine(&ramps, profile.bias, &s.inputs);
+        assert_eq!(w, finish(ramped(&ramps, &s.inputs), profile.bias));
+        for b in Blendshape::ALL {
+            if yanimoji::mapper::profile::role(b) == Role::Held {
+                assert_eq!(w[b], 0.0);
+            }
+            worst = worst.max(w[b]);
+        }
+    }
+    assert!(worst < GAMMA, "a zero-control output reads {worst}");
+    assert_eq!(worst, fitted.control_max);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_profile_and_another_seed_another() {
+    let spec = FitSpec { samples: 300, seed: 9, ..FitSpec::default() };
+    let a = fit_profile(generator(), &spec).unwrap().profile.to_json_string();
+    let b = fit_profile(generator(), &spec).unwrap().profile.to_json_string();
+    assert_eq!(a, b);
+    let c = fit_profile(generator(), &FitSpec { seed: 10, ..spec }).unwrap().profile.to_json_string();
+    assert_ne!(a, c);
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
+}
+
+#[test]
+fn bad_input_to_fit_exits_2_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("yanimoji-fit-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("p.json");
+    let out_s = out.to_str().unwrap();
+    let avatar = avatar_path();
+    let avatar_s = avatar.to_str().unwrap();
+    let missing = dir.join("missing.glb");
+    let unwritable = dir.join("no-such-dir/p.json");
+    let cases: [(Vec<&str>, &str); 3] = [
+        (vec!["fit", "--samples", "0", "--avatar", avatar_s, "--out", out_s], "--samples"),
+        (vec!["fit", "--avatar", missing.to_str().unwrap(), "--out", out_s], "missing.glb"),
+        (
+            vec!["fit", "--samples", "30", "--avatar", avatar_s, "--out", unwritable.to_str().unwrap()],
+            "no-such-dir",
+        ),
+    ];
+    for (args, names) in cases {
+        let result = run(&args);
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(names), "{args:?}: {stderr}");
+        assert!(!out.exists() && !unwritable.exists(), "{args:?} left a file");
+    }
+    // And a good run writes a profile that loads.
+    let result = run(&["fit", "--samples", "60", "--avatar", avatar_s, "--out", out_s]);
+    assert_eq!(result.status.code(), Some(0), "{}", String::from_utf8_lossy(&result.stderr));
+    Profile::load(&out).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
