@@ -183,5 +183,8 @@ fn bad_input_to_fit_exits_2_and_writes_nothing() {
     let result = run(&["fit", "--samples", "60", "--avatar", avatar_s, "--out", out_s]);
     assert_eq!(result.status.code(), Some(0), "{}", String::from_utf8_lossy(&result.stderr));
     Profile::load(&out).unwrap();
+    let result = run(&["fit", "--unfitted", "--out", out_s]);
+    assert_eq!(result.status.code(), Some(0));
+    assert_eq!(Profile::load(&out).unwrap(), Profile::default());
     std::fs::remove_dir_all(&dir).unwrap();
 }

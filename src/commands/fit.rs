@@ -9,6 +9,7 @@ use clap::Args;
 
 use yanimoji::avatar;
 use yanimoji::face::Generator;
+use yanimoji::mapper::Profile;
 use yanimoji::output::atomic;
 use yanimoji::report::fit_set::{self, FitSpec};
 
@@ -26,6 +27,10 @@ pub struct FitArgs {
     /// The avatar the samples are generated from.
     #[arg(long, default_value = "avatars/yanimoji-head.glb")]
     pub avatar: PathBuf,
+    /// Write the unfitted geometric starting point (`Profile::default`) instead, for before/after
+    /// comparisons; nothing is generated.
+    #[arg(long)]
+    pub unfitted: bool,
     /// Where to write the profile JSON.
     #[arg(long)]
     pub out: PathBuf,
@@ -38,6 +43,11 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
             "--samples must be at least 3 (one sweep, one random and one zero-control sample), got {}",
             args.samples
         );
+    }
+    if args.unfitted {
+        atomic::write(&args.out, Profile::default().to_json_string().as_bytes())?;
+        println!("fit: the unfitted default profile → {}", args.out.display());
+        return Ok(Outcome::Ok);
     }
     let started = Instant::now();
     let avatar = avatar::load(&args.avatar)?;

@@ -202,7 +202,7 @@ impl Search<'_> {
         set: fn(RelParams, f32) -> RelParams,
         current: Score,
     ) -> Score {
-        if !(hi > lo) {
+        if hi.is_nan() || lo.is_nan() || hi <= lo {
             return current;
         }
         let base = self.params[shape.index()].expect("rule output");
