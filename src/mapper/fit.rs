@@ -408,3 +408,42 @@ fn fit_bias(
     let (value, shape) = worst(bias);
     Ok((bias, value, shape))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// JawOpen's measure is 0.25 × its truth; every other measure stays at neutral.
+    fn linear_jaw(count: usize) -> Vec<FitSample> {
+        (0..count)
+            .map(|k| {
+                let control = k % 3 == 2;
+                let level = if control { 0.0 } else { (k % 10 + 1) as f32 / 10.0 };
+                let mut inputs = [0.0; Blendshape::COUNT];
+                inputs[Blendshape::JawOpen.index()] = 0.25 * level;
+                FitSample { inputs, truth: Weights::NEUTRAL.with(Blendshape::JawOpen, level), control }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_linear_measure_is_recovered_with_no_slack() {
+        let fitted = fit(&Profile::default(), &linear_jaw(90), &FitSettings::default()).unwrap();
+        let p = fitted.profile.params(Blendshape::JawOpen).unwrap();
+        // The default (ignore 0.01, max 0.25) leaves slack; the exact answer is ignore 0, max 0.25, linear.
+        // Mean over 33 scored outputs, of which only JawOpen errs: the default's ≈ 4e-4.
+        assert!(fitted.slack_start > 1e-4, "{}", fitted.slack_start);
+        assert!(fitted.slack_fitted < fitted.slack_start / 20.0, "{} with {p:?}", fitted.slack_fitted);
+        assert!(p.ignore < 1e-3 && (p.max - 0.25).abs() < 2e-3 && (p.amplifier - 1.0).abs() < 2e-2, "{p:?}");
+        assert_eq!(fitted.profile.bias, 0.0);
+        assert!(fitted.control_max < GAMMA);
+    }
+
+    #[test]
+    fn no_samples_or_no_control_samples_are_errors() {
+        let settings = FitSettings::default();
+        assert!(matches!(fit(&Profile::default(), &[], &settings), Err(FitError::NoSamples)));
+        let no_control: Vec<FitSample> = linear_jaw(9).into_iter().filter(|s| !s.control).collect();
+        assert!(matches!(fit(&Profile::default(), &no_control, &settings), Err(FitError::NoControl)));
+    }
+}
