@@ -97,7 +97,7 @@ impl Default for RotationParams {
     fn default() -> Self {
         // pitch_gain: 2.0 (a human nose's drop over protrusion) read the bundled avatar's pitch 2.26×
         // too large (3000 generated frames, |pitch| ≤ 12°, slope of seed pitch on truth), so 2.0/2.26;
-        // `fit` will refine both gains.
+        // `fit` keeps both: its samples are frontal, which cannot observe them (docs/seed-mapping.md).
         Self { range_deg: 60.0, yaw_gain: 1.5, pitch_gain: 0.9 }
     }
 }

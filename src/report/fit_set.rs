@@ -27,7 +27,7 @@ pub struct FitSpec {
 impl Default for FitSpec {
     fn default() -> Self {
         // 3000 samples: 125 identities, ≈ 34 sweep samples per rule output; the release fit takes
-        // ≈ 1 s. Seed 2018 (the seed's year), not the round trip's default 1, so the identities the
+        // ≈ 2 s on 2 cores, so the shipped-profile test can re-fit it. Seed 2018 (the seed's year), not the round trip's default 1, so the identities the
         // fit sees are not the ones `roundtrip` measures.
         Self { samples: 3000, seed: 2018, samples_per_identity: 24 }
     }
