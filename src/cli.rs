@@ -29,4 +29,6 @@ pub enum Command {
     Synth(commands::synth::SynthArgs),
     /// Generate samples with known truth, map them, and report the error per blendshape.
     Roundtrip(commands::roundtrip::RoundtripArgs),
+    /// Render an expression sheet (every blendshape, the presets, or a round trip).
+    Sheet(commands::sheet::SheetArgs),
 }

@@ -5,6 +5,7 @@ pub mod avatar_info;
 pub mod map;
 pub mod render;
 pub mod roundtrip;
+pub mod sheet;
 pub mod synth;
 
 use crate::cli::{Cli, Command};
@@ -26,5 +27,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Map(args) => map::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Roundtrip(args) => roundtrip::run(args),
+        Command::Sheet(args) => sheet::run(args),
     }
 }

@@ -147,18 +147,19 @@ fn parse_vec3(flag: &str, text: &str) -> anyhow::Result<Vec3> {
     Ok(Vec3::new(values[0], values[1], values[2]))
 }
 
-fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
+/// Parses `WIDTHxHEIGHT` for the flag `flag` (`--size`, `--tile`), within the size limits.
+pub(crate) fn parse_size(flag: &str, text: &str) -> anyhow::Result<(u32, u32)> {
     let (w, h) = text
         .split_once(['x', 'X'])
-        .with_context(|| format!("--size {text:?}: expected WIDTHxHEIGHT, e.g. 512x512"))?;
+        .with_context(|| format!("{flag} {text:?}: expected WIDTHxHEIGHT, e.g. 512x512"))?;
     let (w, h): (u32, u32) = (
-        w.trim().parse().with_context(|| format!("--size {text:?}: bad width"))?,
-        h.trim().parse().with_context(|| format!("--size {text:?}: bad height"))?,
+        w.trim().parse().with_context(|| format!("{flag} {text:?}: bad width"))?,
+        h.trim().parse().with_context(|| format!("{flag} {text:?}: bad height"))?,
     );
-    ensure!(w > 0 && h > 0, "--size {text:?}: width and height must be at least 1");
+    ensure!(w > 0 && h > 0, "{flag} {text:?}: width and height must be at least 1");
     ensure!(
         w <= MAX_EDGE_PX && h <= MAX_EDGE_PX && u64::from(w) * u64::from(h) <= MAX_PIXELS,
-        "--size {text:?}: too large (at most {MAX_EDGE_PX} per edge and {MAX_PIXELS} pixels)"
+        "{flag} {text:?}: too large (at most {MAX_EDGE_PX} per edge and {MAX_PIXELS} pixels)"
     );
     Ok((w, h))
 }
@@ -377,7 +378,7 @@ fn read_sequence(path: &Path) -> anyhow::Result<Vec<(MorphWeights, HeadPose)>> {
 
 /// Runs `yanimoji render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
-    let size = parse_size(&args.size)?;
+    let size = parse_size("--size", &args.size)?;
     let settings = settings_for(&args)?;
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let sequence_out = args.sequence.is_some();
