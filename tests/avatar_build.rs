@@ -260,3 +260,31 @@ fn normal_deltas_match_the_displaced_surface() {
         assert!(worst < 1e-3, "{shape:?}: normals off by 1 − cos = {worst}");
     }
 }
+
+#[test]
+fn the_loader_reads_the_file_as_built() {
+    let loaded = yanimoji::avatar::load(std::path::Path::new(COMMITTED)).expect("the bundled avatar loads");
+    let built = avatar();
+    let vertices: usize = built.parts.iter().map(|p| p.positions.len()).sum();
+    assert_eq!(loaded.vertex_count(), vertices);
+    assert_eq!(loaded.topology().triangles.len(), built.triangle_count());
+    assert_eq!(loaded.head_pivot(), Some(built.head_pivot));
+    let names: Vec<Option<Blendshape>> = loaded.morph_targets().iter().map(|t| t.blendshape).collect();
+    assert_eq!(names, Blendshape::ALL.map(Some).to_vec());
+    for weights in [
+        Weights::NEUTRAL,
+        Weights::NEUTRAL.with(Blendshape::EyeBlinkL, 1.0),
+        Weights::NEUTRAL.with(Blendshape::JawOpen, 0.7).with(Blendshape::MouthSmileR, 0.5),
+    ] {
+        let from_file = loaded.morph_anchors(&weights.clone().into()).expect("anchors present");
+        let in_memory = built.landmarks(&weights);
+        for i in 0..68 {
+            assert!(
+                from_file[i].distance(in_memory[i]) < 1e-6,
+                "landmark {i}: {} vs {}",
+                from_file[i],
+                in_memory[i]
+            );
+        }
+    }
+}

@@ -33,8 +33,6 @@ pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
             println!("wrote {}", out.display());
             Ok(Outcome::Ok)
         }
-        AvatarCommand::Info { path, .. } => {
-            anyhow::bail!("avatar info: not written yet ({})", path.display())
-        }
+        AvatarCommand::Info { path, json } => super::avatar_info::run(&path, json),
     }
 }

@@ -1,6 +1,10 @@
 //! One file per subcommand: flags → library calls → files. Nothing in the library depends on this.
 
 pub mod avatar;
+pub mod avatar_info;
+pub mod render;
+pub mod map;
+pub mod synth;
 
 use crate::cli::{Cli, Command};
 
@@ -17,5 +21,8 @@ pub enum Outcome {
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
+        Command::Render(args) => render::run(*args),
+        Command::Map(args) => map::run(args),
+        Command::Synth(args) => synth::run(args),
     }
 }

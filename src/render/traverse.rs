@@ -1,0 +1,317 @@
+//! Our own traversal over obvhs-built BVH2 nodes: each flat node holds both children's boxes
+//! (one fetch tests two boxes), children are visited near-first, the stack is a fixed array with
+//! a heap overflow (obvhs's fixed stacks overwrite their top slot when full), and triangles are
+//! tested four at a time (see `triangles`).
+//!
+//! Measured on the 20k-triangle displaced sphere (benches/render.rs), this is faster than
+//! `Bvh2::ray_traverse` with the same triangle test; see the report in the merge note.
+
+use glam::{Vec3A, Vec4, Vec4Swizzles};
+
+pub use super::triangles::{intersect_any_axis, TriangleGroup, TrianglePositions};
+
+/// A ray with the per-ray constants of the box and triangle tests precomputed.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    /// Origin.
+    pub origin: Vec3A,
+    /// Direction (need not be unit length; `t` is in units of it).
+    pub direction: Vec3A,
+    /// Hits closer than this are ignored.
+    pub tmin: f32,
+    /// Hits further than this are ignored.
+    pub tmax: f32,
+    inv_direction: Vec3A,
+    /// origin × inv_direction, so a slab distance is one multiply and one subtract.
+    origin_scaled: Vec3A,
+    /// Per axis, whether the direction is negative (the far plane comes first).
+    negative: [bool; 3],
+    /// Woop's shear constants (Sx, Sy, Sz) for the dominant axis `kz`.
+    pub(crate) shear: Vec3A,
+    pub(crate) kz: u8,
+}
+
+fn safe_inverse(x: f32) -> f32 {
+    // A huge finite value instead of ∞ keeps 0·∞ = NaN out of the slab test.
+    if x.abs() <= f32::EPSILON {
+        1.0 / f32::EPSILON.copysign(x)
+    } else {
+        1.0 / x
+    }
+}
+
+impl Ray {
+    /// A ray from `origin` along `direction`, accepting hits with `tmin < t < tmax`.
+    #[must_use]
+    pub fn new(origin: Vec3A, direction: Vec3A, tmin: f32, tmax: f32) -> Self {
+        let abs = direction.abs();
+        let kz = if abs.x >= abs.y && abs.x >= abs.z {
+            0
+        } else if abs.y >= abs.z {
+            1
+        } else {
+            2
+        };
+        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        let dz = direction[kz];
+        let shear = Vec3A::new(direction[kx] / dz, direction[ky] / dz, 1.0 / dz);
+        let inv_direction =
+            Vec3A::new(safe_inverse(direction.x), safe_inverse(direction.y), safe_inverse(direction.z));
+        let negative = [inv_direction.x < 0.0, inv_direction.y < 0.0, inv_direction.z < 0.0];
+        let origin_scaled = origin * inv_direction;
+        Self { origin, direction, tmin, tmax, inv_direction, origin_scaled, negative, shear, kz: kz as u8 }
+    }
+
+    /// The point at distance `t`.
+    #[must_use]
+    pub fn at(&self, t: f32) -> Vec3A {
+        self.origin + self.direction * t
+    }
+}
+
+/// Where a ray hit: distance and barycentrics (P = (1−b1−b2)·v0 + b1·v1 + b2·v2) of the
+/// triangle in BVH order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Distance along the ray, in units of its direction.
+    pub t: f32,
+    /// Index into the scene's triangles in BVH order.
+    pub slot: u32,
+    /// Barycentric weight of the second vertex.
+    pub b1: f32,
+    /// Barycentric weight of the third vertex.
+    pub b2: f32,
+}
+
+/// A reference to a child: an inner flat node (`count == 0`) or a leaf of `count` (≤ 15)
+/// triangle groups starting at a group index, packed as `count << 28 | index`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ChildRef(u32);
+
+impl ChildRef {
+    /// Largest leaf size the packing holds.
+    pub const MAX_LEAF: u32 = 15;
+    /// Largest node or slot index the packing holds.
+    pub const MAX_INDEX: u32 = (1 << 28) - 1;
+
+    /// An inner node.
+    #[must_use]
+    pub fn inner(index: u32) -> Self {
+        debug_assert!(index <= Self::MAX_INDEX);
+        Self(index)
+    }
+
+    /// A leaf of `count` triangle groups from group `first`.
+    #[must_use]
+    pub fn leaf(first: u32, count: u32) -> Self {
+        debug_assert!(first <= Self::MAX_INDEX && (1..=Self::MAX_LEAF).contains(&count));
+        Self(count << 28 | first)
+    }
+
+    #[inline(always)]
+    fn count(self) -> u32 {
+        self.0 >> 28
+    }
+
+    #[inline(always)]
+    fn index(self) -> u32 {
+        self.0 & Self::MAX_INDEX
+    }
+}
+
+/// Both children's boxes of one BVH2 inner node, structure-of-arrays so one 4-wide operation
+/// per axis tests both: `x = (min0.x, min1.x, max0.x, max1.x)`, likewise `y`, `z`.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub struct FlatNode {
+    x: Vec4,
+    y: Vec4,
+    z: Vec4,
+    children: [ChildRef; 2],
+}
+
+impl FlatNode {
+    /// A node from the two children's `(min, max)` boxes and references.
+    #[must_use]
+    pub fn new(boxes: [(Vec3A, Vec3A); 2], children: [ChildRef; 2]) -> Self {
+        let [(a0, a1), (b0, b1)] = boxes;
+        Self {
+            x: Vec4::new(a0.x, b0.x, a1.x, b1.x),
+            y: Vec4::new(a0.y, b0.y, a1.y, b1.y),
+            z: Vec4::new(a0.z, b0.z, a1.z, b1.z),
+            children,
+        }
+    }
+
+    /// A box no ray enters (the second child of a single-leaf tree).
+    pub const EMPTY_BOX: (Vec3A, Vec3A) = (Vec3A::splat(f32::MAX), Vec3A::splat(f32::MIN));
+
+    /// Re-points child `slot`.
+    pub fn set_child(&mut self, slot: usize, child: ChildRef) {
+        self.children[slot] = child;
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Entry {
+    child: ChildRef,
+    t_near: f32,
+}
+
+const STACK_SIZE: usize = 40;
+
+/// A fixed stack that spills to the heap instead of overwriting (the guard obvhs lacks).
+struct Stack {
+    fixed: [Entry; STACK_SIZE],
+    len: usize,
+    overflow: Vec<Entry>,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Self {
+        Self { fixed: [Entry { child: ChildRef(0), t_near: 0.0 }; STACK_SIZE], len: 0, overflow: Vec::new() }
+    }
+    #[inline(always)]
+    fn push(&mut self, e: Entry) {
+        if self.len < STACK_SIZE {
+            self.fixed[self.len] = e;
+            self.len += 1;
+        } else {
+            self.overflow.push(e);
+        }
+    }
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        if !self.overflow.is_empty() {
+            return self.overflow.pop();
+        }
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        Some(self.fixed[self.len])
+    }
+}
+
+#[inline(always)]
+fn planes(v: Vec4, negative: bool) -> Vec4 {
+    if negative {
+        v.zwxy()
+    } else {
+        v
+    }
+}
+
+/// Entry distances of both children (∞ when missed).
+#[inline(always)]
+fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
+    let inv = ray.inv_direction;
+    let o = ray.origin_scaled;
+    let tx = planes(node.x, ray.negative[0]) * inv.x - Vec4::splat(o.x);
+    let ty = planes(node.y, ray.negative[1]) * inv.y - Vec4::splat(o.y);
+    let tz = planes(node.z, ray.negative[2]) * inv.z - Vec4::splat(o.z);
+    // Lanes 0, 1 are the near planes of the two children, lanes 2, 3 their far planes.
+    let near = tx.max(ty).max(tz).max(Vec4::splat(ray.tmin));
+    let far = tx.min(ty).min(tz).min(Vec4::splat(tmax));
+    let t0 = if near.x <= far.z { near.x } else { f32::INFINITY };
+    let t1 = if near.y <= far.w { near.y } else { f32::INFINITY };
+    (t0, t1)
+}
+
+/// The closest hit, or `None`. `ANY` stops at the first hit (shadow rays).
+#[inline(always)]
+fn traverse<const KZ: usize, const ANY: bool>(
+    nodes: &[FlatNode],
+    groups: &[TriangleGroup],
+    ray: &Ray,
+) -> Option<Hit> {
+    if nodes.is_empty() {
+        return None;
+    }
+    let mut stack = Stack::new();
+    let mut best: Option<Hit> = None;
+    let mut tmax = ray.tmax;
+    let mut current = ChildRef::inner(0);
+    loop {
+        let count = current.count();
+        if count == 0 {
+            let node = &nodes[current.index() as usize];
+            let (t0, t1) = slab2(node, ray, tmax);
+            let [c0, c1] = node.children;
+            match (t0 < f32::INFINITY, t1 < f32::INFINITY) {
+                (true, true) => {
+                    let (near, far, t_far) = if t0 <= t1 { (c0, c1, t1) } else { (c1, c0, t0) };
+                    stack.push(Entry { child: far, t_near: t_far });
+                    current = near;
+                    continue;
+                }
+                (true, false) => {
+                    current = c0;
+                    continue;
+                }
+                (false, true) => {
+                    current = c1;
+                    continue;
+                }
+                (false, false) => {}
+            }
+        } else {
+            let first = current.index();
+            for group in &groups[first as usize..(first + count) as usize] {
+                if let Some(hit) = group.intersect::<KZ>(ray, tmax) {
+                    best = Some(hit);
+                    if ANY {
+                        return best;
+                    }
+                    tmax = hit.t;
+                }
+            }
+        }
+        loop {
+            let Some(e) = stack.pop() else { return best };
+            if e.t_near <= tmax {
+                current = e.child;
+                break;
+            }
+        }
+    }
+}
+
+/// The closest hit of `ray`.
+#[must_use]
+pub fn closest_hit(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> Option<Hit> {
+    match ray.kz {
+        0 => traverse::<0, false>(nodes, groups, ray),
+        1 => traverse::<1, false>(nodes, groups, ray),
+        _ => traverse::<2, false>(nodes, groups, ray),
+    }
+}
+
+/// Whether anything lies on `ray` between `tmin` and `tmax`.
+#[must_use]
+pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> bool {
+    match ray.kz {
+        0 => traverse::<0, true>(nodes, groups, ray),
+        1 => traverse::<1, true>(nodes, groups, ray),
+        _ => traverse::<2, true>(nodes, groups, ray),
+    }
+    .is_some()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stack_spills_instead_of_overwriting() {
+        let mut stack = Stack::new();
+        for i in 0..(STACK_SIZE as u32 + 10) {
+            stack.push(Entry { child: ChildRef::inner(i), t_near: 0.0 });
+        }
+        for i in (0..(STACK_SIZE as u32 + 10)).rev() {
+            assert_eq!(stack.pop().unwrap().child, ChildRef::inner(i));
+        }
+        assert!(stack.pop().is_none());
+    }
+}
