@@ -119,13 +119,14 @@ fn place(model: &Model) -> Vec<(u32, u32)> {
         };
     }
 
-    // Jaw 16..12 on the frontal outline at ear to jaw-angle heights: the widest face vertex of
-    // each row; 11..8 where each column's surface turns from facing forward to facing down.
+    // Jaw 16..12 on the frontal outline at ear to jaw-angle heights: the widest vertex of each
+    // row in front of the ear (z > 15 mm, i.e. ≈ 45 mm behind the eye corners as in OpenFace's
+    // mean face), where the skin still faces outwards.
     for (k, y) in [(16, -0.004), (15, -0.026), (14, -0.046), (13, -0.064), (12, -0.082)] {
         let row = band_row_near(y);
         let widest = (0..=n / 2)
             .map(|j| skin.grid(row, j))
-            .filter(|&v| pos(v).z > 0.0)
+            .filter(|&v| pos(v).z > 0.015)
             .max_by(|&a, &b| pos(a).x.total_cmp(&pos(b).x));
         set!(k, SKIN, widest.unwrap_or(0));
     }
