@@ -63,7 +63,11 @@ pub fn jaw_weight(skin: &Skin, v: usize) -> f64 {
     } else {
         1.0 - (0.5 - 0.5 * centre) * super::skin::falloff(dy, 0.025)
     };
-    w * smoothstep(-0.15, -0.118, c.y) * smoothstep(-0.035, 0.005, c.z)
+    // Under the jaw the skin stretches to the neck instead of turning with the bone (turning it
+    // would fold it back into the throat): fade from the chin boss (z ≈ 55 mm) to the neck.
+    let under = smoothstep(-0.095, -0.11, c.y);
+    let stretch = 1.0 - under + under * smoothstep(0.03, 0.055, c.z);
+    w * stretch * smoothstep(-0.15, -0.118, c.y) * smoothstep(-0.035, 0.005, c.z)
 }
 
 /// A point turned by `weight` × the full jaw opening about the hinge, and carried forward a
