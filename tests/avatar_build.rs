@@ -281,7 +281,7 @@ fn the_loader_reads_the_file_as_built() {
         Weights::NEUTRAL.with(Blendshape::EyeBlinkL, 1.0),
         Weights::NEUTRAL.with(Blendshape::JawOpen, 0.7).with(Blendshape::MouthSmileR, 0.5),
     ] {
-        let from_file = loaded.morph_anchors(&weights.clone().into()).expect("anchors present");
+        let from_file = loaded.morph_anchors(&weights.into()).expect("anchors present");
         let in_memory = built.landmarks(&weights);
         for i in 0..68 {
             assert!(
