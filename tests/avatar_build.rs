@@ -159,7 +159,12 @@ fn anchors_are_mirror_symmetric_and_anatomically_ordered() {
     assert!(p[37].y > p[41].y && p[38].y > p[40].y, "upper lid above lower lid");
     assert!(p[51].y > p[62].y && p[62].y > p[66].y && p[66].y > p[57].y, "lip contours stack");
     for i in 0..8 {
-        assert!(p[i].x < p[i + 1].x && p[i].y > p[i + 1].y, "jaw {i} → {} runs down to the chin", i + 1);
+        // Down the outline towards the chin, never outwards (0 and 1 may share the face's width).
+        assert!(
+            p[i].x <= p[i + 1].x + 1e-4 && p[i].y > p[i + 1].y,
+            "jaw {i} → {} runs down to the chin",
+            i + 1
+        );
     }
     for i in 17..21 {
         assert!(p[i].x < p[i + 1].x, "brow {i} → {} runs inwards", i + 1);
@@ -258,5 +263,33 @@ fn normal_deltas_match_the_displaced_surface() {
             .map(|(s, n)| 1.0 - s.normalize().dot(n.normalize()))
             .fold(0.0, f32::max);
         assert!(worst < 1e-3, "{shape:?}: normals off by 1 − cos = {worst}");
+    }
+}
+
+#[test]
+fn the_loader_reads_the_file_as_built() {
+    let loaded = yanimoji::avatar::load(std::path::Path::new(COMMITTED)).expect("the bundled avatar loads");
+    let built = avatar();
+    let vertices: usize = built.parts.iter().map(|p| p.positions.len()).sum();
+    assert_eq!(loaded.vertex_count(), vertices);
+    assert_eq!(loaded.topology().triangles.len(), built.triangle_count());
+    assert_eq!(loaded.head_pivot(), Some(built.head_pivot));
+    let names: Vec<Option<Blendshape>> = loaded.morph_targets().iter().map(|t| t.blendshape).collect();
+    assert_eq!(names, Blendshape::ALL.map(Some).to_vec());
+    for weights in [
+        Weights::NEUTRAL,
+        Weights::NEUTRAL.with(Blendshape::EyeBlinkL, 1.0),
+        Weights::NEUTRAL.with(Blendshape::JawOpen, 0.7).with(Blendshape::MouthSmileR, 0.5),
+    ] {
+        let from_file = loaded.morph_anchors(&weights.into()).expect("anchors present");
+        let in_memory = built.landmarks(&weights);
+        for i in 0..68 {
+            assert!(
+                from_file[i].distance(in_memory[i]) < 1e-6,
+                "landmark {i}: {} vs {}",
+                from_file[i],
+                in_memory[i]
+            );
+        }
     }
 }
