@@ -61,9 +61,16 @@ fn avatar_subject(path: &Path) -> Option<Subject> {
     })
 }
 
+/// The command's default framing (the whole head and neck in view).
 fn camera_for(mesh: &PosedMesh) -> Camera {
     let (lo, hi) = mesh.bounds().expect("non-empty mesh");
     framing::front_camera(lo, hi, SIZE, SIZE)
+}
+
+/// A close-up in which the subject fills most of the frame (the ray benchmarks' view).
+fn close_up(mesh: &PosedMesh) -> Camera {
+    let (lo, hi) = mesh.bounds().expect("non-empty mesh");
+    framing::front_camera_with(lo, hi, SIZE, SIZE, framing::DEFAULT_VERTICAL_FOV_DEG, 1.6)
 }
 
 fn pool() -> rayon::ThreadPool {
@@ -110,7 +117,7 @@ fn bench_update(c: &mut Criterion, s: &Subject) {
 
 fn bench_rays(c: &mut Criterion, s: &Subject) {
     let pool = pool();
-    let camera = camera_for(&s.neutral);
+    let camera = close_up(&s.neutral);
     let rays = primary_rays(&camera);
     let mut group = c.benchmark_group(format!("rays_2threads/{}", s.name));
     group.sample_size(15).measurement_time(Duration::from_secs(3));

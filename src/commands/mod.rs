@@ -4,6 +4,7 @@ pub mod avatar;
 pub mod avatar_info;
 pub mod map;
 pub mod render;
+mod render_input;
 pub mod synth;
 
 use crate::cli::{Cli, Command};

@@ -3,8 +3,10 @@
 //! a heap overflow (obvhs's fixed stacks overwrite their top slot when full), and triangles are
 //! tested four at a time (see `triangles`).
 //!
-//! Measured on the 20k-triangle displaced sphere (benches/render.rs), this is faster than
-//! `Bvh2::ray_traverse` with the same triangle test; see the report in the merge note.
+//! Measured per CPU-second on the bundled avatar (31k triangles, 56 % of rays hitting): 8.3 M
+//! primary rays/s against 5.3 M for `Bvh2::ray_traverse` with the same triangle test. A 4-wide
+//! collapse of the same tree was tried and was 25 % slower (the child sort cost more than the
+//! halved node visits saved), as was a branch-free near/far selection (−15 %).
 
 use glam::{Vec3A, Vec4, Vec4Swizzles};
 

@@ -1,0 +1,120 @@
+//! `yanimoji render`'s input parsing: the text of flags and sequence files become checked values
+//! (sizes, vectors, shards, weights, output formats), with messages that name the flag.
+
+use std::path::Path;
+
+use anyhow::{bail, ensure, Context};
+use glam::Vec3;
+
+use yanimoji::avatar::MorphWeights;
+use yanimoji::{HeadPose, Weights};
+
+/// Largest accepted image edge, pixels.
+const MAX_EDGE_PX: u32 = 16_384;
+/// Largest accepted pixel count (a 64-megapixel film is about 3 GB of buffers).
+const MAX_PIXELS: u64 = 64 << 20;
+
+/// The output file's format, from its extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Format {
+    /// 8-bit sRGB PNG.
+    Png,
+    /// Linear OpenEXR with AOVs.
+    Exr,
+}
+
+pub(super) fn parse_vec3(flag: &str, text: &str) -> anyhow::Result<Vec3> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let values: Vec<f32> =
+        parts.iter().filter_map(|p| p.parse::<f32>().ok()).filter(|v| v.is_finite()).collect();
+    ensure!(parts.len() == 3 && values.len() == 3, "--{flag} {text:?}: expected three numbers x,y,z");
+    Ok(Vec3::new(values[0], values[1], values[2]))
+}
+
+pub(super) fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {text:?}: expected WIDTHxHEIGHT, e.g. 512x512"))?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().with_context(|| format!("--size {text:?}: bad width"))?,
+        h.trim().parse().with_context(|| format!("--size {text:?}: bad height"))?,
+    );
+    ensure!(w > 0 && h > 0, "--size {text:?}: width and height must be at least 1");
+    ensure!(
+        w <= MAX_EDGE_PX && h <= MAX_EDGE_PX && u64::from(w) * u64::from(h) <= MAX_PIXELS,
+        "--size {text:?}: too large (at most {MAX_EDGE_PX} per edge and {MAX_PIXELS} pixels)"
+    );
+    Ok((w, h))
+}
+
+pub(super) fn parse_shard(text: &str) -> anyhow::Result<(usize, usize)> {
+    let parsed =
+        text.split_once('/').and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some((k, n)) if n > 0 && k < n => Ok((k, n)),
+        _ => bail!("--shard {text:?}: expected K/N with 0 <= K < N"),
+    }
+}
+
+/// `--weights` items: names go to the blendshapes, bare indices to `by_index`.
+pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
+    let mut names = Vec::new();
+    let mut by_index = Vec::new();
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match item.split_once('=') {
+            Some((key, value)) if key.trim().parse::<usize>().is_ok() => {
+                let weight: f32 = value
+                    .trim()
+                    .parse()
+                    .ok()
+                    .filter(|w: &f32| w.is_finite())
+                    .with_context(|| format!("--weights: `{item}`: the weight is not a finite number"))?;
+                by_index.push((key.trim().parse().unwrap_or(0), weight));
+            }
+            _ => names.push(item),
+        }
+    }
+    let blendshapes = Weights::parse_list(&names.join(",")).context("--weights")?;
+    Ok(MorphWeights { blendshapes, by_index })
+}
+
+pub(super) fn output_format(path: &Path) -> anyhow::Result<Format> {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("png") => Ok(Format::Png),
+        Some("exr") => Ok(Format::Exr),
+        _ => bail!("--out {}: the extension must be .png or .exr", path.display()),
+    }
+}
+
+pub(super) fn check_directory(dir: &Path, what: &str) -> anyhow::Result<()> {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    ensure!(dir.is_dir(), "{what}: directory {} does not exist", dir.display());
+    Ok(())
+}
+
+/// One line of a `--sequence` file.
+#[derive(serde::Deserialize)]
+struct SequenceFrame {
+    #[serde(default)]
+    weights: Option<serde_json::Value>,
+    #[serde(default)]
+    truth: Option<serde_json::Value>,
+    #[serde(default)]
+    pose: Option<HeadPose>,
+}
+
+pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<(MorphWeights, HeadPose)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("--sequence {}", path.display()))?;
+    let mut frames = Vec::new();
+    for (line_no, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let at = || format!("{}:{}", path.display(), line_no + 1);
+        let frame: SequenceFrame = serde_json::from_str(line).with_context(at)?;
+        let weights = match frame.weights.as_ref().or(frame.truth.as_ref()) {
+            Some(value) => Weights::from_json_value(value).with_context(at)?,
+            None => Weights::NEUTRAL,
+        };
+        frames.push((weights.into(), frame.pose.unwrap_or_default()));
+    }
+    ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
+    Ok(frames)
+}
