@@ -5,6 +5,7 @@ pub mod avatar_info;
 pub mod map;
 pub mod render;
 mod render_input;
+pub mod roundtrip;
 pub mod synth;
 
 use crate::cli::{Cli, Command};
@@ -25,5 +26,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Render(args) => render::run(*args),
         Command::Map(args) => map::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Roundtrip(args) => roundtrip::run(args),
     }
 }
