@@ -4,6 +4,7 @@ pub mod avatar;
 pub mod avatar_info;
 pub mod map;
 pub mod render;
+mod render_input;
 pub mod roundtrip;
 pub mod sheet;
 pub mod synth;

@@ -18,7 +18,7 @@ use yanimoji::render::{Film, Settings};
 use yanimoji::report::{self, MapperChoice, RoundTripSpec};
 use yanimoji::sheet::{self, expression, TileRenderer};
 
-use super::render::parse_size;
+use super::render_input::parse_size;
 use super::roundtrip::MapperName;
 use super::Outcome;
 

@@ -1,6 +1,7 @@
 //! Golden-image regression tests: render every case of `golden/manifest.toml`, compare it with its
 //! blessed image, write the artifacts a person reviews, and bless new goldens on request.
 
+pub mod cases;
 pub mod manifest;
 mod report;
 

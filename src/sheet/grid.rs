@@ -52,7 +52,9 @@ pub fn compose(tiles: &[Tile], columns: u32) -> Pixmap {
             );
         }
         draw_points(&mut sheet, &tile.points, Vec2::new(x as f32, y as f32));
-        for (line, label) in tile.labels.iter().enumerate() {
+        // Below 64 px a tile is too small for an 8 px font: captions would cover the face.
+        let captions = if tile.width >= 64 { tile.labels.as_slice() } else { &[] };
+        for (line, label) in captions.iter().enumerate() {
             let line_h = (text::GLYPH_PX + 4) as f32;
             text::draw_label(&mut sheet, label, x as f32, y as f32 + line as f32 * line_h, 1);
         }

@@ -1,0 +1,103 @@
+//! Produces a golden case's actual image: a frame through the sheets' tile renderer (PNG, or EXR
+//! with AOVs), an expression sheet, or a round-trip sheet.
+
+use std::path::Path;
+
+use crate::avatar::{self, observability, Avatar, MorphWeights};
+use crate::blendshape::{Blendshape, Weights};
+use crate::face::{Generator, Identity, Preset};
+use crate::mapper::solve::SolveSettings;
+use crate::output::{atomic, exr, png};
+use crate::pose::HeadPose;
+use crate::render::{Integrator, Settings};
+use crate::report::{self, MapperChoice, RoundTripSpec};
+use crate::sheet::{self, expression, TileRenderer};
+
+use super::manifest::{Case, CaseKind, OutputKind};
+
+fn weights_of(case: &Case) -> Result<MorphWeights, String> {
+    let mut weights = match &case.preset {
+        Some(name) => MorphWeights::from(name.parse::<Preset>().map_err(|e| e.to_string())?.weights()),
+        None => MorphWeights::default(),
+    };
+    if let Some(list) = &case.weights {
+        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let (name, value) = item.split_once('=').ok_or_else(|| format!("weights: `{item}` is not NAME=VALUE"))?;
+            let value: f32 = value.trim().parse().map_err(|_| format!("weights: bad value in `{item}`"))?;
+            match name.trim().parse::<usize>() {
+                Ok(index) => weights.by_index.push((index, value)),
+                Err(_) => weights.blendshapes[name.parse::<Blendshape>().map_err(|e| e.to_string())?] = value,
+            }
+        }
+    }
+    Ok(weights)
+}
+
+fn settings_of(case: &Case) -> Result<Settings, String> {
+    let integrator = match case.integrator.as_str() {
+        "direct" => Integrator::Direct,
+        "path" => Integrator::Path,
+        other => return Err(format!("integrator `{other}`: expected direct or path")),
+    };
+    Ok(Settings { samples_per_pixel: case.spp.max(1), integrator, ..Settings::default() })
+}
+
+fn classes(avatar: &Avatar) -> [observability::ObservabilityClass; Blendshape::COUNT] {
+    let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
+    for row in observability::observability(avatar).map(|t| t.rows).unwrap_or_default() {
+        if let Some(b) = row.blendshape {
+            classes[b.index()] = row.class;
+        }
+    }
+    classes
+}
+
+/// Renders `case` (avatar path relative to `root`) into `out`.
+///
+/// # Errors
+/// The avatar does not load, or the case is malformed or cannot render.
+pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
+    let avatar = avatar::load(&root.join(&case.avatar)).map_err(|e| e.to_string())?;
+    let generator = Generator::from_avatar(&avatar).ok();
+    let [w, h] = case.size;
+    let mut renderer = TileRenderer::new(&avatar, generator.as_ref(), w, h, settings_of(case)?);
+    let pixmap = match case.kind {
+        CaseKind::Render => {
+            let pose = HeadPose::from_degrees(case.yaw, case.pitch, case.roll);
+            let film = renderer.render_film(&weights_of(case)?, &pose, &Identity::NEUTRAL).map_err(|e| e.to_string())?;
+            return match case.output {
+                OutputKind::Png => png::write(out, &film, png::Tonemap::None, false).map_err(|e| e.to_string()),
+                OutputKind::Exr => exr::write(out, &film, exr::ExrPrecision::Half).map_err(|e| e.to_string()),
+            };
+        }
+        CaseKind::Sheet => {
+            let columns = case.count.unwrap_or(8);
+            sheet::render_sheet(&mut renderer, &expression::blendshape_entries(&Blendshape::ALL), columns, false, &|_| {})
+                .map_err(|e| e.to_string())?
+                .pixmap
+        }
+        CaseKind::RoundtripSheet => {
+            let generator = generator.as_ref().ok_or("a round-trip sheet needs an avatar with landmark anchors")?;
+            let count = case.count.unwrap_or(3) as usize;
+            let spec = RoundTripSpec { count, samples_per_identity: count, ..RoundTripSpec::default() };
+            let result = report::run(generator, &classes(&avatar), &spec, &MapperChoice::Solve(SolveSettings::default()))
+                .map_err(|e| e.to_string())?;
+            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|_| {}).map_err(|e| e.to_string())?
+        }
+    };
+    if case.output != OutputKind::Png {
+        return Err("sheets are PNG cases".into());
+    }
+    let bytes = pixmap.encode_png().map_err(|e| e.to_string())?;
+    atomic::write(out, &bytes).map_err(|e| e.to_string())
+}
+
+/// Weights that a case with a missing morph target would render (for the comparator's tests):
+/// the case's weights with `shape` dropped.
+#[must_use]
+pub fn without_shape(weights: &MorphWeights, shape: Blendshape) -> MorphWeights {
+    let mut w = weights.clone();
+    w.blendshapes[shape] = 0.0;
+    let _ = Weights::NEUTRAL;
+    w
+}
