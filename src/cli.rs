@@ -31,4 +31,7 @@ pub enum Command {
     Roundtrip(commands::roundtrip::RoundtripArgs),
     /// Render an expression sheet (every blendshape, the presets, or a round trip).
     Sheet(commands::sheet::SheetArgs),
+    /// Golden-image regression tests: check against the blessed images, or bless new ones.
+    #[command(subcommand)]
+    Golden(commands::golden::GoldenCommand),
 }

@@ -2,6 +2,7 @@
 
 pub mod avatar;
 pub mod avatar_info;
+pub mod golden;
 pub mod map;
 pub mod render;
 mod render_input;
@@ -29,5 +30,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Synth(args) => synth::run(args),
         Command::Roundtrip(args) => roundtrip::run(args),
         Command::Sheet(args) => sheet::run(args),
+        Command::Golden(command) => golden::run(command),
     }
 }
