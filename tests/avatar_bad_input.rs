@@ -200,6 +200,16 @@ fn node_cycles_and_shared_children() {
 }
 
 #[test]
+fn camera_without_its_projection() {
+    let dir = temp_dir("bad-camera");
+    let gltf = triangle(|g, _| {
+        g.push("cameras", json!({"type": "perspective", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}));
+        g.root_node(json!({"camera": 0}));
+    });
+    expect_error(&gltf.write_glb(&dir, "camera.glb"), "camera 0: its type's projection object is missing");
+}
+
+#[test]
 fn non_affine_matrix_and_no_scene() {
     let dir = temp_dir("bad-matrix");
     let gltf = triangle(|g, _| {

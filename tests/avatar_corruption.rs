@@ -40,7 +40,9 @@ fn try_load(path: &Path, bytes: &[u8]) -> bool {
             true
         }
         Err(e) => {
-            assert!(e.to_string().contains(&*path.to_string_lossy()), "{e}");
+            let message = e.to_string();
+            assert!(message.contains(&*path.to_string_lossy()), "{message}");
+            assert!(!message.contains("panic"), "a panic was caught, not prevented: {message}");
             false
         }
     }

@@ -2,8 +2,8 @@
 
 pub mod avatar;
 pub mod avatar_info;
-pub mod render;
 pub mod map;
+pub mod render;
 pub mod synth;
 
 use crate::cli::{Cli, Command};

@@ -116,9 +116,21 @@ fn parse(json: &[u8]) -> Result<Document, String> {
 }
 
 /// Checks what gltf-rs indexes or unwraps before (or without) validating it: the POSITION
-/// accessor index (read by its validation hook) and each image's source.
+/// accessor index (read by its validation hook), each image's source and each camera's
+/// projection object.
 fn precheck(root: &gltf::json::Root) -> Result<(), String> {
+    use gltf::json::camera::Type;
     use gltf::json::validation::Checked;
+    for (i, camera) in root.cameras.iter().enumerate() {
+        let present = match camera.type_ {
+            Checked::Valid(Type::Perspective) => camera.perspective.is_some(),
+            Checked::Valid(Type::Orthographic) => camera.orthographic.is_some(),
+            Checked::Invalid => true, // validation reports the bad type
+        };
+        if !present {
+            return Err(format!("camera {i}: its type's projection object is missing"));
+        }
+    }
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
             let position = primitive.attributes.get(&Checked::Valid(gltf::Semantic::Positions));

@@ -18,8 +18,15 @@ use crate::blendshape::Blendshape;
 use primitive::{mesh_label, MeshData};
 
 /// Loads and validates `path` (see [`crate::avatar::load`]).
+///
+/// Reading runs under `catch_unwind`: gltf-rs's views unwrap some JSON it does not validate
+/// (the known cases are prechecked in `container`), and bad input must never crash the program.
+/// The message says so, and the corruption test rejects it, so a caught panic is still a bug.
 pub(crate) fn load(path: &Path) -> Result<Avatar, LoadError> {
-    build(path).map_err(|problem| LoadError { path: path.to_path_buf(), problem })
+    let built = std::panic::catch_unwind(|| build(path)).unwrap_or_else(|_| {
+        Err("malformed glTF made the reader panic (a yanimoji bug: please report)".into())
+    });
+    built.map_err(|problem| LoadError { path: path.to_path_buf(), problem })
 }
 
 /// The normal matrix of `m`: the inverse-transpose up to a positive factor (the cofactor matrix

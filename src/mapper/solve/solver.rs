@@ -32,7 +32,13 @@ pub struct SolveSettings {
 
 impl Default for SolveSettings {
     fn default() -> Self {
-        Self { ridge_px2: 0.05, confusable_ridge_px2: 1.0, jaw_outline_weight: 1.0, cold_steps: 30, warm_steps: 12 }
+        Self {
+            ridge_px2: 0.05,
+            confusable_ridge_px2: 1.0,
+            jaw_outline_weight: 1.0,
+            cold_steps: 30,
+            warm_steps: 12,
+        }
     }
 }
 
@@ -149,11 +155,16 @@ impl Solve {
             Iterations { max_steps: 60, tolerance: 1e-9 },
             &mut self.work,
         );
-        let identity = Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
+        let identity =
+            Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
         let (basis, shapes) = expression_basis(&self.model, &identity, &self.settings);
         self.basis = basis;
         self.shapes = shapes;
-        self.calibrated = Estimate { rotation: est.rotation, translation: est.translation, x: vec![0.0; self.shapes.len()] };
+        self.calibrated = Estimate {
+            rotation: est.rotation,
+            translation: est.translation,
+            x: vec![0.0; self.shapes.len()],
+        };
         self.previous = None;
         let total_weight: f64 = self.landmark_weights.iter().sum();
         let calibration = SolveCalibration {
@@ -166,7 +177,12 @@ impl Solve {
     }
 
     /// Fits one frame, starting from `start`.
-    fn solve_from(&mut self, landmarks: &Landmarks, mut start: Estimate, steps: u32) -> (MapperOutput, Estimate) {
+    fn solve_from(
+        &mut self,
+        landmarks: &Landmarks,
+        mut start: Estimate,
+        steps: u32,
+    ) -> (MapperOutput, Estimate) {
         let observed = landmarks.points().map(|p| p.as_dvec2());
         fit(
             &self.basis,
@@ -221,7 +237,11 @@ fn to_head_pose(est: &Estimate) -> HeadPose {
 /// The identity-warped landmark basis of every blendshape that moves a landmark: warped neutral
 /// anchors, and deltas carried through the warp's Jacobian at each neutral anchor (exact to first
 /// order in the delta; the warps bend on the scale of centimetres).
-fn expression_basis(model: &FaceModel, identity: &Identity, settings: &SolveSettings) -> (LinearBasis, Vec<Blendshape>) {
+fn expression_basis(
+    model: &FaceModel,
+    identity: &Identity,
+    settings: &SolveSettings,
+) -> (LinearBasis, Vec<Blendshape>) {
     let warp = identity.warp(model.frame());
     let neutral_model = model.neutral_anchors();
     let jacobians: Vec<_> = neutral_model.iter().map(|&p| warp.jacobian(p)).collect();
