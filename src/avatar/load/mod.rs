@@ -4,17 +4,19 @@
 mod accessor;
 mod container;
 mod extras;
+mod flatten;
 mod materials;
 mod primitive;
 mod scene;
 
 use std::path::Path;
 
-use glam::{Mat3A, Vec3};
+use glam::Vec3;
 
-use super::morph::{anchor_basis, Deformation, Delta, Part, Slot, SparseTarget};
-use super::{Avatar, LandmarkAnchor, LoadError, Material, MeshInstance, MorphTarget, Topology};
+use super::morph::anchor_basis;
+use super::{Avatar, LandmarkAnchor, LoadError, Material, MeshInstance, MorphTarget};
 use crate::blendshape::Blendshape;
+use flatten::{Flat, Placement};
 use primitive::{mesh_label, MeshData};
 
 /// Loads and validates `path` (see [`crate::avatar::load`]).
@@ -29,17 +31,6 @@ pub(crate) fn load(path: &Path) -> Result<Avatar, LoadError> {
     built.map_err(|problem| LoadError { path: path.to_path_buf(), problem })
 }
 
-/// The normal matrix of `m`: the inverse-transpose up to a positive factor (the cofactor matrix
-/// times the determinant's sign), defined even for a singular `m`; normals are renormalised.
-fn normal_matrix(m: &Mat3A) -> Mat3A {
-    let c = Mat3A::from_cols(m.y_axis.cross(m.z_axis), m.z_axis.cross(m.x_axis), m.x_axis.cross(m.y_axis));
-    if m.determinant() < 0.0 {
-        -c
-    } else {
-        c
-    }
-}
-
 fn build(path: &Path) -> Result<Avatar, String> {
     let source = container::open(path)?;
     let (document, buffers) = (&source.document, &source.buffers);
@@ -48,10 +39,8 @@ fn build(path: &Path) -> Result<Avatar, String> {
     let default_material = materials.len();
 
     let mut meshes: Vec<Option<MeshData>> = (0..document.meshes().len()).map(|_| None).collect();
-    let mut topology = Topology::default();
-    let mut deformation = Deformation::default();
+    let mut flat = Flat::default();
     let mut instances = Vec::new();
-    let mut uses_default_material = false;
     let mut face_mesh: Option<usize> = None;
     let mut landmark_anchors: Option<[LandmarkAnchor; 68]> = None;
     let mut head_pivot = None;
@@ -63,91 +52,20 @@ fn build(path: &Path) -> Result<Avatar, String> {
             meshes[mesh.index()] = Some(primitive::read_mesh(&mesh, buffers)?);
         }
         let data = meshes[mesh.index()].as_ref().expect("just read");
-        let target_count = data.target_names.len();
-        let defaults = match placed.node.weights() {
-            Some(w) if w.len() != target_count => {
-                return Err(format!(
-                    "node {}: weights has {} values, {label} has {target_count} morph targets",
-                    placed.node.index(),
-                    w.len()
-                ))
-            }
-            Some(w) if w.iter().any(|v| !v.is_finite()) => {
-                return Err(format!("node {}: weights are not finite", placed.node.index()))
-            }
-            Some(w) => w.to_vec(),
-            None => data.default_weights.clone(),
-        };
-        let slots: Vec<Slot> = (0..target_count)
-            .map(|index| Slot {
-                index,
-                blendshape: Blendshape::from_name(&data.target_names[index]),
-                default_weight: defaults[index],
-            })
-            .collect();
-        let world = placed.world;
-        let linear = world.matrix3;
-        let normal_m = normal_matrix(&linear);
-        let flip = linear.determinant() < 0.0;
+        let slots = flatten::slots(&placed.node, data, &label)?;
+        let placement = Placement::new(placed.world);
         let mut triangle_offsets = Vec::new();
         let (mut triangles, mut vertices) = (0, 0);
         for (p, prim) in data.primitives.iter().enumerate() {
-            let first = deformation.base_positions.len();
-            if first + prim.positions.len() > u32::MAX as usize {
-                return Err("more than 2³² vertices".into());
-            }
-            triangle_offsets.push(topology.triangles.len());
-            let mut normal_scales = Vec::with_capacity(prim.normals.len());
-            for (&position, &normal) in prim.positions.iter().zip(&prim.normals) {
-                let p_world = world.transform_point3(position);
-                if !p_world.is_finite() {
-                    return Err(format!("{label} primitive {p}: a world-space position is not finite"));
-                }
-                deformation.base_positions.push(p_world);
-                let n = normal_m * normal;
-                let scale = n.length();
-                normal_scales.push(if scale > 0.0 && scale.is_finite() { scale } else { 1.0 });
-                deformation.base_normals.push(n.normalize_or_zero());
-            }
-            topology.uvs.extend_from_slice(&prim.uvs);
-            topology.colors.extend_from_slice(&prim.colors);
-            let material = prim.material.unwrap_or(default_material) as u32;
-            uses_default_material |= prim.material.is_none();
-            let offset = first as u32;
-            for &[a, b, c] in &prim.triangles {
-                let t = if flip { [a, c, b] } else { [a, b, c] };
-                topology.triangles.push(t.map(|v| v + offset));
-                topology.triangle_materials.push(material);
-            }
-            let targets = prim
-                .targets
-                .iter()
-                .zip(&slots)
-                .map(|(target, slot)| {
-                    let deltas: Vec<Delta> = (0..prim.positions.len())
-                        .filter(|&v| target.positions[v] != Vec3::ZERO || target.normals[v] != Vec3::ZERO)
-                        .map(|v| Delta {
-                            vertex: (first + v) as u32,
-                            position: linear * target.positions[v],
-                            normal: normal_m * target.normals[v] / normal_scales[v],
-                        })
-                        .collect();
-                    if deltas.iter().any(|d| !d.position.is_finite() || !d.normal.is_finite()) {
-                        return Err(format!(
-                            "{label} primitive {p}: morph target {} is not finite in world space",
-                            slot.index
-                        ));
-                    }
-                    let moves_normals = deltas.iter().any(|d| d.normal != Vec3::ZERO);
-                    Ok(SparseTarget { slot: slot.clone(), deltas, moves_normals })
-                })
-                .collect::<Result<_, String>>()?;
-            deformation.parts.push(Part {
+            triangle_offsets.push(flat.topology.triangles.len());
+            flat.add_primitive(
                 instance,
-                first_vertex: first,
-                vertex_count: prim.positions.len(),
-                targets,
-            });
+                prim,
+                &slots,
+                &placement,
+                default_material,
+                &format!("{label} primitive {p}"),
+            )?;
             triangles += prim.triangles.len();
             vertices += prim.positions.len();
         }
@@ -170,12 +88,12 @@ fn build(path: &Path) -> Result<Avatar, String> {
                 Some(_) => {}
                 None => {
                     face_mesh = Some(mesh.index());
-                    head_pivot = extras.head_pivot.map(|p| world.transform_point3(p));
+                    head_pivot = extras.head_pivot.map(|p| placed.world.transform_point3(p));
                     landmark_anchors = extras.anchors.as_ref().map(|stored| {
                         std::array::from_fn(|j| {
                             let (p, t, b) = stored[j];
                             // The winding flip swapped each triangle's last two vertices.
-                            let barycentric = if flip { Vec3::new(b.x, b.z, b.y) } else { b };
+                            let barycentric = if placement.flip { Vec3::new(b.x, b.z, b.y) } else { b };
                             LandmarkAnchor { triangle: (triangle_offsets[p] + t) as u32, barycentric }
                         })
                     });
@@ -183,6 +101,7 @@ fn build(path: &Path) -> Result<Avatar, String> {
             }
         }
     }
+    let Flat { topology, mut deformation, uses_default_material } = flat;
     if uses_default_material {
         materials.push(Material::default());
     }
