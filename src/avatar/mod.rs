@@ -5,6 +5,7 @@
 //! remembering its vertex range, node transform and morph deltas.
 
 mod load;
+pub mod build;
 mod material;
 mod morph;
 pub mod observability;

@@ -21,6 +21,8 @@ pub struct SolveSettings {
     /// Extra ridge on the weaker member of each confusable pair (`faces.md` §3), so the pair
     /// shares weight smoothly instead of trading it.
     pub confusable_ridge_px2: f64,
+    /// Lasso on every weight, px² per unit: keeps inactive shapes at zero under noise.
+    pub lasso_px2: f64,
     /// Weight of jaw-line points 0–16 except the chin 8: 1 for anchored contours; lower when the
     /// detector slides them along the silhouette.
     pub jaw_outline_weight: f64,
@@ -34,6 +36,7 @@ impl Default for SolveSettings {
     fn default() -> Self {
         Self {
             ridge_px2: 0.05,
+            lasso_px2: 6.0,
             confusable_ridge_px2: 1.0,
             jaw_outline_weight: 1.0,
             cold_steps: 30,
@@ -141,7 +144,7 @@ impl Solve {
                 let warp = Identity::from_array(unit).warp(frame);
                 let deltas = self.model.neutral_anchors().map(|p| dvec(warp.displacement(p)));
                 let s = f64::from(sigma[j]);
-                Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0 }
+                Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0, l1: 0.0 }
             })
             .collect();
         let identity_basis = LinearBasis::new(neutral, columns, dvec(self.model.head_pivot()));
@@ -258,7 +261,14 @@ fn expression_basis(
             *d = dvec(jacobians[i] * raw[i]);
         }
         let extra = if CONFUSABLE_WEAKER.contains(&shape) { settings.confusable_ridge_px2 } else { 0.0 };
-        columns.push(Column { deltas, lo: 0.0, hi: 1.0, ridge: settings.ridge_px2 + extra, prior: 0.0 });
+        columns.push(Column {
+            deltas,
+            lo: 0.0,
+            hi: 1.0,
+            ridge: settings.ridge_px2 + extra,
+            prior: 0.0,
+            l1: settings.lasso_px2,
+        });
         shapes.push(shape);
     }
     let _ = DQuat::IDENTITY;
