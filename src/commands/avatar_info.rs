@@ -90,12 +90,7 @@ fn to_text(avatar: &Avatar, table: Option<&Observability>) -> String {
         avatar.cameras().len()
     );
     if let Some((lo, hi)) = avatar.morph(&MorphWeights::default()).bounds() {
-        let _ = writeln!(
-            out,
-            "bounds at the file's default weights: {:.4?} .. {:.4?} m",
-            lo.to_array(),
-            hi.to_array()
-        );
+        let _ = writeln!(out, "bounds at neutral weights: {:.4?} .. {:.4?} m", lo.to_array(), hi.to_array());
     }
     for m in instances {
         let _ = writeln!(

@@ -71,7 +71,11 @@ pub fn render_sheet(
             width: w,
             height: h,
             labels: entry.labels.clone(),
-            points: if landmarks { tile.landmarks.map(|p| p.to_vec()).unwrap_or_default() } else { Vec::new() },
+            points: if landmarks {
+                tile.landmarks.map(|p| p.to_vec()).unwrap_or_default()
+            } else {
+                Vec::new()
+            },
         });
         rendered.push(tile);
         on_tile(i + 1);

@@ -15,10 +15,8 @@ use crate::report::SampleResult;
 fn truth_labels(index: usize, sample: &SampleResult) -> Vec<String> {
     let mut active: Vec<(Blendshape, f32)> = sample.params.weights.nonzero().collect();
     active.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let mut labels = vec![format!(
-        "#{index} truth y{:.0} p{:.0}",
-        sample.params.pose.yaw, sample.params.pose.pitch
-    )];
+    let mut labels =
+        vec![format!("#{index} truth y{:.0} p{:.0}", sample.params.pose.yaw, sample.params.pose.pitch)];
     labels.extend(active.iter().take(3).map(|(b, w)| format!("{} {w:.2}", b.seed_name())));
     labels
 }
@@ -26,8 +24,9 @@ fn truth_labels(index: usize, sample: &SampleResult) -> Vec<String> {
 /// Mean absolute weight error over the 51 and mean absolute angle error of one sample.
 #[must_use]
 pub fn sample_errors(sample: &SampleResult) -> (f32, f32) {
-    let mae = Blendshape::ALL.iter().map(|&b| (sample.params.weights[b] - sample.weights[b]).abs()).sum::<f32>()
-        / Blendshape::COUNT as f32;
+    let mae =
+        Blendshape::ALL.iter().map(|&b| (sample.params.weights[b] - sample.weights[b]).abs()).sum::<f32>()
+            / Blendshape::COUNT as f32;
     let (t, r) = (sample.params.pose, sample.pose);
     let pose = ((t.yaw - r.yaw).abs() + (t.pitch - r.pitch).abs() + (t.roll - r.roll).abs()) / 3.0;
     (mae, pose)
@@ -52,13 +51,25 @@ pub fn render_roundtrip_sheet(
         on_tile(3 * i + 1);
         let recovered = renderer.render(&MorphWeights::from(sample.weights), &sample.pose, &p.identity)?;
         on_tile(3 * i + 2);
-        let (a, b) = (Raster::from_rgba8(w as usize, h as usize, &truth.rgba), Raster::from_rgba8(w as usize, h as usize, &recovered.rgba));
+        let (a, b) = (
+            Raster::from_rgba8(w as usize, h as usize, &truth.rgba),
+            Raster::from_rgba8(w as usize, h as usize, &recovered.rgba),
+        );
         let heat = difference_heat_map(&a, &b, 64.0);
         let max_diff = crate::compare::compare(&a, &b, &crate::compare::Tolerance::default()).max_diff;
         let (mae, pose) = sample_errors(sample);
-        let tile = |rgba: Vec<u8>, labels: Vec<String>| Tile { rgba, width: w, height: h, labels, points: Vec::new() };
+        let tile = |rgba: Vec<u8>, labels: Vec<String>| Tile {
+            rgba,
+            width: w,
+            height: h,
+            labels,
+            points: Vec::new(),
+        };
         truth_row.push(tile(truth.rgba, truth_labels(i, sample)));
-        recovered_row.push(tile(recovered.rgba, vec!["recovered".into(), format!("MAE {mae:.3}"), format!("pose {pose:.2} deg")]));
+        recovered_row.push(tile(
+            recovered.rgba,
+            vec!["recovered".into(), format!("MAE {mae:.3}"), format!("pose {pose:.2} deg")],
+        ));
         diff_row.push(tile(heat, vec![format!("diff max {max_diff:.0}")]));
         on_tile(3 * i + 3);
     }
