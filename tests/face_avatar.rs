@@ -194,20 +194,46 @@ fn silhouette_jaw_points_follow_the_outline_when_turned() {
             g.generate(&p).unwrap().landmarks
         };
         let (anchored, silhouette) = (at(Contour::Anchored), at(Contour::Silhouette));
-        let centre = anchored.point(30);
-        for j in 0..17 {
+        // yaw > 0 turns the image-right jaw (9–16) away: its anchors hide behind the cheek and
+        // the outline lies further image-right of them (mirrored for yaw < 0).
+        let side = yaw.signum();
+        let far: Vec<usize> = if yaw > 0.0 { (9..17).collect() } else { (0..8).collect() };
+        let mut total_shift = 0.0;
+        for &j in &far {
             assert!(g.model().silhouette_candidates(j) > 0, "jaw {j} has candidates");
-            let u = (anchored.point(j) - centre).normalize();
-            assert!(
-                (silhouette.point(j) - anchored.point(j)).dot(u) > -0.5,
-                "yaw {yaw} jaw {j} moved inwards"
-            );
+            let shift = side * (silhouette.point(j).x - anchored.point(j).x);
+            let limit = yanimoji::face::contour::MARGIN_PX + 0.5;
+            assert!(shift > -limit, "yaw {yaw} jaw {j}: the outline moved towards the hidden side ({shift})");
+            total_shift += shift;
         }
-        let far = if yaw > 0.0 { 16 } else { 0 };
-        let u = (anchored.point(far) - centre).normalize();
-        assert!(
-            (silhouette.point(far) - anchored.point(far)).dot(u) > 2.0,
-            "yaw {yaw}: the far jaw end slides out"
-        );
+        assert!(total_shift / far.len() as f32 > 2.0, "yaw {yaw}: far-side points slide out to the outline");
+        for i in 17..68 {
+            assert_eq!(silhouette.point(i), anchored.point(i));
+        }
     }
+}
+
+#[test]
+#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
+fn the_renderer_sees_each_inner_landmark_on_the_front_surface() {
+    use yanimoji::render::{traverse::Ray, Scene};
+    let g = generator();
+    let params = FaceParams { pose: HeadPose::from_degrees(10.0, -5.0, 0.0), ..FaceParams::default() };
+    let sample = g.generate(&params).unwrap();
+    let posed =
+        avatar().morph(&MorphWeights::from(params.weights)).transformed(&g.pose_transform(&params.pose));
+    let scene = Scene::build(avatar().topology(), &posed, avatar().materials(), avatar().textures());
+    let anchors = g.posed_anchors(&params);
+    // Brows, nose, eyes and lips are in plain view at a small yaw: the first surface along each
+    // landmark's ray is the landmark itself, not something in front of it.
+    let hidden: Vec<usize> = (17..68)
+        .filter(|&i| {
+            let (origin, direction) = sample.camera.ray_through(sample.landmarks.point(i));
+            let hit = scene.intersect(&Ray::new(origin, direction, 0.0, f32::INFINITY));
+            let d = hit.map_or(f32::INFINITY, |h| Vec3::from(origin + direction * h.t).distance(anchors[i]));
+            // 1 mm: brow strips and lids stand a little proud of the skin their anchors sit on.
+            d > 1e-3
+        })
+        .collect();
+    assert!(hidden.is_empty(), "landmarks behind another surface: {hidden:?}");
 }

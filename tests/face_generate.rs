@@ -5,7 +5,7 @@
 mod face_support;
 
 use glam::{Vec2, Vec3};
-use yanimoji::face::{noise, Contour, FaceParams, Identity, Noise};
+use yanimoji::face::{contour, noise, Contour, FaceParams, Identity, Noise};
 use yanimoji::{Blendshape, HeadPose, Weights};
 
 fn params() -> FaceParams {
@@ -172,23 +172,28 @@ fn silhouette_jaw_points_sit_on_the_occluding_contour() {
         let silhouette = g.generate(&p).unwrap().landmarks;
         let centre = anchored.point(30);
         for (j, v) in chosen.iter().enumerate() {
-            let v = v
-                .unwrap_or_else(|| panic!("jaw {j} has candidates ({})", g.model().silhouette_candidates(j)));
+            let far_side = (yaw > 0.0 && j >= 8) || (yaw < 0.0 && j <= 8);
+            let Some(v) = *v else {
+                // No contour in the ring: only allowed on the near side, whose outline is behind
+                // the face's depth window; the anchor is kept.
+                assert!(yaw != 0.0 && !far_side, "yaw {yaw} jaw {j}: no contour found");
+                assert_eq!(silhouette.point(j), anchored.point(j));
+                continue;
+            };
             let q = pose.transform_point3(mesh.positions[v as usize]);
             let n = pose.transform_vector3(mesh.normals[v as usize]);
             let cos = n.dot((q - eye).normalize());
-            // yaw > 0 turns the image-right jaw (j > 8) away from the camera.
-            let far_side = (yaw > 0.0 && j >= 8) || (yaw < 0.0 && j <= 8);
             if yaw == 0.0 {
-                assert!(cos.abs() < 0.08, "frontal jaw {j}: n·view = {cos}");
+                assert!(cos.abs() < contour::CONTOUR_COS, "frontal jaw {j}: n·view = {cos}");
             } else if far_side {
                 // The outline of a turning-away cheek: within ~11° of perpendicular to the ray.
-                assert!(cos.abs() < 0.2, "yaw {yaw} jaw {j}: n·view = {cos}");
+                assert!(cos.abs() < contour::CONTOUR_COS, "yaw {yaw} jaw {j}: n·view = {cos}");
             } else {
-                // The near side's outline lies behind the face's depth window (at the ears), so
-                // points stop at the window's edge; they never move inwards of their anchors.
+                // yaw > 0 turns the image-right jaw (j ≥ 8) away; on the near side the outline
+                // never lies inwards of the anchors.
                 let u = (anchored.point(j) - centre).normalize();
-                assert!((silhouette.point(j) - anchored.point(j)).dot(u) > -0.5, "yaw {yaw} jaw {j}");
+                let inwards = -(silhouette.point(j) - anchored.point(j)).dot(u);
+                assert!(inwards < contour::MARGIN_PX + 0.5, "yaw {yaw} jaw {j}");
             }
         }
     }

@@ -3,14 +3,15 @@
 //!
 //! Silhouette method. At load, each jaw point gets a ring of candidate vertices: the face-surface
 //! vertices in a narrow wedge around the anchor's direction from the face centre (angle in the
-//! frontal xy plane), within a depth window in front of the ear and a radial window that leaves out
-//! eyes, teeth and neck, and whose normals face outwards. Per sample, the candidates are morphed
-//! (their own linear basis), warped, posed and projected; the jaw point is the support point of
-//! the projected ring along the image direction from the face centre to the anchor, i.e. the
-//! farthest candidate along that direction. A maximum of a smooth surface's projection along a
-//! direction lies on its occluding contour (normal ⟂ view ray), so no normals are needed per
-//! sample. A soft arg-max (temperature [`SOFTNESS_PX`]) makes the point move continuously with the
-//! pose instead of hopping from vertex to vertex.
+//! frontal xy plane), within a depth window in front of the ears and a radial window that leaves
+//! out eyes and teeth, with outward-facing normals. Per sample the candidates are morphed (their
+//! own linear basis, positions and normals), warped, posed and projected. The occluding contour is
+//! where the normal is perpendicular to the view ray: candidates with |cos| < [`CONTOUR_COS`]
+//! count, and the jaw point is the innermost of them along the image direction from the face
+//! centre through the anchor, no further in than [`MARGIN_PX`] inside the anchor — the first
+//! outline met walking out from the face, so the chin stops at the chin, not at the neck's edge
+//! further out. A soft arg-min (temperature [`SOFTNESS_PX`]), weighted by how close to
+//! perpendicular each candidate is, makes the point glide with the pose instead of hopping.
 
 use glam::{Affine3A, Vec2, Vec3, Vec3A};
 
@@ -30,9 +31,19 @@ pub enum Contour {
     Silhouette,
 }
 
-/// Temperature of the soft arg-max, in pixels: candidates within a pixel or so of the extreme
-/// share the point.
+/// Temperature of the soft arg-min along the search direction, in pixels: contour candidates
+/// within a pixel or so of the innermost one share the point.
 pub const SOFTNESS_PX: f32 = 0.5;
+
+/// A candidate is on the occluding contour when |cos(normal, view ray)| < this (about 11°); its
+/// weight falls linearly to 0 at the band's edge.
+pub const CONTOUR_COS: f32 = 0.2;
+
+/// Softness of the inner limit, pixels (steeper than [`SOFTNESS_PX`]).
+pub const INSIDE_SOFTNESS_PX: f32 = 0.2;
+
+/// Contour candidates up to this far inside the anchor (along the search direction) still count.
+pub const MARGIN_PX: f32 = 3.0;
 
 const NO_SLOT: u16 = u16::MAX;
 // Bounds the per-sample cost whatever the mesh density: 17 × 192 candidates at ~30 ns each
@@ -49,8 +60,10 @@ pub(crate) struct Rings {
     /// Mesh vertex index of each candidate.
     pub(crate) vertex: Vec<u32>,
     base: Vec<Vec3>,
+    base_normal: Vec<Vec3>,
     slot_of: [u16; Blendshape::COUNT],
     deltas: Vec<Vec<Vec3>>,
+    normal_deltas: Vec<Vec<Vec3>>,
 }
 
 fn angle_about(p: Vec3, c: Vec3) -> f32 {
@@ -79,8 +92,10 @@ impl Rings {
             start: [0; 18],
             vertex: Vec::new(),
             base: Vec::new(),
+            base_normal: Vec::new(),
             slot_of: [NO_SLOT; Blendshape::COUNT],
             deltas: Vec::new(),
+            normal_deltas: Vec::new(),
         };
         let positions = &mesh.neutral.positions;
         let normals = &mesh.neutral.normals;
@@ -113,11 +128,14 @@ impl Rings {
         }
         rings.start[17] = rings.vertex.len() as u32;
         rings.base = rings.vertex.iter().map(|&v| positions[v as usize]).collect();
-        for (shape, dp, _) in &mesh.deltas {
+        rings.base_normal = rings.vertex.iter().map(|&v| normals[v as usize]).collect();
+        for (shape, dp, dn) in &mesh.deltas {
             let d: Vec<Vec3> = rings.vertex.iter().map(|&v| dp[v as usize]).collect();
-            if d.iter().any(|x| *x != Vec3::ZERO) {
+            let e: Vec<Vec3> = rings.vertex.iter().map(|&v| dn[v as usize]).collect();
+            if d.iter().chain(&e).any(|x| *x != Vec3::ZERO) {
                 rings.slot_of[shape.index()] = rings.deltas.len() as u16;
                 rings.deltas.push(d);
+                rings.normal_deltas.push(e);
             }
         }
         rings
@@ -128,8 +146,8 @@ impl Rings {
         (self.start[j + 1] - self.start[j]) as usize
     }
 
-    /// The silhouette jaw points in pixels, and for each the candidate index of the extreme
-    /// (`None` when the ring is empty and the anchor is kept).
+    /// The silhouette jaw points in pixels, and for each the candidate index that weighs most
+    /// (`None` when no candidate is on the contour and the anchor is kept).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn silhouette(
         &self,
@@ -150,55 +168,65 @@ impl Rings {
             }
         }
         let camera_from_model = *camera_from_world * *world_from_model;
-        let project = |p: Vec3| -> Option<Vec2> {
-            let q = camera_from_model.transform_point3a(Vec3A::from(p));
-            (q.z < 0.0).then(|| {
-                let inv = -1.0 / q.z;
-                Vec2::new(
-                    camera.principal_px.x + camera.focal_px * q.x * inv,
-                    camera.principal_px.y - camera.focal_px * q.y * inv,
-                )
-            })
+        let to_px = |q: Vec3A| {
+            let inv = -1.0 / q.z;
+            Vec2::new(
+                camera.principal_px.x + camera.focal_px * q.x * inv,
+                camera.principal_px.y - camera.focal_px * q.y * inv,
+            )
         };
         let warped = |p: Vec3| warp.map_or(p, |w| w.apply(p));
-        let centre_px = project(warped(self.centre));
-        let mut points = [Vec2::ZERO; 17];
-        let mut extremes = [None; 17];
+        let centre = camera_from_model.transform_point3a(Vec3A::from(warped(self.centre)));
+        let mut points = *anchors_px.first_chunk::<17>().expect("68 ≥ 17");
+        let mut chosen = [None; 17];
+        if centre.z >= 0.0 {
+            return (points, chosen);
+        }
+        let c = to_px(centre);
         for j in 0..17 {
-            points[j] = anchors_px[j];
-            let Some(c) = centre_px else { continue };
             let Some(u) = (anchors_px[j] - c).try_normalize() else { continue };
-            let (lo, hi) = (self.start[j] as usize, self.start[j + 1] as usize);
-            // The ring's projections live in a stack buffer: the per-sample path never allocates.
-            let mut projected = [Vec2::NAN; MAX_PER_RING];
-            let mut best = (f32::NEG_INFINITY, 0usize);
-            for (k, i) in (lo..hi).enumerate() {
-                let mut p = self.base[i];
+            let s_anchor = (anchors_px[j] - c).dot(u);
+            let (mut sum, mut total, mut best) = (Vec2::ZERO, 0.0f32, (0.0f32, None));
+            for i in self.start[j] as usize..self.start[j + 1] as usize {
+                let (mut p, mut n) = (self.base[i], self.base_normal[i]);
                 for &(slot, w) in &active[..n_active] {
                     p += self.deltas[slot as usize][i] * w;
+                    n += self.normal_deltas[slot as usize][i] * w;
                 }
-                if let Some(q) = project(warped(p)) {
-                    projected[k] = q;
-                    let s = (q - c).dot(u);
-                    if s > best.0 {
-                        best = (s, i);
-                    }
+                let q = camera_from_model.transform_point3a(Vec3A::from(warped(p)));
+                if q.z >= 0.0 {
+                    continue;
+                }
+                // Normals skip the identity warp: its Jacobian tilts them by a few degrees at most,
+                // well inside the contour band.
+                let n = camera_from_model.transform_vector3a(Vec3A::from(n));
+                let cos = n.dot(q) / (n.length() * q.length()).max(1e-12);
+                let on_contour = 1.0 - cos.abs() / CONTOUR_COS;
+                if on_contour <= 0.0 {
+                    continue;
+                }
+                let px = to_px(q);
+                let s = (px - c).dot(u);
+                // Distance beyond the innermost allowed position: weights fall off gently
+                // outwards (the soft arg-min) and steeply inwards (the margin), continuously.
+                let beyond = s - (s_anchor - MARGIN_PX);
+                if beyond < -1.0 {
+                    // Deeper inside than the margin: an inner fold (lips, nostrils), not the outline.
+                    continue;
+                }
+                let falloff = if beyond >= 0.0 { beyond / SOFTNESS_PX } else { -beyond / INSIDE_SOFTNESS_PX };
+                let weight = on_contour * (-falloff.min(80.0)).exp();
+                sum += px * weight;
+                total += weight;
+                if weight > best.0 {
+                    best = (weight, Some(i as u32));
                 }
             }
-            if best.0 == f32::NEG_INFINITY {
-                continue;
+            if total > 0.0 && total.is_finite() {
+                points[j] = sum / total;
+                chosen[j] = best.1;
             }
-            let (mut sum, mut total) = (Vec2::ZERO, 0.0);
-            for q in projected[..hi - lo].iter().filter(|q| q.is_finite()) {
-                let weight = (((*q - c).dot(u) - best.0) / SOFTNESS_PX).exp();
-                if weight > 1e-4 {
-                    sum += *q * weight;
-                    total += weight;
-                }
-            }
-            points[j] = sum / total;
-            extremes[j] = Some(best.1 as u32);
         }
-        (points, extremes)
+        (points, chosen)
     }
 }
