@@ -134,13 +134,13 @@ fn the_renderer_sees_each_landmark_where_the_generator_put_it() {
     let posed = mesh.transformed(&g.pose_transform(&params.pose));
     let scene = Scene::build(avatar.topology(), &posed, avatar.materials(), avatar.textures());
     let anchors = g.posed_anchors(&params);
-    for i in 17..68 {
+    for (i, anchor) in anchors.iter().enumerate().skip(17) {
         let (origin, direction) = sample.camera.ray_through(sample.landmarks.point(i));
         let hit =
             scene.intersect(&Ray::new(origin, direction, 0.0, f32::INFINITY)).expect("the ray hits the head");
         let seen = Vec3::from(origin + direction * hit.t);
         // The first surface along the landmark's ray is the landmark's own point (0.2 mm: the
         // warp bends triangles by less than that).
-        assert!(seen.distance(anchors[i]) < 2e-4, "point {i}: {} mm off", 1e3 * seen.distance(anchors[i]));
+        assert!(seen.distance(*anchor) < 2e-4, "point {i}: {} mm off", 1e3 * seen.distance(*anchor));
     }
 }
