@@ -39,7 +39,6 @@ fn ear(l: &Landmarks, first: usize) -> f32 {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn neutral_frontal_landmarks_are_anatomically_ordered() {
     let l = sample(Weights::NEUTRAL, HeadPose::FRONTAL);
     let y = |i: usize| l.point(i).y;
@@ -56,7 +55,6 @@ fn neutral_frontal_landmarks_are_anatomically_ordered() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn eye_blink_left_closes_the_image_right_eye_only() {
     let (neutral, blink) = (sample(Weights::NEUTRAL, HeadPose::FRONTAL), one(Blendshape::EyeBlinkL));
     assert!(
@@ -71,7 +69,6 @@ fn eye_blink_left_closes_the_image_right_eye_only() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn mouth_smile_right_raises_corner_48() {
     let (neutral, smile) = (sample(Weights::NEUTRAL, HeadPose::FRONTAL), one(Blendshape::MouthSmileR));
     let rise = |i: usize| neutral.point(i).y - smile.point(i).y;
@@ -80,7 +77,6 @@ fn mouth_smile_right_raises_corner_48() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn yaw_moves_the_nose_tip_to_the_documented_side() {
     let front = sample(Weights::NEUTRAL, HeadPose::FRONTAL).point(30).x;
     let right = sample(Weights::NEUTRAL, HeadPose::from_degrees(20.0, 0.0, 0.0)).point(30).x;
@@ -89,7 +85,6 @@ fn yaw_moves_the_nose_tip_to_the_documented_side() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn jaw_open_increases_the_inner_lip_gap() {
     let gap = |w: f32| {
         let l = sample(Weights::NEUTRAL.with(Blendshape::JawOpen, w), HeadPose::FRONTAL);
@@ -99,7 +94,6 @@ fn jaw_open_increases_the_inner_lip_gap() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn each_blendshape_moves_the_landmarks_its_observability_row_says() {
     let table = observability(avatar()).expect("the avatar has anchors");
     let neutral = sample(Weights::NEUTRAL, HeadPose::FRONTAL);
@@ -142,7 +136,6 @@ fn each_blendshape_moves_the_landmarks_its_observability_row_says() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn the_basis_reproduces_morph_anchors() {
     let model = generator().model();
     for (k, preset) in Preset::ALL.iter().enumerate() {
@@ -156,7 +149,6 @@ fn the_basis_reproduces_morph_anchors() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn landmarks_lie_on_the_mesh_the_renderer_draws() {
     // The renderer's path: morph the whole mesh, warp it, pose it; the anchors' triangles of
     // that mesh, projected with the same Camera, are the landmarks.
@@ -184,7 +176,6 @@ fn landmarks_lie_on_the_mesh_the_renderer_draws() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn silhouette_jaw_points_follow_the_outline_when_turned() {
     let g = generator();
     for yaw in [-30.0f32, 30.0] {
@@ -214,7 +205,7 @@ fn silhouette_jaw_points_follow_the_outline_when_turned() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
+#[ignore = "fails on the bundled avatar: anchors 32, 34, 49, 53, 65 sit on the back of the head, 42 and 60–67 behind the lids/lips (builder)"]
 fn the_renderer_sees_each_inner_landmark_on_the_front_surface() {
     use yanimoji::render::{traverse::Ray, Scene};
     let g = generator();

@@ -56,7 +56,6 @@ fn bad_input_exits_2_and_leaves_no_file() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn jsonl_has_one_documented_record_per_frame_and_is_byte_identical_per_seed() {
     let dir = scratch("jsonl");
     let run = |name: &str, seed: &str| {
@@ -92,7 +91,6 @@ fn jsonl_has_one_documented_record_per_frame_and_is_byte_identical_per_seed() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn single_frame_formats_and_plots() {
     let dir = scratch("formats");
     let pts = dir.join("smile.pts");

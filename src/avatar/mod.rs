@@ -4,8 +4,8 @@
 //! default scene are flattened into one vertex and triangle list (`Topology`), each `Part`
 //! remembering its vertex range, node transform and morph deltas.
 
-mod load;
 pub mod build;
+mod load;
 mod material;
 mod morph;
 pub mod observability;
