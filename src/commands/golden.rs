@@ -45,7 +45,8 @@ pub fn run(command: GoldenCommand) -> anyhow::Result<Outcome> {
     let selected = manifest.select(&args.cases).map_err(anyhow::Error::msg)?;
     let produce = |case: &golden::Case, out: &std::path::Path| cases::produce(case, &root, out);
     if blessing {
-        let done = golden::bless(&selected, &golden_dir, &args.out_dir.join("bless"), &produce).map_err(anyhow::Error::msg)?;
+        let done = golden::bless(&selected, &golden_dir, &args.out_dir.join("bless"), &produce)
+            .map_err(anyhow::Error::msg)?;
         for outcome in done {
             match outcome {
                 Blessed::Created(p) => println!("created   {}", p.display()),
@@ -55,13 +56,20 @@ pub fn run(command: GoldenCommand) -> anyhow::Result<Outcome> {
         }
         return Ok(Outcome::Ok);
     }
-    let report = golden::check(&manifest, &selected, &golden_dir, &args.out_dir, &produce).map_err(anyhow::Error::msg)?;
+    let report = golden::check(&manifest, &selected, &golden_dir, &args.out_dir, &produce)
+        .map_err(anyhow::Error::msg)?;
     for case in &report.cases {
         let verdict = match (&case.verdict, &case.error) {
             (_, Some(e)) => format!("ERROR     {e}"),
             (Some(v), None) => {
                 let c = case.comparison.as_ref().context("a verdict has measurements")?;
-                format!("{:<16} max {:.2}, failing {:.4} %, mean {:.4}", format!("{v:?}"), c.max_diff, 100.0 * c.failing_fraction, c.mean_diff)
+                format!(
+                    "{:<16} max {:.2}, failing {:.4} %, mean {:.4}",
+                    format!("{v:?}"),
+                    c.max_diff,
+                    100.0 * c.failing_fraction,
+                    c.mean_diff
+                )
             }
             (None, None) => "ERROR".into(),
         };

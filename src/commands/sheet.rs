@@ -135,13 +135,17 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
         };
         let result = report::run(generator, &classes, &spec, &mapper)?;
         let bar = progress_bar(3 * args.count);
-        let pixmap = sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|n| bar.set_position(n as u64))?;
+        let pixmap =
+            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|n| bar.set_position(n as u64))?;
         bar.finish_and_clear();
         pixmap
     } else {
-        let entries = if args.presets { expression::preset_entries() } else { expression::blendshape_entries(&shapes) };
+        let entries =
+            if args.presets { expression::preset_entries() } else { expression::blendshape_entries(&shapes) };
         let bar = progress_bar(entries.len());
-        let sheet = sheet::render_sheet(&mut renderer, &entries, args.columns, args.landmarks, &|n| bar.set_position(n as u64))?;
+        let sheet = sheet::render_sheet(&mut renderer, &entries, args.columns, args.landmarks, &|n| {
+            bar.set_position(n as u64)
+        })?;
         bar.finish_and_clear();
         if args.exr {
             let beauty: Vec<_> = sheet.tiles.iter().map(|t| t.beauty.clone()).collect();

@@ -22,7 +22,8 @@ fn weights_of(case: &Case) -> Result<MorphWeights, String> {
     };
     if let Some(list) = &case.weights {
         for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (name, value) = item.split_once('=').ok_or_else(|| format!("weights: `{item}` is not NAME=VALUE"))?;
+            let (name, value) =
+                item.split_once('=').ok_or_else(|| format!("weights: `{item}` is not NAME=VALUE"))?;
             let value: f32 = value.trim().parse().map_err(|_| format!("weights: bad value in `{item}`"))?;
             match name.trim().parse::<usize>() {
                 Ok(index) => weights.by_index.push((index, value)),
@@ -64,25 +65,42 @@ pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
     let pixmap = match case.kind {
         CaseKind::Render => {
             let pose = HeadPose::from_degrees(case.yaw, case.pitch, case.roll);
-            let film = renderer.render_film(&weights_of(case)?, &pose, &Identity::NEUTRAL).map_err(|e| e.to_string())?;
+            let film = renderer
+                .render_film(&weights_of(case)?, &pose, &Identity::NEUTRAL)
+                .map_err(|e| e.to_string())?;
             return match case.output {
-                OutputKind::Png => png::write(out, &film, png::Tonemap::None, false).map_err(|e| e.to_string()),
+                OutputKind::Png => {
+                    png::write(out, &film, png::Tonemap::None, false).map_err(|e| e.to_string())
+                }
                 OutputKind::Exr => exr::write(out, &film, exr::ExrPrecision::Half).map_err(|e| e.to_string()),
             };
         }
         CaseKind::Sheet => {
             let columns = case.count.unwrap_or(8);
-            sheet::render_sheet(&mut renderer, &expression::blendshape_entries(&Blendshape::ALL), columns, false, &|_| {})
-                .map_err(|e| e.to_string())?
-                .pixmap
+            sheet::render_sheet(
+                &mut renderer,
+                &expression::blendshape_entries(&Blendshape::ALL),
+                columns,
+                false,
+                &|_| {},
+            )
+            .map_err(|e| e.to_string())?
+            .pixmap
         }
         CaseKind::RoundtripSheet => {
-            let generator = generator.as_ref().ok_or("a round-trip sheet needs an avatar with landmark anchors")?;
+            let generator =
+                generator.as_ref().ok_or("a round-trip sheet needs an avatar with landmark anchors")?;
             let count = case.count.unwrap_or(3) as usize;
             let spec = RoundTripSpec { count, samples_per_identity: count, ..RoundTripSpec::default() };
-            let result = report::run(generator, &classes(&avatar), &spec, &MapperChoice::Solve(SolveSettings::default()))
-                .map_err(|e| e.to_string())?;
-            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|_| {}).map_err(|e| e.to_string())?
+            let result = report::run(
+                generator,
+                &classes(&avatar),
+                &spec,
+                &MapperChoice::Solve(SolveSettings::default()),
+            )
+            .map_err(|e| e.to_string())?;
+            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|_| {})
+                .map_err(|e| e.to_string())?
         }
     };
     if case.output != OutputKind::Png {

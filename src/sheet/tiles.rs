@@ -39,14 +39,27 @@ impl<'a> TileRenderer<'a> {
     /// A renderer for tiles of `width_px × height_px`. Faces (avatars with landmark anchors) are
     /// framed on their anchors; other models on their neutral bounds.
     #[must_use]
-    pub fn new(avatar: &'a Avatar, generator: Option<&'a Generator>, width_px: u32, height_px: u32, settings: Settings) -> Self {
+    pub fn new(
+        avatar: &'a Avatar,
+        generator: Option<&'a Generator>,
+        width_px: u32,
+        height_px: u32,
+        settings: Settings,
+    ) -> Self {
         let neutral = avatar.morph(&MorphWeights::default());
         let anchors = avatar.morph_anchors(&MorphWeights::default());
         let camera = match anchors.as_ref().and_then(|a| framing::bounds_of(a)) {
             Some((lo, hi)) => {
                 // The anchors stop at the brows; leave room for the forehead and the chin.
                 let pad = Vec3::new(0.0, 0.35 * (hi.y - lo.y), 0.0);
-                framing::front_camera_with(lo, hi + pad, width_px, height_px, framing::DEFAULT_VERTICAL_FOV_DEG, FACE_FILL)
+                framing::front_camera_with(
+                    lo,
+                    hi + pad,
+                    width_px,
+                    height_px,
+                    framing::DEFAULT_VERTICAL_FOV_DEG,
+                    FACE_FILL,
+                )
             }
             None => {
                 let (lo, hi) = neutral.bounds().unwrap_or((Vec3::splat(-1.0), Vec3::ONE));
@@ -83,7 +96,12 @@ impl<'a> TileRenderer<'a> {
     ///
     /// # Errors
     /// Invalid render settings.
-    pub fn render_film(&mut self, weights: &MorphWeights, pose: &HeadPose, identity: &Identity) -> Result<Film, RenderError> {
+    pub fn render_film(
+        &mut self,
+        weights: &MorphWeights,
+        pose: &HeadPose,
+        identity: &Identity,
+    ) -> Result<Film, RenderError> {
         let posed = self.posed(weights, pose, identity);
         match &mut self.scene {
             Some(scene) => scene.update(&posed),
@@ -98,7 +116,12 @@ impl<'a> TileRenderer<'a> {
 
     /// The generator's landmarks for these parameters through the tiles' camera.
     #[must_use]
-    pub fn landmarks(&self, weights: &MorphWeights, pose: &HeadPose, identity: &Identity) -> Option<[Vec2; 68]> {
+    pub fn landmarks(
+        &self,
+        weights: &MorphWeights,
+        pose: &HeadPose,
+        identity: &Identity,
+    ) -> Option<[Vec2; 68]> {
         self.generator.and_then(|g| {
             let params = FaceParams {
                 weights: weights.blendshapes,
@@ -115,10 +138,14 @@ impl<'a> TileRenderer<'a> {
     ///
     /// # Errors
     /// Invalid render settings.
-    pub fn render(&mut self, weights: &MorphWeights, pose: &HeadPose, identity: &Identity) -> Result<RenderedTile, RenderError> {
+    pub fn render(
+        &mut self,
+        weights: &MorphWeights,
+        pose: &HeadPose,
+        identity: &Identity,
+    ) -> Result<RenderedTile, RenderError> {
         let film = self.render_film(weights, pose, identity)?;
         let rgba = film.beauty.iter().flat_map(|&p| encode_pixel(p, Tonemap::None)).collect();
         Ok(RenderedTile { rgba, beauty: film.beauty, landmarks: self.landmarks(weights, pose, identity) })
     }
 }
-
