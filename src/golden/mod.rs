@@ -147,6 +147,18 @@ pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, Strin
     Ok(bytes)
 }
 
+/// The same pixels re-encoded with the strongest PNG compression: goldens compare by decoded
+/// pixels, so only their size changes (the repository keeps them small).
+fn recompress_png(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let decoded =
+        image::load_from_memory_with_format(bytes, image::ImageFormat::Png).map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    let encoder = PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive);
+    decoded.write_with_encoder(encoder).map_err(|e| e.to_string())?;
+    Ok(out)
+}
+
 /// Checks `cases`, then writes `results.json` and `report.html` into `out_dir`.
 ///
 /// # Errors
@@ -208,6 +220,7 @@ pub fn bless(
         };
         if !matches!(outcome, Blessed::Unchanged(_)) {
             let bytes = std::fs::read(&fresh).map_err(|e| format!("{}: {e}", fresh.display()))?;
+            let bytes = if case.output == OutputKind::Png { recompress_png(&bytes)? } else { bytes };
             atomic::write(&case.golden_path(golden_dir), &bytes).map_err(|e| e.to_string())?;
         }
         let _ = std::fs::remove_file(&fresh);
