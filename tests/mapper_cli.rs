@@ -222,7 +222,7 @@ fn a_moving_lead_in_warns() {
 }
 
 #[test]
-fn a_pts_folder_is_a_sequence_and_solve_is_not_available_yet() {
+fn a_pts_folder_is_a_sequence_and_a_bad_file_in_it_is_named() {
     let dir = temp_dir("pts");
     let folder = dir.join("frames");
     std::fs::create_dir_all(&folder).unwrap();
@@ -240,17 +240,7 @@ fn a_pts_folder_is_a_sequence_and_solve_is_not_available_yet() {
     let err = stderr(&r);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("frame005.pts") && err.contains("n_points is 67"), "{err}");
-    let r = run(&[
-        "map",
-        "--in",
-        folder.to_str().unwrap(),
-        "--out",
-        dir.join("x").to_str().unwrap(),
-        "--mapper",
-        "solve",
-    ]);
-    assert_eq!(r.status.code(), Some(2));
-    assert!(stderr(&r).contains("not available yet"), "{}", stderr(&r));
+    assert!(!dir.join("x").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

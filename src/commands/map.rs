@@ -8,6 +8,8 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use yanimoji::blendshape::Weights;
+use yanimoji::face::Generator;
+use yanimoji::mapper::solve::{Solve, SolveSettings};
 use yanimoji::mapper::input::{self, InputKind};
 use yanimoji::mapper::{Calibration, Mapper, OneEuroParams, Profile, Seed, Smoothing};
 use yanimoji::output::atomic;
@@ -19,7 +21,8 @@ use super::Outcome;
 pub enum MapperChoice {
     /// The 2018 YAnimoji rules (docs/seed-mapping.md).
     Seed,
-    /// The model-based solver (not available yet: it needs the generator's avatar basis).
+    /// The model-based solver: fits pose and bounded weights to the avatar's landmark basis
+    /// (`--avatar`); calibrates the face shape on the first second; ignores `--smooth`.
     Solve,
 }
 
@@ -68,6 +71,9 @@ pub struct MapArgs {
     /// Write the calibration made from the lead-in to this file.
     #[arg(long)]
     pub save_calibration: Option<PathBuf>,
+    /// The avatar whose landmark basis `--mapper solve` fits.
+    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    pub avatar: PathBuf,
     /// Frame rate of a .pts folder (timestamps are index / fps).
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
@@ -90,9 +96,6 @@ struct Pose {
 
 /// Runs `yanimoji map`.
 pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
-    if args.mapper == MapperChoice::Solve {
-        anyhow::bail!("--mapper solve is not available yet (it needs the generator's avatar landmark basis); use --mapper seed");
-    }
     anyhow::ensure!(
         args.fps > 0.0 && args.fps.is_finite(),
         "--fps must be a positive number, got {}",
@@ -103,8 +106,10 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         None => Profile::default(),
     };
     let sequence = input::read(&args.input, args.fps)?.accept(args.calibration.is_none())?;
+    let single_solve = args.mapper == MapperChoice::Solve && sequence.kind == InputKind::SingleFrame;
     let calibration = match &args.calibration {
-        Some(path) => Calibration::load(path)?,
+        Some(path) => Some(Calibration::load(path)?),
+        None if single_solve => None,
         None => {
             if sequence.kind == InputKind::SingleFrame {
                 anyhow::bail!(
@@ -118,7 +123,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
             for warning in &calibrated.warnings {
                 eprintln!("warning: {}: {warning}", args.input.display());
             }
-            calibrated.calibration
+            Some(calibrated.calibration)
         }
     };
     let smoothing = match (args.smooth, sequence.frames.len()) {
@@ -130,7 +135,30 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
             ..OneEuroParams::default()
         }),
     };
-    let mut mapper = Seed::new(&profile, &calibration, &smoothing)?;
+    let mut mapper: Box<dyn Mapper> = match args.mapper {
+        MapperChoice::Seed => {
+            let calibration = calibration.as_ref().context("the seed mapper is calibrated above")?;
+            Box::new(Seed::new(&profile, calibration, &smoothing)?)
+        }
+        MapperChoice::Solve => {
+            let avatar = yanimoji::avatar::load(&args.avatar)?;
+            let generator = Generator::from_avatar(&avatar)?;
+            let mut solve = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+            if sequence.kind != InputKind::SingleFrame {
+                let t0 = sequence.frames.first().map_or(0.0, |f| f.t_s);
+                let lead_in: Vec<_> =
+                    sequence.frames.iter().take_while(|f| f.t_s < t0 + 1.0).map(|f| f.landmarks).collect();
+                let fit = solve.calibrate(&lead_in);
+                eprintln!(
+                    "solve calibration: {} frames, residual {:.2} px rms, identity {:?}",
+                    lead_in.len(),
+                    fit.rms_residual_px,
+                    fit.identity.to_array()
+                );
+            }
+            Box::new(solve)
+        }
+    };
     atomic::write_with(&args.out, |w| {
         for frame in &sequence.frames {
             let out = mapper.map(frame.t_s, &frame.landmarks);
@@ -141,19 +169,20 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         }
         Ok(())
     })?;
-    if let Some(path) = &args.save_calibration {
+    if let (Some(path), Some(calibration)) = (&args.save_calibration, &calibration) {
         atomic::write(path, calibration.to_json_string().as_bytes())?;
     }
     for bad in &sequence.bad {
         eprintln!("warning: skipped {bad}");
     }
+    let calibrated_on = calibration
+        .as_ref()
+        .map_or_else(|| "none: the avatar as built".to_string(), |c| format!("{} frames at {:.2} fps", c.frames, c.fps));
     eprintln!(
-        "mapped {} frame(s) from {} to {} (calibration: {} frames at {:.2} fps); skipped {} bad frame(s)",
+        "mapped {} frame(s) from {} to {} (calibration: {calibrated_on}); skipped {} bad frame(s)",
         sequence.frames.len(),
         args.input.display(),
         args.out.display(),
-        calibration.frames,
-        calibration.fps,
         sequence.bad.len()
     );
     Ok(Outcome::Ok)
