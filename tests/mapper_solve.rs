@@ -7,16 +7,38 @@ mod common;
 use std::process::Command;
 
 fn yanimoji(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_yanimoji"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
 }
 
 #[test]
 fn solve_recovers_a_generated_sequence() {
     let dir = common::temp_dir("solve");
     let (frames, mapped) = (dir.join("frames.jsonl"), dir.join("mapped.jsonl"));
-    let synth = yanimoji(&["synth", "--frames", "120", "--seed", "5", "--identity", "random", "--out", frames.to_str().unwrap()]);
+    let synth = yanimoji(&[
+        "synth",
+        "--frames",
+        "120",
+        "--seed",
+        "5",
+        "--identity",
+        "random",
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
     assert!(synth.status.success(), "{}", String::from_utf8_lossy(&synth.stderr));
-    let map = yanimoji(&["map", "--in", frames.to_str().unwrap(), "--mapper", "solve", "--out", mapped.to_str().unwrap()]);
+    let map = yanimoji(&[
+        "map",
+        "--in",
+        frames.to_str().unwrap(),
+        "--mapper",
+        "solve",
+        "--out",
+        mapped.to_str().unwrap(),
+    ]);
     assert!(map.status.success(), "{}", String::from_utf8_lossy(&map.stderr));
     let truth: Vec<serde_json::Value> =
         std::fs::read_to_string(&frames).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();

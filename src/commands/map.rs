@@ -9,8 +9,8 @@ use serde::Serialize;
 
 use yanimoji::blendshape::Weights;
 use yanimoji::face::Generator;
-use yanimoji::mapper::solve::{Solve, SolveSettings};
 use yanimoji::mapper::input::{self, InputKind};
+use yanimoji::mapper::solve::{Solve, SolveSettings};
 use yanimoji::mapper::{Calibration, Mapper, OneEuroParams, Profile, Seed, Smoothing};
 use yanimoji::output::atomic;
 
@@ -143,7 +143,8 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         MapperChoice::Solve => {
             let avatar = yanimoji::avatar::load(&args.avatar)?;
             let generator = Generator::from_avatar(&avatar)?;
-            let mut solve = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+            let mut solve =
+                Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
             if sequence.kind != InputKind::SingleFrame {
                 let t0 = sequence.frames.first().map_or(0.0, |f| f.t_s);
                 let lead_in: Vec<_> =
@@ -175,9 +176,10 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
     for bad in &sequence.bad {
         eprintln!("warning: skipped {bad}");
     }
-    let calibrated_on = calibration
-        .as_ref()
-        .map_or_else(|| "none: the avatar as built".to_string(), |c| format!("{} frames at {:.2} fps", c.frames, c.fps));
+    let calibrated_on = calibration.as_ref().map_or_else(
+        || "none: the avatar as built".to_string(),
+        |c| format!("{} frames at {:.2} fps", c.frames, c.fps),
+    );
     eprintln!(
         "mapped {} frame(s) from {} to {} (calibration: {calibrated_on}); skipped {} bad frame(s)",
         sequence.frames.len(),

@@ -12,7 +12,6 @@ use yanimoji::avatar::{self, observability};
 use yanimoji::blendshape::Blendshape;
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::SolveSettings;
-use yanimoji::mapper::Profile;
 use yanimoji::output::{atomic, exr};
 use yanimoji::render::{Film, Settings};
 use yanimoji::report::{self, MapperChoice, RoundTripSpec};
@@ -123,7 +122,7 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
             }
         }
         let mapper = match args.mapper {
-            MapperName::Seed => MapperChoice::Seed(Box::new(Profile::default())),
+            MapperName::Seed => MapperChoice::Seed(Box::default()),
             MapperName::Solve => MapperChoice::Solve(SolveSettings::default()),
         };
         let spec = RoundTripSpec {

@@ -98,6 +98,8 @@ pub struct Workspace {
     reduced: Vec<f64>,
     step: Vec<f64>,
     free: Vec<usize>,
+    held: Vec<bool>,
+    full_step: Vec<f64>,
     trial: Vec<f64>,
 }
 
@@ -137,30 +139,15 @@ pub fn fit(
     work.gradient.resize(n, 0.0);
     let mut damping = 1e-4;
     let mut current = cost(basis, projector, observed, weights, est);
+    // The normal equations only change when a step is accepted; a rejected step just re-solves
+    // them with more damping.
+    let mut stale = true;
     for _ in 0..iterations.max_steps {
-        accumulate(basis, projector, observed, weights, est, work);
-        // active set: variables at a bound pushed outward stay there this step
-        work.free.clear();
-        work.free.extend(0..6);
-        for (k, c) in basis.columns.iter().enumerate() {
-            let (x, g) = (est.x[k], work.gradient[6 + k]);
-            let pinned = (x <= c.lo && g > 0.0) || (x >= c.hi && g < 0.0);
-            if !pinned && work.hessian[(6 + k) * n + 6 + k] > 0.0 {
-                work.free.push(6 + k);
-            }
+        if stale {
+            accumulate(basis, projector, observed, weights, est, work);
+            stale = false;
         }
-        let m = work.free.len();
-        work.reduced.resize(m * m, 0.0);
-        work.step.resize(m, 0.0);
-        for (a, &i) in work.free.iter().enumerate() {
-            for (b, &j) in work.free.iter().enumerate() {
-                work.reduced[a * m + b] = work.hessian[i * n + j];
-            }
-            work.reduced[a * m + a] *= 1.0 + damping;
-            work.reduced[a * m + a] += 1e-9;
-            work.step[a] = -work.gradient[i];
-        }
-        if !solve_in_place(&mut work.reduced, &mut work.step, m) {
+        if !bounded_step(basis, est, damping, work) {
             damping *= 10.0;
             continue;
         }
@@ -172,41 +159,100 @@ pub fn fit(
         trial.x.clear();
         trial.x.extend_from_slice(&est.x);
         let mut largest = 0.0_f64;
-        let mut delta_rotation = DVec3::ZERO;
-        for (a, &i) in work.free.iter().enumerate() {
-            let s = work.step[a];
-            match i {
-                0..=2 => delta_rotation[i] = s,
-                3..=5 => trial.translation[i - 3] += s,
-                _ => {
-                    let c = &basis.columns[i - 6];
-                    let before = trial.x[i - 6];
-                    trial.x[i - 6] = (before + s).clamp(c.lo, c.hi);
-                    largest = largest.max((trial.x[i - 6] - before).abs());
-                }
-            }
+        let delta_rotation = DVec3::new(work.full_step[0], work.full_step[1], work.full_step[2]);
+        trial.translation += DVec3::new(work.full_step[3], work.full_step[4], work.full_step[5]);
+        for (k, c) in basis.columns.iter().enumerate() {
+            let before = trial.x[k];
+            trial.x[k] = (before + work.full_step[6 + k]).clamp(c.lo, c.hi);
+            largest = largest.max((trial.x[k] - before).abs());
         }
         largest = largest.max(delta_rotation.length());
         trial.rotation = (DQuat::from_scaled_axis(delta_rotation) * est.rotation).normalize();
         let trial_cost = cost(basis, projector, observed, weights, &trial);
         if trial_cost <= current {
+            let improvement = current - trial_cost;
             current = trial_cost;
+            stale = true;
             work.trial = std::mem::replace(&mut est.x, trial.x);
             est.rotation = trial.rotation;
             est.translation = trial.translation;
             damping = (damping * 0.3).max(1e-7);
-            if largest < iterations.tolerance {
+            if largest < iterations.tolerance || improvement <= 1e-9 * current.max(1e-12) {
                 break;
             }
         } else {
             work.trial = trial.x;
-            damping *= 10.0;
+            // A step that cannot lower the cost even by rounding error means convergence.
+            if trial_cost - current <= 1e-9 * current.max(1e-12) {
+                break;
+            }
+            // Multiplicative damping only bites near 1: jump there rather than creep up.
+            damping = (damping * 10.0).max(0.1);
             if damping > 1e6 {
                 break;
             }
         }
     }
     current
+}
+
+/// The damped Gauss–Newton step within the bounds, into `work.full_step`: an active-set solve of
+/// the box-constrained quadratic model. Variables at a bound whose gradient pushes outward are
+/// held; a free variable whose step would cross a bound is moved onto it and held, and the rest
+/// re-solved with that move folded into the right-hand side (a few rounds at most). Returns false
+/// when the system is not positive definite.
+fn bounded_step(basis: &LinearBasis, est: &Estimate, damping: f64, work: &mut Workspace) -> bool {
+    let n = 6 + basis.columns.len();
+    work.full_step.clear();
+    work.full_step.resize(n, 0.0);
+    work.held.clear();
+    work.held.resize(n, false);
+    for (k, c) in basis.columns.iter().enumerate() {
+        let (x, g) = (est.x[k], work.gradient[6 + k]);
+        let pinned = (x <= c.lo && g > 0.0) || (x >= c.hi && g < 0.0);
+        work.held[6 + k] = pinned || work.hessian[(6 + k) * n + 6 + k] <= 0.0;
+    }
+    for _round in 0..8 {
+        work.free.clear();
+        work.free.extend((0..n).filter(|&i| !work.held[i]));
+        let m = work.free.len();
+        work.reduced.resize(m * m, 0.0);
+        work.step.resize(m, 0.0);
+        for (a, &i) in work.free.iter().enumerate() {
+            for (b, &j) in work.free.iter().enumerate() {
+                work.reduced[a * m + b] = work.hessian[i * n + j];
+            }
+            work.reduced[a * m + a] = work.reduced[a * m + a] * (1.0 + damping) + 1e-9;
+            // −(g + H·Δ_held): held variables may have been moved onto a bound this step.
+            let mut rhs = -work.gradient[i];
+            for j in 0..n {
+                if work.held[j] && work.full_step[j] != 0.0 {
+                    rhs -= work.hessian[i * n + j] * work.full_step[j];
+                }
+            }
+            work.step[a] = rhs;
+        }
+        if !solve_in_place(&mut work.reduced, &mut work.step, m) {
+            return false;
+        }
+        let mut crossed = false;
+        for (a, &i) in work.free.iter().enumerate() {
+            work.full_step[i] = work.step[a];
+            if i >= 6 {
+                let c = &basis.columns[i - 6];
+                let target = est.x[i - 6] + work.step[a];
+                if target < c.lo || target > c.hi {
+                    work.full_step[i] = target.clamp(c.lo, c.hi) - est.x[i - 6];
+                    work.held[i] = true;
+                    crossed = true;
+                }
+            }
+        }
+        if !crossed {
+            break;
+        }
+    }
+    true
 }
 
 /// The normal equations `H = JᵀWJ + ridge`, `g = JᵀW r + ridge·(x − prior)` at `est`.

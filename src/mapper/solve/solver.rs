@@ -193,7 +193,7 @@ impl Solve {
             &observed,
             &self.landmark_weights,
             &mut start,
-            Iterations { max_steps: steps, tolerance: 1e-7 },
+            Iterations { max_steps: steps, tolerance: 1e-5 },
             &mut self.work,
         );
         let mut weights = Weights::NEUTRAL;

@@ -1,0 +1,72 @@
+//! Speed of `mapper::Solve` on the bundled avatar: one frame fitted cold (from the calibrated
+//! pose, independent random frames) and warm (from the previous frame of a generated sequence). Target: ≥ 20k frames/s on one core.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use yanimoji::face::{FaceParams, Generator, Identity, RandomExpression, Sequence, SequenceSpec};
+use yanimoji::mapper::solve::{Solve, SolveSettings};
+use yanimoji::mapper::Mapper;
+use yanimoji::pose::HeadPose;
+
+fn bench(c: &mut Criterion) {
+    let avatar =
+        yanimoji::avatar::load(std::path::Path::new("avatars/yanimoji-head.glb")).expect("bundled avatar");
+    let generator = Generator::from_avatar(&avatar).expect("anchors");
+    let identity = Identity::random(3, 0);
+    let lead_in: Vec<_> = (0..30)
+        .map(|k| {
+            generator
+                .generate(&FaceParams { identity, sample: k, ..FaceParams::default() })
+                .unwrap()
+                .landmarks
+        })
+        .collect();
+    let frames: Vec<_> = (0..64_u64)
+        .map(|i| {
+            let params = FaceParams {
+                weights: RandomExpression::default().draw(9, i),
+                pose: HeadPose::from_degrees(
+                    20.0 * (i as f32 * 0.3).sin(),
+                    10.0 * (i as f32 * 0.2).cos(),
+                    3.0,
+                ),
+                identity,
+                ..FaceParams::default()
+            };
+            generator.generate(&params).unwrap().landmarks
+        })
+        .collect();
+    let mut solve = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+    solve.calibrate(&lead_in);
+    let mut group = c.benchmark_group("solve");
+    group.throughput(Throughput::Elements(frames.len() as u64));
+    group.bench_function("cold_64_frames", |b| {
+        b.iter(|| frames.iter().map(|f| solve.solve_single(f).weights.as_array()[19]).sum::<f32>())
+    });
+    group.finish();
+    // Warm starts only help where frames follow each other: a generated 30 fps sequence.
+    let sequence = Sequence::new(SequenceSpec { frames: 94, seed: 4, ..SequenceSpec::default() }).unwrap();
+    let smooth: Vec<_> = sequence
+        .frames()
+        .skip(30)
+        .map(|f| {
+            let params = FaceParams { weights: f.weights, pose: f.pose, identity, ..FaceParams::default() };
+            generator.generate(&params).unwrap().landmarks
+        })
+        .collect();
+    let mut group = c.benchmark_group("solve");
+    group.throughput(Throughput::Elements(smooth.len() as u64));
+    group.bench_function("warm_64_sequence_frames", |b| {
+        b.iter(|| {
+            solve.reset();
+            smooth
+                .iter()
+                .enumerate()
+                .map(|(i, f)| solve.map(i as f64 / 30.0, f).weights.as_array()[19])
+                .sum::<f32>()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

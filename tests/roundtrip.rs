@@ -1,0 +1,57 @@
+//! The round trip through the library: the solver meets the targets on the bundled avatar
+//! (noise-free and with 1 px noise, random identities, |yaw|, |pitch| ≤ 30°), and the report has
+//! the fields and classes it promises.
+
+use yanimoji::avatar::{self, observability};
+use yanimoji::blendshape::Blendshape;
+use yanimoji::face::{Generator, Noise};
+use yanimoji::mapper::solve::SolveSettings;
+use yanimoji::report::{self, MapperChoice, RoundTrip, RoundTripSpec};
+
+fn run(count: usize, noise_px: f32) -> RoundTrip {
+    let avatar =
+        avatar::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("avatars/yanimoji-head.glb"))
+            .unwrap();
+    let generator = Generator::from_avatar(&avatar).unwrap();
+    let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
+    for row in observability::observability(&avatar).unwrap().rows {
+        classes[row.blendshape.unwrap().index()] = row.class;
+    }
+    let spec = RoundTripSpec { count, seed: 11, noise: Noise::Pixels(noise_px), ..RoundTripSpec::default() };
+    report::run(&generator, &classes, &spec, &MapperChoice::Solve(SolveSettings::default())).unwrap()
+}
+
+#[test]
+fn solve_meets_the_noise_free_targets() {
+    let r = run(300, 0.0);
+    assert_eq!(r.count, 300);
+    assert!(r.summary.mae_strong_moderate <= 0.02, "{:?}", r.summary);
+    assert!(r.summary.pose_mae_deg <= 0.5, "{:?}", r.summary);
+    let jaw = r.blendshapes.iter().find(|b| b.name == "JawOpen").unwrap();
+    assert_eq!(jaw.observability, 'S');
+    assert!(jaw.pearson.unwrap() > 0.99 && jaw.activation_accuracy.unwrap() > 0.99, "{jaw:?}");
+    let json = serde_json::to_value(&r).unwrap();
+    for key in ["mapper", "count", "blendshapes", "summary"] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+    for key in ["name", "observability", "mae", "max_error", "pearson", "activation_accuracy"] {
+        assert!(json["blendshapes"][0].get(key).is_some(), "{key}");
+    }
+    for key in ["mae_strong_moderate", "mae_all", "pose_mae_deg"] {
+        assert!(json["summary"].get(key).is_some(), "{key}");
+    }
+}
+
+#[test]
+fn solve_meets_the_one_pixel_noise_targets() {
+    let r = run(300, 1.0);
+    assert!(r.summary.mae_strong_moderate <= 0.06, "{:?}", r.summary);
+    assert!(r.summary.pose_mae_deg <= 2.0, "{:?}", r.summary);
+}
+
+#[test]
+fn unobservable_shapes_are_reported_as_such() {
+    let r = run(40, 0.0);
+    let eye_in = r.blendshapes.iter().find(|b| b.name == "EyeIn_L").unwrap();
+    assert_eq!(eye_in.observability, 'U');
+}
