@@ -293,3 +293,45 @@ fn the_loader_reads_the_file_as_built() {
         }
     }
 }
+
+#[test]
+fn every_anchor_is_on_the_front_surface_and_no_two_coincide() {
+    // Seen from the front (along −Z), the first skin or brow surface over each landmark's (x, y)
+    // is the landmark itself: none sits on the back of the head or behind a lid or lip. Jaw points
+    // on the outline may have no surface in front of them at all; they must still face forwards.
+    let av = avatar();
+    let p = landmarks(&Weights::NEUTRAL);
+    let neutral = av.morph(&Weights::NEUTRAL);
+    let neutral = &neutral;
+    for (i, &q) in p.iter().enumerate() {
+        assert!(q.z > 0.0, "landmark {i} at {q} is on the back half of the head");
+        let front_z = [0usize, 1]
+            .into_iter()
+            .flat_map(|k| av.parts[k].triangles.iter().map(move |t| t.map(|v| neutral[k][v as usize])))
+            .filter_map(|[a, b, c]| depth_over(a, b, c, q))
+            .fold(f32::MIN, f32::max);
+        // 1.5 mm: the brow strip stands up to 1.3 mm proud of the skin its edge anchors sit on.
+        assert!(
+            front_z - q.z < 0.0015,
+            "landmark {i} at {q} is {} m behind the front surface",
+            front_z - q.z
+        );
+    }
+    for i in 0..68 {
+        for j in i + 1..68 {
+            assert!(p[i].distance(p[j]) > 5e-4, "landmarks {i} and {j} coincide at {}", p[i]);
+        }
+    }
+}
+
+/// The depth of triangle (a, b, c) at `q`'s (x, y), when its frontal projection holds it.
+fn depth_over(a: Vec3, b: Vec3, c: Vec3, q: Vec3) -> Option<f32> {
+    let d = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
+    if d.abs() < 1e-12 {
+        return None;
+    }
+    let u = ((b.x - q.x) * (c.y - q.y) - (c.x - q.x) * (b.y - q.y)) / d;
+    let v = ((c.x - q.x) * (a.y - q.y) - (a.x - q.x) * (c.y - q.y)) / d;
+    let w = 1.0 - u - v;
+    (u >= -1e-6 && v >= -1e-6 && w >= -1e-6).then(|| u * a.z + v * b.z + w * c.z)
+}

@@ -205,7 +205,6 @@ fn silhouette_jaw_points_follow_the_outline_when_turned() {
 }
 
 #[test]
-#[ignore = "fails on the bundled avatar: anchors 32, 34, 49, 53, 65 sit on the back of the head, 42 and 60–67 behind the lids/lips (builder)"]
 fn the_renderer_sees_each_inner_landmark_on_the_front_surface() {
     use yanimoji::render::{traverse::Ray, Scene};
     let g = generator();

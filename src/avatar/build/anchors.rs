@@ -9,6 +9,7 @@ use super::brows;
 use super::model::Model;
 use super::mouth::{lower_lip_depth, upper_lip_height};
 use super::sculpt::MOUTH_Y;
+use super::skin::Margin;
 
 /// Index of the skin and brows primitives in the mesh.
 pub const SKIN: u32 = 0;
@@ -74,34 +75,111 @@ pub fn mirror_landmark(i: usize) -> usize {
         .unwrap_or(i)
 }
 
+/// How far, as a barycentric weight, an anchor on the rim of an opening (the lid slit, the
+/// parted lips, the brow strip's edge) is moved into a triangle beside its vertex: a ray aimed
+/// at a vertex on a hole's rim may pass through the hole and report the surface behind (10–20 mm
+/// behind at the lips); 3 % of an edge (≈ 0.05 mm) is safely inside and still on the margin.
+const INSET: f32 = 0.03;
+
 /// The 68 anchors of a model.
 #[must_use]
 pub fn anchors(model: &Model) -> Vec<Anchor> {
-    let on = place(model);
-    on.iter()
-        .map(|&(primitive, vertex)| {
-            let triangles =
-                if primitive == SKIN { &model.skin.part.triangles } else { &model.brows.part.triangles };
-            let (t, slot) = triangles
-                .iter()
-                .enumerate()
-                .find_map(|(t, tri)| tri.iter().position(|&i| i == vertex).map(|slot| (t, slot)))
-                .expect("every anchor vertex is used by a triangle");
-            let mut barycentric = [0.0; 3];
-            barycentric[slot] = 1.0;
-            Anchor { primitive, triangle: t as u32, barycentric }
+    let placed = place(model);
+    let own: Vec<Option<Anchor>> =
+        placed.iter().map(|found| found.map(|(primitive, v)| anchor_at(model, primitive, v))).collect();
+    (0..68)
+        .map(|i| {
+            own[i].unwrap_or_else(|| {
+                mirrored(model, own[mirror_landmark(i)].expect("every landmark or its partner is placed"))
+            })
         })
         .collect()
 }
 
-/// (primitive, vertex) of each landmark.
-fn place(model: &Model) -> Vec<(u32, u32)> {
+fn triangles_of(model: &Model, primitive: u32) -> &[[u32; 3]] {
+    if primitive == SKIN {
+        &model.skin.part.triangles
+    } else {
+        &model.brows.part.triangles
+    }
+}
+
+/// The anchor for vertex `v`: on the vertex itself, or, on a slit row or a brow, just inside a
+/// triangle on the vertex's own side of the opening (a midline vertex stays on the midline, on
+/// the edge to its midline neighbour).
+fn anchor_at(model: &Model, primitive: u32, v: u32) -> Anchor {
+    let skin = &model.skin;
+    let triangles = triangles_of(model, primitive);
+    let containing = |t: &&[u32; 3]| t.contains(&v);
+    let on_rim = primitive == BROWS || {
+        let row = skin.row_of[v as usize];
+        row == skin.eye_row || row == skin.mouth_row
+    };
+    let chosen = if !on_rim {
+        None
+    } else if primitive == BROWS {
+        triangles.iter().find(containing)
+    } else {
+        let row = skin.row_of[v as usize];
+        let lower = matches!(skin.margin[v as usize], Margin::LowerLid | Margin::LowerLip);
+        let own_side = |w: u32| {
+            let r = skin.row_of[w as usize];
+            r != usize::MAX && if lower { r >= row } else { r <= row }
+        };
+        let on_midline = |w: u32| skin.part.mirror[w as usize] == w;
+        triangles.iter().filter(containing).find(|t| {
+            t.iter().all(|&w| own_side(w)) && (!on_midline(v) || t.iter().any(|&w| w != v && on_midline(w)))
+        })
+    };
+    let Some(tri) = chosen else {
+        let (t, tri) =
+            triangles.iter().enumerate().find(|(_, t)| t.contains(&v)).expect("anchor vertex in use");
+        let barycentric = tri.map(|w| if w == v { 1.0 } else { 0.0 });
+        return Anchor { primitive, triangle: t as u32, barycentric };
+    };
+    let t = triangles.iter().position(|x| x == tri).unwrap_or(0) as u32;
+    let midline = primitive == SKIN && skin.part.mirror[v as usize] == v;
+    let barycentric = if midline {
+        // The one other midline vertex takes the inset, the off-midline one nothing: x stays 0.
+        tri.map(|w| {
+            if w == v {
+                1.0 - INSET
+            } else if skin.part.mirror[w as usize] == w {
+                INSET
+            } else {
+                0.0
+            }
+        })
+    } else {
+        tri.map(|w| if w == v { 1.0 - 2.0 * INSET } else { INSET })
+    };
+    Anchor { primitive, triangle: t, barycentric }
+}
+
+/// The mirror image of an anchor: the mirrored triangle (same vertex set, reflected) with each
+/// weight carried to its vertex's partner.
+fn mirrored(model: &Model, anchor: Anchor) -> Anchor {
+    let triangles = triangles_of(model, anchor.primitive);
+    let mirror = if anchor.primitive == SKIN { &model.skin.part.mirror } else { &model.brows.part.mirror };
+    let want = triangles[anchor.triangle as usize].map(|w| mirror[w as usize]);
+    let (t, tri) = triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| want.iter().all(|w| t.contains(w)))
+        .expect("the mesh is mirror-symmetric triangle for triangle");
+    let barycentric = tri.map(|w| want.iter().position(|&x| x == w).map_or(0.0, |k| anchor.barycentric[k]));
+    Anchor { primitive: anchor.primitive, triangle: t as u32, barycentric }
+}
+
+/// (primitive, vertex) of each +X or midline landmark; `None` for the −X partners.
+fn place(model: &Model) -> [Option<(u32, u32)>; 68] {
     let skin = &model.skin;
     let n = skin.azimuths.len();
     let pos = |v: u32| skin.part.positions[v as usize];
-    // The +X column whose vertex on `row` is nearest `x`.
+    // The +X front column whose vertex on `row` is nearest `x`: the front only, since the
+    // back of the head (z < 0) crosses every small x again.
     let column_near = |row: usize, x: f64| {
-        (0..=n / 2).min_by(|&a, &b| {
+        (0..=n / 2).filter(|&j| pos(skin.grid(row, j)).z > 0.03).min_by(|&a, &b| {
             (pos(skin.grid(row, a)).x - x).abs().total_cmp(&(pos(skin.grid(row, b)).x - x).abs())
         })
     };
@@ -146,9 +224,12 @@ fn place(model: &Model) -> Vec<(u32, u32)> {
         set!(k, SKIN, frontmost.unwrap_or(0));
     }
     // Brows 22..26 (inner to outer, +X) on the brow strip's upper edge.
-    for (k, quarter) in [(22, 0), (23, 1), (24, 2), (25, 3), (26, 4)] {
+    for (k, quarter) in [(22, 0), (23, 1), (24, 2), (25, 3)] {
         set!(k, BROWS, brows::upper_edge(quarter * brows::STEPS_ALONG / 4));
     }
+    // 26, the outer end, on the tail's centre line: the tail is < 1 mm high, and its upper edge
+    // hides behind the strip's raised middle wherever the temple turns away from the camera.
+    set!(26, BROWS, brows::centre_line(brows::STEPS_ALONG));
     // Nose: 27 nasion .. 30 tip on the midline; 33 subnasale the deepest midline point between
     // tip and mouth; 34, 35 across the nostril base.
     let midline = |r: usize| skin.grid(r, 0);
@@ -174,7 +255,10 @@ fn place(model: &Model) -> Vec<(u32, u32)> {
     // margin's copies in the same columns (so a blink brings 43, 44 onto 47, 46).
     let (inner, outer) = skin.eye_corner_cols;
     let third = |k: usize| inner + ((outer - inner) * k + 1) / 3;
-    set!(42, SKIN, skin.grid(skin.eye_row, inner));
+    // 42 one column (≈ 1.5 mm) out from the slit's closed end, on the upper margin: the end
+    // itself lies at the bottom of the socket's steep nasal wall, hidden from a camera a few
+    // degrees to the other side.
+    set!(42, SKIN, skin.grid(skin.eye_row, inner + 1));
     set!(45, SKIN, skin.grid(skin.eye_row, outer));
     set!(43, SKIN, skin.grid(skin.eye_row, third(1)));
     set!(44, SKIN, skin.grid(skin.eye_row, third(2)));
@@ -197,15 +281,5 @@ fn place(model: &Model) -> Vec<(u32, u32)> {
     set!(66, SKIN, skin.lower_copy(skin.mouth_row, 0).unwrap_or(0));
     set!(65, SKIN, skin.lower_copy(skin.mouth_row, inner_col(0.012)).unwrap_or(0));
 
-    (0..68)
-        .map(|i| match right[i] {
-            Some(found) => found,
-            None => {
-                let (primitive, v) =
-                    right[mirror_landmark(i)].expect("every landmark or its partner is placed");
-                let mirror = if primitive == SKIN { &skin.part.mirror } else { &model.brows.part.mirror };
-                (primitive, mirror[v as usize])
-            }
-        })
-        .collect()
+    right
 }

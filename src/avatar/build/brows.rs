@@ -45,6 +45,12 @@ pub fn upper_edge(i: usize) -> u32 {
     (i * (ACROSS + 1) + ACROSS) as u32
 }
 
+/// The index of the strip vertex on the centre line at step `i` along the +X brow.
+#[must_use]
+pub fn centre_line(i: usize) -> u32 {
+    (i * (ACROSS + 1) + ACROSS / 2) as u32
+}
+
 /// Number of steps along a brow (vertices along = this + 1).
 pub const STEPS_ALONG: usize = ALONG;
 
