@@ -333,5 +333,5 @@ fn depth_over(a: Vec3, b: Vec3, c: Vec3, q: Vec3) -> Option<f32> {
     let u = ((b.x - q.x) * (c.y - q.y) - (c.x - q.x) * (b.y - q.y)) / d;
     let v = ((c.x - q.x) * (a.y - q.y) - (a.x - q.x) * (c.y - q.y)) / d;
     let w = 1.0 - u - v;
-    (u >= -1e-6 && v >= -1e-6 && w >= -1e-6).then(|| u * a.z + v * b.z + w * c.z)
+    (u >= -1e-6 && v >= -1e-6 && w >= -1e-6).then_some(u * a.z + v * b.z + w * c.z)
 }
