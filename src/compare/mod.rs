@@ -123,10 +123,11 @@ pub fn compare(expected: &Raster, actual: &Raster, tolerance: &Tolerance) -> Com
             if e.to_bits() != a.to_bits() {
                 identical = false;
             }
-            let diff = if a.is_finite() && e.is_finite() {
-                (a - e).abs() * scale
-            } else if a.is_nan() && e.is_nan() {
+            // Equal infinities (the depth of background pixels) are equal values; NaN never is.
+            let diff = if a == e {
                 0.0
+            } else if a.is_finite() && e.is_finite() {
+                (a - e).abs() * scale
             } else {
                 non_finite[i] |= !a.is_finite();
                 f32::INFINITY
@@ -254,6 +255,19 @@ mod tests {
         let c = compare(&a, &b, &loose);
         assert_eq!(c.verdict(), Verdict::Different);
         assert_eq!(c.non_finite_pixels, 1);
+    }
+
+    #[test]
+    fn equal_infinities_match_but_a_new_infinity_does_not() {
+        let mut a = render_like(1.0, 0);
+        a.levels_per_unit = 1.0;
+        a.channels[0].1[0] = f32::INFINITY;
+        let mut b = a.clone();
+        b.channels[1].1[5] += 1e-4;
+        let c = compare(&a, &b, &Tolerance::default());
+        assert_eq!(c.verdict(), Verdict::WithinTolerance, "{:?}", c.failures);
+        b.channels[0].1[1] = f32::INFINITY;
+        assert_eq!(compare(&a, &b, &Tolerance::default()).verdict(), Verdict::Different);
     }
 
     #[test]
