@@ -31,4 +31,9 @@ pub enum Command {
     Roundtrip(commands::roundtrip::RoundtripArgs),
     /// Fit the seed mapper's profile (θ and bias C, seed §4) on generated samples.
     Fit(commands::fit::FitArgs),
+    /// Render an expression sheet (every blendshape, the presets, or a round trip).
+    Sheet(commands::sheet::SheetArgs),
+    /// Golden-image regression tests: check against the blessed images, or bless new ones.
+    #[command(subcommand)]
+    Golden(commands::golden::GoldenCommand),
 }

@@ -159,7 +159,12 @@ fn anchors_are_mirror_symmetric_and_anatomically_ordered() {
     assert!(p[37].y > p[41].y && p[38].y > p[40].y, "upper lid above lower lid");
     assert!(p[51].y > p[62].y && p[62].y > p[66].y && p[66].y > p[57].y, "lip contours stack");
     for i in 0..8 {
-        assert!(p[i].x < p[i + 1].x && p[i].y > p[i + 1].y, "jaw {i} → {} runs down to the chin", i + 1);
+        // Down the outline towards the chin, never outwards (0 and 1 may share the face's width).
+        assert!(
+            p[i].x <= p[i + 1].x + 1e-4 && p[i].y > p[i + 1].y,
+            "jaw {i} → {} runs down to the chin",
+            i + 1
+        );
     }
     for i in 17..21 {
         assert!(p[i].x < p[i + 1].x, "brow {i} → {} runs inwards", i + 1);
@@ -259,4 +264,74 @@ fn normal_deltas_match_the_displaced_surface() {
             .fold(0.0, f32::max);
         assert!(worst < 1e-3, "{shape:?}: normals off by 1 − cos = {worst}");
     }
+}
+
+#[test]
+fn the_loader_reads_the_file_as_built() {
+    let loaded = yanimoji::avatar::load(std::path::Path::new(COMMITTED)).expect("the bundled avatar loads");
+    let built = avatar();
+    let vertices: usize = built.parts.iter().map(|p| p.positions.len()).sum();
+    assert_eq!(loaded.vertex_count(), vertices);
+    assert_eq!(loaded.topology().triangles.len(), built.triangle_count());
+    assert_eq!(loaded.head_pivot(), Some(built.head_pivot));
+    let names: Vec<Option<Blendshape>> = loaded.morph_targets().iter().map(|t| t.blendshape).collect();
+    assert_eq!(names, Blendshape::ALL.map(Some).to_vec());
+    for weights in [
+        Weights::NEUTRAL,
+        Weights::NEUTRAL.with(Blendshape::EyeBlinkL, 1.0),
+        Weights::NEUTRAL.with(Blendshape::JawOpen, 0.7).with(Blendshape::MouthSmileR, 0.5),
+    ] {
+        let from_file = loaded.morph_anchors(&weights.into()).expect("anchors present");
+        let in_memory = built.landmarks(&weights);
+        for i in 0..68 {
+            assert!(
+                from_file[i].distance(in_memory[i]) < 1e-6,
+                "landmark {i}: {} vs {}",
+                from_file[i],
+                in_memory[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn every_anchor_is_on_the_front_surface_and_no_two_coincide() {
+    // Seen from the front (along −Z), the first skin or brow surface over each landmark's (x, y)
+    // is the landmark itself: none sits on the back of the head or behind a lid or lip. Jaw points
+    // on the outline may have no surface in front of them at all; they must still face forwards.
+    let av = avatar();
+    let p = landmarks(&Weights::NEUTRAL);
+    let neutral = av.morph(&Weights::NEUTRAL);
+    let neutral = &neutral;
+    for (i, &q) in p.iter().enumerate() {
+        assert!(q.z > 0.0, "landmark {i} at {q} is on the back half of the head");
+        let front_z = [0usize, 1]
+            .into_iter()
+            .flat_map(|k| av.parts[k].triangles.iter().map(move |t| t.map(|v| neutral[k][v as usize])))
+            .filter_map(|[a, b, c]| depth_over(a, b, c, q))
+            .fold(f32::MIN, f32::max);
+        // 1.5 mm: the brow strip stands up to 1.3 mm proud of the skin its edge anchors sit on.
+        assert!(
+            front_z - q.z < 0.0015,
+            "landmark {i} at {q} is {} m behind the front surface",
+            front_z - q.z
+        );
+    }
+    for i in 0..68 {
+        for j in i + 1..68 {
+            assert!(p[i].distance(p[j]) > 5e-4, "landmarks {i} and {j} coincide at {}", p[i]);
+        }
+    }
+}
+
+/// The depth of triangle (a, b, c) at `q`'s (x, y), when its frontal projection holds it.
+fn depth_over(a: Vec3, b: Vec3, c: Vec3, q: Vec3) -> Option<f32> {
+    let d = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
+    if d.abs() < 1e-12 {
+        return None;
+    }
+    let u = ((b.x - q.x) * (c.y - q.y) - (c.x - q.x) * (b.y - q.y)) / d;
+    let v = ((c.x - q.x) * (a.y - q.y) - (a.x - q.x) * (c.y - q.y)) / d;
+    let w = 1.0 - u - v;
+    (u >= -1e-6 && v >= -1e-6 && w >= -1e-6).then_some(u * a.z + v * b.z + w * c.z)
 }

@@ -39,7 +39,6 @@ fn ear(l: &Landmarks, first: usize) -> f32 {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn neutral_frontal_landmarks_are_anatomically_ordered() {
     let l = sample(Weights::NEUTRAL, HeadPose::FRONTAL);
     let y = |i: usize| l.point(i).y;
@@ -56,7 +55,6 @@ fn neutral_frontal_landmarks_are_anatomically_ordered() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn eye_blink_left_closes_the_image_right_eye_only() {
     let (neutral, blink) = (sample(Weights::NEUTRAL, HeadPose::FRONTAL), one(Blendshape::EyeBlinkL));
     assert!(
@@ -71,7 +69,6 @@ fn eye_blink_left_closes_the_image_right_eye_only() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn mouth_smile_right_raises_corner_48() {
     let (neutral, smile) = (sample(Weights::NEUTRAL, HeadPose::FRONTAL), one(Blendshape::MouthSmileR));
     let rise = |i: usize| neutral.point(i).y - smile.point(i).y;
@@ -80,7 +77,6 @@ fn mouth_smile_right_raises_corner_48() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn yaw_moves_the_nose_tip_to_the_documented_side() {
     let front = sample(Weights::NEUTRAL, HeadPose::FRONTAL).point(30).x;
     let right = sample(Weights::NEUTRAL, HeadPose::from_degrees(20.0, 0.0, 0.0)).point(30).x;
@@ -89,7 +85,6 @@ fn yaw_moves_the_nose_tip_to_the_documented_side() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn jaw_open_increases_the_inner_lip_gap() {
     let gap = |w: f32| {
         let l = sample(Weights::NEUTRAL.with(Blendshape::JawOpen, w), HeadPose::FRONTAL);
@@ -99,7 +94,6 @@ fn jaw_open_increases_the_inner_lip_gap() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn each_blendshape_moves_the_landmarks_its_observability_row_says() {
     let table = observability(avatar()).expect("the avatar has anchors");
     let neutral = sample(Weights::NEUTRAL, HeadPose::FRONTAL);
@@ -142,7 +136,6 @@ fn each_blendshape_moves_the_landmarks_its_observability_row_says() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn the_basis_reproduces_morph_anchors() {
     let model = generator().model();
     for (k, preset) in Preset::ALL.iter().enumerate() {
@@ -156,7 +149,6 @@ fn the_basis_reproduces_morph_anchors() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn landmarks_lie_on_the_mesh_the_renderer_draws() {
     // The renderer's path: morph the whole mesh, warp it, pose it; the anchors' triangles of
     // that mesh, projected with the same Camera, are the landmarks.
@@ -184,7 +176,6 @@ fn landmarks_lie_on_the_mesh_the_renderer_draws() {
 }
 
 #[test]
-#[ignore = "needs the bundled avatar avatars/yanimoji-head.glb (builder)"]
 fn silhouette_jaw_points_follow_the_outline_when_turned() {
     let g = generator();
     for yaw in [-30.0f32, 30.0] {
@@ -194,20 +185,45 @@ fn silhouette_jaw_points_follow_the_outline_when_turned() {
             g.generate(&p).unwrap().landmarks
         };
         let (anchored, silhouette) = (at(Contour::Anchored), at(Contour::Silhouette));
-        let centre = anchored.point(30);
-        for j in 0..17 {
+        // yaw > 0 turns the image-right jaw (9–16) away: its anchors hide behind the cheek and
+        // the outline lies further image-right of them (mirrored for yaw < 0).
+        let side = yaw.signum();
+        let far: Vec<usize> = if yaw > 0.0 { (9..17).collect() } else { (0..8).collect() };
+        let mut total_shift = 0.0;
+        for &j in &far {
             assert!(g.model().silhouette_candidates(j) > 0, "jaw {j} has candidates");
-            let u = (anchored.point(j) - centre).normalize();
-            assert!(
-                (silhouette.point(j) - anchored.point(j)).dot(u) > -0.5,
-                "yaw {yaw} jaw {j} moved inwards"
-            );
+            let shift = side * (silhouette.point(j).x - anchored.point(j).x);
+            let limit = yanimoji::face::contour::MARGIN_PX + 0.5;
+            assert!(shift > -limit, "yaw {yaw} jaw {j}: the outline moved towards the hidden side ({shift})");
+            total_shift += shift;
         }
-        let far = if yaw > 0.0 { 16 } else { 0 };
-        let u = (anchored.point(far) - centre).normalize();
-        assert!(
-            (silhouette.point(far) - anchored.point(far)).dot(u) > 2.0,
-            "yaw {yaw}: the far jaw end slides out"
-        );
+        assert!(total_shift / far.len() as f32 > 2.0, "yaw {yaw}: far-side points slide out to the outline");
+        for i in 17..68 {
+            assert_eq!(silhouette.point(i), anchored.point(i));
+        }
     }
+}
+
+#[test]
+fn the_renderer_sees_each_inner_landmark_on_the_front_surface() {
+    use yanimoji::render::{traverse::Ray, Scene};
+    let g = generator();
+    let params = FaceParams { pose: HeadPose::from_degrees(10.0, -5.0, 0.0), ..FaceParams::default() };
+    let sample = g.generate(&params).unwrap();
+    let posed =
+        avatar().morph(&MorphWeights::from(params.weights)).transformed(&g.pose_transform(&params.pose));
+    let scene = Scene::build(avatar().topology(), &posed, avatar().materials(), avatar().textures());
+    let anchors = g.posed_anchors(&params);
+    // Brows, nose, eyes and lips are in plain view at a small yaw: the first surface along each
+    // landmark's ray is the landmark itself, not something in front of it.
+    let hidden: Vec<usize> = (17..68)
+        .filter(|&i| {
+            let (origin, direction) = sample.camera.ray_through(sample.landmarks.point(i));
+            let hit = scene.intersect(&Ray::new(origin, direction, 0.0, f32::INFINITY));
+            let d = hit.map_or(f32::INFINITY, |h| Vec3::from(origin + direction * h.t).distance(anchors[i]));
+            // 1 mm: brow strips and lids stand a little proud of the skin their anchors sit on.
+            d > 1e-3
+        })
+        .collect();
+    assert!(hidden.is_empty(), "landmarks behind another surface: {hidden:?}");
 }

@@ -3,9 +3,12 @@
 pub mod avatar;
 pub mod avatar_info;
 pub mod fit;
+pub mod golden;
 pub mod map;
 pub mod render;
+mod render_input;
 pub mod roundtrip;
+pub mod sheet;
 pub mod synth;
 
 use crate::cli::{Cli, Command};
@@ -28,5 +31,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Synth(args) => synth::run(args),
         Command::Roundtrip(args) => roundtrip::run(args),
         Command::Fit(args) => fit::run(args),
+        Command::Sheet(args) => sheet::run(args),
+        Command::Golden(command) => golden::run(command),
     }
 }

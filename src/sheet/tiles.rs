@@ -4,12 +4,11 @@
 use glam::{Vec2, Vec3, Vec4};
 
 use crate::avatar::{Avatar, MorphWeights, PosedMesh};
-use crate::blendshape::Weights;
 use crate::camera::Camera;
 use crate::face::{FaceParams, Generator, Identity};
 use crate::output::png::{encode_pixel, Tonemap};
 use crate::pose::HeadPose;
-use crate::render::{framing, render, RenderError, Scene, Settings};
+use crate::render::{framing, render, Film, RenderError, Scene, Settings};
 
 /// How much of the tile the face's landmark box fills.
 const FACE_FILL: f32 = 0.62;
@@ -93,6 +92,48 @@ impl<'a> TileRenderer<'a> {
         }
     }
 
+    /// Renders one frame with its AOVs.
+    ///
+    /// # Errors
+    /// Invalid render settings.
+    pub fn render_film(
+        &mut self,
+        weights: &MorphWeights,
+        pose: &HeadPose,
+        identity: &Identity,
+    ) -> Result<Film, RenderError> {
+        let posed = self.posed(weights, pose, identity);
+        match &mut self.scene {
+            Some(scene) => scene.update(&posed),
+            None => {
+                let a = self.avatar;
+                self.scene = Some(Scene::build(a.topology(), &posed, a.materials(), a.textures()));
+            }
+        }
+        let scene = self.scene.as_ref().expect("built above");
+        render(scene, &self.camera, &self.settings, &|_, _| {})
+    }
+
+    /// The generator's landmarks for these parameters through the tiles' camera.
+    #[must_use]
+    pub fn landmarks(
+        &self,
+        weights: &MorphWeights,
+        pose: &HeadPose,
+        identity: &Identity,
+    ) -> Option<[Vec2; 68]> {
+        self.generator.and_then(|g| {
+            let params = FaceParams {
+                weights: weights.blendshapes,
+                pose: *pose,
+                identity: *identity,
+                camera: Some(self.camera),
+                ..FaceParams::default()
+            };
+            g.generate(&params).ok().map(|s| *s.landmarks.points())
+        })
+    }
+
     /// Renders one tile.
     ///
     /// # Errors
@@ -103,33 +144,8 @@ impl<'a> TileRenderer<'a> {
         pose: &HeadPose,
         identity: &Identity,
     ) -> Result<RenderedTile, RenderError> {
-        let posed = self.posed(weights, pose, identity);
-        match &mut self.scene {
-            Some(scene) => scene.update(&posed),
-            None => {
-                let a = self.avatar;
-                self.scene = Some(Scene::build(a.topology(), &posed, a.materials(), a.textures()));
-            }
-        }
-        let scene = self.scene.as_ref().expect("built above");
-        let film = render(scene, &self.camera, &self.settings, &|_, _| {})?;
+        let film = self.render_film(weights, pose, identity)?;
         let rgba = film.beauty.iter().flat_map(|&p| encode_pixel(p, Tonemap::None)).collect();
-        let landmarks = self.generator.and_then(|g| {
-            let params = FaceParams {
-                weights: weights.blendshapes,
-                pose: *pose,
-                identity: *identity,
-                camera: Some(self.camera),
-                ..FaceParams::default()
-            };
-            g.generate(&params).ok().map(|s| *s.landmarks.points())
-        });
-        Ok(RenderedTile { rgba, beauty: film.beauty, landmarks })
+        Ok(RenderedTile { rgba, beauty: film.beauty, landmarks: self.landmarks(weights, pose, identity) })
     }
-}
-
-/// The weights of an expression as morph weights.
-#[must_use]
-pub fn morph_weights(weights: Weights) -> MorphWeights {
-    MorphWeights::from(weights)
 }
