@@ -78,20 +78,12 @@ fn fitted_outputs_are_monotone_in_their_measure_and_in_their_shape() {
         assert!(values.windows(2).all(|w| w[1] >= w[0]), "{shape}");
         assert_eq!(*values.last().unwrap(), 1.0, "{shape} never reaches 1");
     }
-    // End to end on a random identity: sweeping each seed-defined shape alone never lowers its
-    // output (1e-4 for float noise) and the full shape registers. The fit's coverage box (ignore ≤
-    // ½, max ≤ 2× the median identity's full measure, amplifier ≥ 1) guarantees ≥ ⅓ for the median
-    // identity; 0.2 leaves room for this one's proportions.
-    let identity = Identity::random(5, 0);
-    let face = |weights: Weights| {
-        generator().generate(&FaceParams { weights, identity, ..FaceParams::default() }).unwrap().landmarks
-    };
-    let neutral = face(Weights::NEUTRAL);
-    let lead_in: Vec<_> = (0..30).map(|i| (i as f64 / 30.0, neutral)).collect();
-    let calibration = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l))).unwrap().calibration;
-    let seed = Seed::new(profile, &calibration, &Smoothing::None).unwrap();
+    // End to end on 8 random identities: sweeping each seed-defined shape alone never lowers its
+    // output (1e-4 for float noise), and the full shape registers. The fit's coverage box (ignore ≤
+    // ½, max ≤ 2× the median full measure, amplifier ≥ 1) guarantees ≥ ⅓ at the median of the fit
+    // set's identities; these are other identities, so 0.25 for the median and 0.1 for each.
     use Blendshape as B;
-    for shape in [
+    let shapes = [
         B::JawOpen,
         B::MouthSmileL,
         B::MouthSmileR,
@@ -100,15 +92,36 @@ fn fitted_outputs_are_monotone_in_their_measure_and_in_their_shape() {
         B::BrowsUR,
         B::EyeBlinkL,
         B::EyeBlinkR,
-    ] {
-        let outputs: Vec<f32> = (0..=20)
-            .map(|k| {
-                seed.map_features(&measure(&face(Weights::NEUTRAL.with(shape, k as f32 / 20.0)))).weights
-                    [shape]
-            })
-            .collect();
-        assert!(outputs.windows(2).all(|w| w[1] >= w[0] - 1e-4), "{shape}: {outputs:?}");
-        assert!(outputs[20] > 0.2, "{shape} at full strength reads {}", outputs[20]);
+    ];
+    let mut full = vec![Vec::new(); shapes.len()];
+    for k in 0..8 {
+        let identity = Identity::random(5, k);
+        let face = |weights: Weights| {
+            generator()
+                .generate(&FaceParams { weights, identity, ..FaceParams::default() })
+                .unwrap()
+                .landmarks
+        };
+        let neutral = face(Weights::NEUTRAL);
+        let lead_in: Vec<_> = (0..30).map(|i| (i as f64 / 30.0, neutral)).collect();
+        let calibration =
+            Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l))).unwrap().calibration;
+        let seed = Seed::new(profile, &calibration, &Smoothing::None).unwrap();
+        for (n, &shape) in shapes.iter().enumerate() {
+            let outputs: Vec<f32> = (0..=20)
+                .map(|k| {
+                    seed.map_features(&measure(&face(Weights::NEUTRAL.with(shape, k as f32 / 20.0)))).weights
+                        [shape]
+                })
+                .collect();
+            assert!(outputs.windows(2).all(|w| w[1] >= w[0] - 1e-4), "{shape}: {outputs:?}");
+            assert!(outputs[20] > 0.1, "{shape} at full strength reads {} on identity {k}", outputs[20]);
+            full[n].push(outputs[20]);
+        }
+    }
+    for (n, shape) in shapes.iter().enumerate() {
+        full[n].sort_by(f32::total_cmp);
+        assert!(full[n][4] > 0.25, "{shape} at full strength: {:?}", full[n]);
     }
 }
 
