@@ -39,8 +39,8 @@ impl Default for SolveSettings {
             lasso_px2: 6.0,
             confusable_ridge_px2: 1.0,
             jaw_outline_weight: 1.0,
-            cold_steps: 30,
-            warm_steps: 12,
+            cold_steps: 10,
+            warm_steps: 3,
         }
     }
 }
