@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::avatar::{self, observability, Avatar, MorphWeights};
-use crate::blendshape::{Blendshape, Weights};
+use crate::blendshape::Blendshape;
 use crate::face::{Generator, Identity, Preset};
 use crate::mapper::solve::SolveSettings;
 use crate::output::{atomic, exr, png};
@@ -108,14 +108,4 @@ pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
     }
     let bytes = pixmap.encode_png().map_err(|e| e.to_string())?;
     atomic::write(out, &bytes).map_err(|e| e.to_string())
-}
-
-/// Weights that a case with a missing morph target would render (for the comparator's tests):
-/// the case's weights with `shape` dropped.
-#[must_use]
-pub fn without_shape(weights: &MorphWeights, shape: Blendshape) -> MorphWeights {
-    let mut w = weights.clone();
-    w.blendshapes[shape] = 0.0;
-    let _ = Weights::NEUTRAL;
-    w
 }

@@ -1,7 +1,7 @@
 //! The `Solve` mapper: calibrates identity and pose on the neutral lead-in, then fits every frame's
 //! pose and bounded weights to its landmarks, warm-started from the previous frame.
 
-use glam::{DQuat, DVec2, DVec3, EulerRot, Vec3};
+use glam::{DVec2, DVec3, EulerRot, Vec3};
 
 use super::basis::{Column, LinearBasis};
 use super::gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
@@ -271,6 +271,5 @@ fn expression_basis(
         });
         shapes.push(shape);
     }
-    let _ = DQuat::IDENTITY;
     (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
 }
