@@ -1,6 +1,6 @@
 //! Speed of the ray tracer (criterion): per-frame BVH update (refit vs rebuild per preset),
-//! primary and shadow ray throughput (ours vs obvhs's traversal), and a full 512×512 16-spp
-//! direct frame. Mesh: the bundled avatar when it loads, else a 20k-triangle bumpy sphere.
+//! primary and shadow ray throughput (packets, single rays, obvhs's traversal), and a full
+//! 512×512 16-spp direct frame. Mesh: the bundled avatar when it loads, else a 20k-triangle bumpy sphere.
 
 use std::path::Path;
 use std::time::Duration;
@@ -77,15 +77,20 @@ fn pool() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap()
 }
 
-/// Camera rays through pixel centres, tile by tile (8×8), as the renderer orders them.
+/// Camera rays through pixel centres, as the renderer orders them: tile by tile (8×8), and
+/// inside a tile 4×4 block by 4×4 block, so consecutive runs of 16 are packets of neighbours.
 fn primary_rays(camera: &Camera) -> Vec<Ray> {
     let mut rays = Vec::with_capacity((SIZE * SIZE) as usize);
     for ty in (0..SIZE).step_by(TILE as usize) {
         for tx in (0..SIZE).step_by(TILE as usize) {
-            for y in ty..ty + TILE {
-                for x in tx..tx + TILE {
-                    let (o, d) = camera.ray_through(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
-                    rays.push(Ray::new(o, d, 0.0, f32::INFINITY));
+            for by in (ty..ty + TILE).step_by(4) {
+                for bx in (tx..tx + TILE).step_by(4) {
+                    for y in by..by + 4 {
+                        for x in bx..bx + 4 {
+                            let (o, d) = camera.ray_through(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+                            rays.push(Ray::new(o, d, 0.0, f32::INFINITY));
+                        }
+                    }
                 }
             }
         }
@@ -104,7 +109,7 @@ fn bench_update(c: &mut Criterion, s: &Subject) {
             scene.update(if flip { &s.morphed } else { &s.neutral });
         });
     });
-    for preset in [BuildPreset::VeryFast, BuildPreset::Fast, BuildPreset::Medium] {
+    for preset in [BuildPreset::VeryFast, BuildPreset::Fast, BuildPreset::Medium, BuildPreset::Slow] {
         group.bench_function(BenchmarkId::new("rebuild", format!("{preset:?}")), |b| {
             b.iter(|| {
                 flip = !flip;
@@ -122,12 +127,25 @@ fn bench_rays(c: &mut Criterion, s: &Subject) {
     let mut group = c.benchmark_group(format!("rays_2threads/{}", s.name));
     group.sample_size(15).measurement_time(Duration::from_secs(3));
     group.throughput(Throughput::Elements(rays.len() as u64));
-    for preset in [BuildPreset::VeryFast, BuildPreset::Fast, BuildPreset::Medium] {
+    for preset in [BuildPreset::VeryFast, BuildPreset::Fast, BuildPreset::Medium, BuildPreset::Slow] {
         let mut scene = Scene::build_with(&s.topology, &s.neutral, &s.materials, &s.textures, preset);
         // Trace a morphed-and-refit BVH, as every frame after the first does.
         scene.update(&s.morphed);
         scene.update(&s.neutral);
-        group.bench_function(BenchmarkId::new("primary_ours", format!("{preset:?}")), |b| {
+        group.bench_function(BenchmarkId::new("primary_packets", format!("{preset:?}")), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    rays.par_chunks(64)
+                        .map(|t| {
+                            let mut hits = [None; 64];
+                            scene.intersect_many(t, &mut hits[..t.len()]);
+                            hits.iter().filter(|h| h.is_some()).count()
+                        })
+                        .sum::<usize>()
+                })
+            });
+        });
+        group.bench_function(BenchmarkId::new("primary_single", format!("{preset:?}")), |b| {
             b.iter(|| {
                 pool.install(|| {
                     rays.par_chunks(64)
@@ -169,7 +187,21 @@ fn bench_rays(c: &mut Criterion, s: &Subject) {
             })
             .collect();
         group.throughput(Throughput::Elements(shadow.len() as u64));
-        group.bench_function(BenchmarkId::new("shadow_ours", format!("{preset:?}")), |b| {
+        group.bench_function(BenchmarkId::new("shadow_packets", format!("{preset:?}")), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    shadow
+                        .par_chunks(64)
+                        .map(|t| {
+                            let mut blocked = [false; 64];
+                            scene.occluded_many(t, &mut blocked[..t.len()]);
+                            blocked.iter().filter(|&&b| b).count()
+                        })
+                        .sum::<usize>()
+                })
+            });
+        });
+        group.bench_function(BenchmarkId::new("shadow_single", format!("{preset:?}")), |b| {
             b.iter(|| {
                 pool.install(|| {
                     shadow

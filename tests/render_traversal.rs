@@ -1,10 +1,10 @@
 //! Our traversal against obvhs's `Bvh2::ray_traverse` (same triangle test) on random rays, for
-//! fresh and refit BVHs: 0 mismatches.
+//! fresh and refit BVHs: 0 mismatches; and packets against single rays: identical answers.
 
 use glam::{Vec3, Vec3A};
 use yanimoji::avatar::{Material, PosedMesh};
 use yanimoji::render::sampling::{hash, unit_f32};
-use yanimoji::render::traverse::Ray;
+use yanimoji::render::traverse::{Hit, Ray};
 use yanimoji::render::{shapes, BuildPreset, Scene};
 
 fn random_unit(i: u64, salt: u64) -> Vec3A {
@@ -76,5 +76,87 @@ fn refit_and_rebuild_see_the_same_surface() {
         let origin = random_unit(i, 3) * 0.4;
         let ray = Ray::new(origin, (-origin).normalize() + random_unit(i, 4) * 0.2, 0.0, f32::INFINITY);
         assert_eq!(refit.intersect(&ray).map(|h| h.t), rebuilt.intersect(&ray).map(|h| h.t), "ray {i}");
+    }
+}
+
+/// Packets and single rays on the same rays: every hit identical (t, slot, barycentrics), every
+/// occlusion answer identical.
+fn check_packets(scene: &Scene, rays: &[Ray], label: &str) -> usize {
+    let single: Vec<Option<Hit>> = rays.iter().map(|r| scene.intersect(r)).collect();
+    let mut packed = vec![None; rays.len()];
+    scene.intersect_many(rays, &mut packed);
+    let differing = single.iter().zip(&packed).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "{label}: {differing} of {} closest hits differ", rays.len());
+    let single_blocked: Vec<bool> = rays.iter().map(|r| scene.occluded(r)).collect();
+    let mut blocked = vec![false; rays.len()];
+    scene.occluded_many(rays, &mut blocked);
+    assert_eq!(single_blocked, blocked, "{label}: occlusion differs");
+    single.iter().filter(|h| h.is_some()).count()
+}
+
+/// Camera rays from one eye point through a grid, 4×4 block by block (as the renderer packs them).
+fn camera_rays(eye: Vec3A, count_per_side: u32) -> Vec<Ray> {
+    let mut rays = Vec::new();
+    for by in (0..count_per_side).step_by(4) {
+        for bx in (0..count_per_side).step_by(4) {
+            for y in by..by + 4 {
+                for x in bx..bx + 4 {
+                    let s = |v: u32| (v as f32 + 0.5) / count_per_side as f32 * 0.3 - 0.15;
+                    let target = Vec3A::new(s(x), s(y), 0.0);
+                    rays.push(Ray::new(eye, (target - eye).normalize(), 0.0, f32::INFINITY));
+                }
+            }
+        }
+    }
+    rays
+}
+
+#[test]
+fn packets_answer_exactly_as_single_rays() {
+    let (topology, posed) = shapes::bumpy_sphere(20_000);
+    let mut scene = Scene::build(&topology, &posed, &[Material::default()], &[]);
+    let primary = camera_rays(Vec3A::new(0.02, 0.03, 0.6), 96);
+    assert!(check_packets(&scene, &primary, "camera") > 3_000, "most camera rays hit");
+    // Shadow rays: one direction, from just above every camera hit, with a finite range too.
+    let light = Vec3A::new(0.4, 0.7, 0.6).normalize();
+    let shadow: Vec<Ray> = primary
+        .iter()
+        .filter_map(|r| scene.intersect(r).map(|h| r.at(h.t)))
+        .enumerate()
+        .map(|(i, p)| {
+            let origin = p + (p.normalize() * 2e-4);
+            Ray::new(origin, light, 0.0, if i % 3 == 0 { 0.02 } else { f32::INFINITY })
+        })
+        .collect();
+    check_packets(&scene, &shadow, "shadow");
+    // Incoherent rays, some from inside, with tmin > 0 on some, and a count that leaves a tail.
+    let scattered: Vec<Ray> = (0..5_003u64)
+        .map(|i| {
+            let origin = random_unit(i, 5) * (0.05 + 0.25 * unit_f32(hash(&[i, 6])));
+            let direction = (random_unit(i, 7) * 0.08 - origin).normalize();
+            Ray::new(origin, direction, if i % 4 == 0 { 0.05 } else { 0.0 }, f32::INFINITY)
+        })
+        .collect();
+    assert!(check_packets(&scene, &scattered, "scattered") > 2_000);
+    scene.update(&PosedMesh {
+        positions: posed.positions.iter().map(|p| Vec3::new(p.x * 1.2, p.y * 0.9, p.z)).collect(),
+        normals: posed.normals.clone(),
+    });
+    check_packets(&scene, &primary, "camera after refit");
+}
+
+#[test]
+fn exact_ties_go_to_the_same_triangle_whatever_the_order() {
+    // Every triangle 12 times, more than a leaf holds: each hit is an exact tie between leaves,
+    // which packets and single rays, visiting them in different orders, must settle the same way.
+    let (mut topology, posed) = shapes::bumpy_sphere(1_000);
+    let copies: Vec<[u32; 3]> = topology.triangles.iter().flat_map(|t| [*t; 12]).collect();
+    topology.triangle_materials = vec![0; copies.len()];
+    topology.triangles = copies;
+    let scene = Scene::build(&topology, &posed, &[Material::default()], &[]);
+    let rays = camera_rays(Vec3A::new(-0.03, 0.01, 0.5), 64);
+    assert!(check_packets(&scene, &rays, "triangles 12 deep") > 1_000);
+    for (i, ray) in rays.iter().enumerate() {
+        assert_eq!(scene.intersect(ray), scene.intersect_brute_force(ray), "ray {i}: the least (t, slot)");
     }
 }

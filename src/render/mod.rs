@@ -9,6 +9,7 @@ pub mod framing;
 pub mod integrator_direct;
 pub mod integrator_path;
 pub mod lights;
+pub mod packet;
 pub mod sampling;
 pub mod scene;
 pub mod settings;

@@ -9,6 +9,7 @@ use obvhs::ploc::PlocBuilder;
 use obvhs::BvhBuildParams;
 
 use super::brdf::SurfaceMaterial;
+use super::packet;
 use super::traverse::{self, ChildRef, FlatNode, Hit, Ray, TriangleGroup, TrianglePositions};
 use crate::avatar::{Material, PosedMesh, Texture, Topology};
 
@@ -22,6 +23,8 @@ pub enum BuildPreset {
     Fast,
     /// `medium_build` (about Embree's build time).
     Medium,
+    /// `slow_build` without its pre-splitting (refits need one box per triangle).
+    Slow,
 }
 
 impl BuildPreset {
@@ -30,6 +33,7 @@ impl BuildPreset {
             BuildPreset::VeryFast => BvhBuildParams::very_fast_build(),
             BuildPreset::Fast => BvhBuildParams::fast_build(),
             BuildPreset::Medium => BvhBuildParams::medium_build(),
+            BuildPreset::Slow => BvhBuildParams::slow_build(),
         }
     }
 }
@@ -127,7 +131,7 @@ impl Scene {
             textures: textures.to_vec(),
             bounds: posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO)),
         };
-        scene.rebuild_bvh(preset);
+        scene.rebuild_bvh_with(preset.params());
         scene
     }
 
@@ -163,6 +167,10 @@ impl Scene {
 
     /// Rebuilds the BVH from scratch for the current positions (the alternative to refitting).
     fn rebuild_bvh(&mut self, preset: BuildPreset) {
+        self.rebuild_bvh_with(preset.params());
+    }
+
+    fn rebuild_bvh_with(&mut self, params: BvhBuildParams) {
         let n = self.topology.triangles.len();
         if n == 0 {
             self.bvh = Bvh2::default();
@@ -172,7 +180,6 @@ impl Scene {
             self.groups.clear();
             return;
         }
-        let params = preset.params();
         let aabbs = self.triangle_aabbs();
         // The builder steps of obvhs's `build_bvh2`, without its debug-build validation pass
         // (HashSet-heavy, seconds per frame in tests).
@@ -308,6 +315,33 @@ impl Scene {
     #[must_use]
     pub fn occluded(&self, ray: &Ray) -> bool {
         traverse::occluded(&self.nodes, &self.groups, ray)
+    }
+
+    /// The closest hit of each ray, traced in packets (see [`packet`]): the same answers as
+    /// [`Scene::intersect`] ray by ray, faster when neighbouring rays are coherent.
+    pub fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        packet::closest_hits(&self.nodes, &self.groups, rays, hits);
+    }
+
+    /// Whether each ray is blocked, traced in packets: the same answers as [`Scene::occluded`].
+    pub fn occluded_many(&self, rays: &[Ray], blocked: &mut [bool]) {
+        packet::occluded(&self.nodes, &self.groups, rays, blocked);
+    }
+
+    /// The closest hit by testing every triangle, no BVH: the least `(t, slot)`, which every
+    /// traversal must return (the reference tests check them against).
+    #[must_use]
+    pub fn intersect_brute_force(&self, ray: &Ray) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for (slot, tri) in self.triangles.iter().enumerate() {
+            if let Some((t, b1, b2)) = traverse::intersect_any_axis(tri, ray, ray.tmax) {
+                let hit = Hit { t, slot: slot as u32, b1, b2 };
+                if best.is_none_or(|b| t < b.t || (t == b.t && hit.slot < b.slot)) {
+                    best = Some(hit);
+                }
+            }
+        }
+        best
     }
 
     /// The closest hit found by obvhs's own `Bvh2::ray_traverse` with our triangle test: the

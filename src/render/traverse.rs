@@ -10,6 +10,8 @@
 
 use glam::{Vec3A, Vec4, Vec4Swizzles};
 
+use super::packet::{better, limit_after};
+
 pub use super::triangles::{intersect_any_axis, TriangleGroup, TrianglePositions};
 
 /// A ray with the per-ray constants of the box and triangle tests precomputed.
@@ -23,9 +25,9 @@ pub struct Ray {
     pub tmin: f32,
     /// Hits further than this are ignored.
     pub tmax: f32,
-    inv_direction: Vec3A,
+    pub(super) inv_direction: Vec3A,
     /// origin × inv_direction, so a slab distance is one multiply and one subtract.
-    origin_scaled: Vec3A,
+    pub(super) origin_scaled: Vec3A,
     /// Per axis, whether the direction is negative (the far plane comes first).
     negative: [bool; 3],
     /// Woop's shear constants (Sx, Sy, Sz) for the dominant axis `kz`.
@@ -111,12 +113,12 @@ impl ChildRef {
     }
 
     #[inline(always)]
-    fn count(self) -> u32 {
+    pub(super) fn count(self) -> u32 {
         self.0 >> 28
     }
 
     #[inline(always)]
-    fn index(self) -> u32 {
+    pub(super) fn index(self) -> u32 {
         self.0 & Self::MAX_INDEX
     }
 }
@@ -126,10 +128,10 @@ impl ChildRef {
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub struct FlatNode {
-    x: Vec4,
-    y: Vec4,
-    z: Vec4,
-    children: [ChildRef; 2],
+    pub(super) x: Vec4,
+    pub(super) y: Vec4,
+    pub(super) z: Vec4,
+    pub(super) children: [ChildRef; 2],
 }
 
 impl FlatNode {
@@ -205,6 +207,13 @@ fn planes(v: Vec4, negative: bool) -> Vec4 {
     }
 }
 
+/// Slab distances are scaled by these (1 ∓ 2γ₃, Pharr, Jakob, Humphreys, PBR 4th ed. §6.8) so a
+/// box is never missed by rounding: a ray's answer then does not depend on the order boxes are
+/// visited in, and packets (`packet`) find exactly what single rays find.
+pub(super) const SLAB_NEAR_SCALE: f32 = 1.0 - 2.0 * GAMMA_3;
+pub(super) const SLAB_FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA_3;
+const GAMMA_3: f32 = 3.0 * (f32::EPSILON / 2.0) / (1.0 - 3.0 * (f32::EPSILON / 2.0));
+
 /// Entry distances of both children (∞ when missed).
 #[inline(always)]
 fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
@@ -214,14 +223,14 @@ fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
     let ty = planes(node.y, ray.negative[1]) * inv.y - Vec4::splat(o.y);
     let tz = planes(node.z, ray.negative[2]) * inv.z - Vec4::splat(o.z);
     // Lanes 0, 1 are the near planes of the two children, lanes 2, 3 their far planes.
-    let near = tx.max(ty).max(tz).max(Vec4::splat(ray.tmin));
-    let far = tx.min(ty).min(tz).min(Vec4::splat(tmax));
+    let near = (tx.max(ty).max(tz) * SLAB_NEAR_SCALE).max(Vec4::splat(ray.tmin));
+    let far = (tx.min(ty).min(tz) * SLAB_FAR_SCALE).min(Vec4::splat(tmax));
     let t0 = if near.x <= far.z { near.x } else { f32::INFINITY };
     let t1 = if near.y <= far.w { near.y } else { f32::INFINITY };
     (t0, t1)
 }
 
-/// The closest hit, or `None`. `ANY` stops at the first hit (shadow rays).
+/// The closest hit (least `(t, slot)`), or `None`. `ANY` stops at the first hit (shadow rays).
 #[inline(always)]
 fn traverse<const KZ: usize, const ANY: bool>(
     nodes: &[FlatNode],
@@ -234,6 +243,8 @@ fn traverse<const KZ: usize, const ANY: bool>(
     let mut stack = Stack::new();
     let mut best: Option<Hit> = None;
     let mut tmax = ray.tmax;
+    // Triangle hits must stay below this: just above the best `t`, so ties go to the lower slot.
+    let mut limit = ray.tmax;
     let mut current = ChildRef::inner(0);
     loop {
         let count = current.count();
@@ -261,12 +272,15 @@ fn traverse<const KZ: usize, const ANY: bool>(
         } else {
             let first = current.index();
             for group in &groups[first as usize..(first + count) as usize] {
-                if let Some(hit) = group.intersect::<KZ>(ray, tmax) {
-                    best = Some(hit);
+                if let Some(hit) = group.intersect::<KZ>(ray, limit) {
                     if ANY {
-                        return best;
+                        return Some(hit);
                     }
-                    tmax = hit.t;
+                    if better(&hit, &best) {
+                        best = Some(hit);
+                        tmax = hit.t;
+                        limit = limit_after(hit.t);
+                    }
                 }
             }
         }

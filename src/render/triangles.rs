@@ -101,7 +101,7 @@ impl TriangleGroup {
         }))
     }
 
-    /// The closest hit among the four with `tmin < t < tmax`.
+    /// The closest hit among the four with `tmin < t < tmax` (the lowest lane on a tie).
     #[inline(always)]
     #[must_use]
     pub fn intersect<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> Option<Hit> {
@@ -151,13 +151,18 @@ impl TriangleGroup {
             });
         }
         if exact_zero.any() {
-            // Rays through a vertex or an edge: the scalar test's f64 path decides.
+            // Rays through a vertex or an edge: the scalar test's f64 path decides, ties going
+            // to the lower slot as everywhere else.
             let mask = exact_zero.bitmask();
             for lane in 0..4 {
                 if mask & (1 << lane) != 0 {
-                    if let Some((t, b1, b2)) = intersect_triangle::<KZ>(&self.lane(lane), ray, best_t) {
-                        best_t = t;
-                        best = Some(Hit { t, slot: self.slots[lane], b1, b2 });
+                    let limit = if best.is_some() { super::packet::next_float_up(best_t) } else { best_t };
+                    if let Some((t, b1, b2)) = intersect_triangle::<KZ>(&self.lane(lane), ray, limit) {
+                        let hit = Hit { t, slot: self.slots[lane], b1, b2 };
+                        if best.is_none_or(|b| t < b.t || (t == b.t && hit.slot < b.slot)) {
+                            best_t = t;
+                            best = Some(hit);
+                        }
                     }
                 }
             }
