@@ -21,6 +21,8 @@ struct Lanes<const K: usize> {
     inv: [[Vec4; K]; 3],
     scaled: [[Vec4; K]; 3],
     tmin: [Vec4; K],
+    /// Per axis whether the direction is negative, when all rays agree.
+    signs: Option<[bool; 3]>,
 }
 
 impl<const K: usize> Lanes<K> {
@@ -36,6 +38,7 @@ impl<const K: usize> Lanes<K> {
                 lane(&|r| r.origin_scaled.z),
             ],
             tmin: lane(&|r| r.tmin),
+            signs: rays.iter().all(|r| r.negative == rays[0].negative).then_some(rays[0].negative),
         }
     }
 
@@ -46,6 +49,24 @@ impl<const K: usize> Lanes<K> {
         let (lo, hi) = (c, c + 2);
         let lo_plane = [node.x[lo], node.y[lo], node.z[lo]].map(Vec4::splat);
         let hi_plane = [node.x[hi], node.y[hi], node.z[hi]].map(Vec4::splat);
+        // With every ray's direction signs equal, each axis's near and far planes are known
+        // without a min/max per lane (the values are the same either way).
+        let (near_plane, far_plane) = match self.signs {
+            Some(negative) => {
+                let pick = |axis: usize, near: bool| {
+                    if negative[axis] == near {
+                        hi_plane[axis]
+                    } else {
+                        lo_plane[axis]
+                    }
+                };
+                (
+                    [pick(0, true), pick(1, true), pick(2, true)],
+                    [pick(0, false), pick(1, false), pick(2, false)],
+                )
+            }
+            None => (lo_plane, hi_plane),
+        };
         let mut bits = 0;
         let mut nearest = Vec4::INFINITY;
         // `k` indexes several parallel lane arrays.
@@ -54,15 +75,23 @@ impl<const K: usize> Lanes<K> {
             if (mask >> (LANES * k)) & 0xF == 0 {
                 continue;
             }
-            let mut near = self.tmin[k];
-            let mut far = Vec4::INFINITY;
-            for axis in 0..3 {
-                let t_lo = lo_plane[axis] * self.inv[axis][k] - self.scaled[axis][k];
-                let t_hi = hi_plane[axis] * self.inv[axis][k] - self.scaled[axis][k];
-                near = near.max(t_lo.min(t_hi) * SLAB_NEAR_SCALE);
-                far = far.min(t_lo.max(t_hi) * SLAB_FAR_SCALE);
-            }
-            let inside = near.cmple(far.min(tmax[k]));
+            let t = |plane: &[Vec4; 3], axis: usize| plane[axis] * self.inv[axis][k] - self.scaled[axis][k];
+            let (near, far) = if self.signs.is_some() {
+                (
+                    t(&near_plane, 0).max(t(&near_plane, 1)).max(t(&near_plane, 2)),
+                    t(&far_plane, 0).min(t(&far_plane, 1)).min(t(&far_plane, 2)),
+                )
+            } else {
+                let (x0, x1) = (t(&near_plane, 0), t(&far_plane, 0));
+                let (y0, y1) = (t(&near_plane, 1), t(&far_plane, 1));
+                let (z0, z1) = (t(&near_plane, 2), t(&far_plane, 2));
+                (x0.min(x1).max(y0.min(y1)).max(z0.min(z1)), x0.max(x1).min(y0.max(y1)).min(z0.max(z1)))
+            };
+            // Scaling after the max/min gives the same values as scaling each axis (rounding is
+            // monotonic), as the single-ray test does.
+            let near = (near * SLAB_NEAR_SCALE).max(self.tmin[k]);
+            let far = (far * SLAB_FAR_SCALE).min(tmax[k]);
+            let inside = near.cmple(far);
             bits |= inside.bitmask() << (LANES * k);
             nearest = nearest.min(Vec4::select(inside, near, Vec4::INFINITY));
         }

@@ -29,7 +29,7 @@ pub struct Ray {
     /// origin × inv_direction, so a slab distance is one multiply and one subtract.
     pub(super) origin_scaled: Vec3A,
     /// Per axis, whether the direction is negative (the far plane comes first).
-    negative: [bool; 3],
+    pub(super) negative: [bool; 3],
     /// Woop's shear constants (Sx, Sy, Sz) for the dominant axis `kz`.
     pub(crate) shear: Vec3A,
     pub(crate) kz: u8,

@@ -127,11 +127,16 @@ impl TriangleGroup {
         let exact_zero = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
         let negative = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
         let positive = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+        let inside = !(negative & positive);
+        // Most tests miss every edge: skip the division (the answer is the same).
+        if !(inside | exact_zero).any() {
+            return None;
+        }
         let det = u + v + w;
         let t_scaled = (u * az + v * bz + w * cz) * Vec4::splat(s.z);
         let inv_det = Vec4::ONE / det;
         let t = t_scaled * inv_det;
-        let accept: BVec4A = !(negative & positive)
+        let accept: BVec4A = inside
             & det.cmpne(zero)
             & t.cmpgt(Vec4::splat(ray.tmin))
             & t.cmplt(Vec4::splat(tmax))
