@@ -19,6 +19,13 @@ fn run(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
 }
 
+/// `yanimoji map --in INPUT --out OUTPUT <options>`.
+fn map(input: &Path, output: &Path, options: &[&str]) -> Output {
+    let mut args = vec!["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()];
+    args.extend(options);
+    run(&args)
+}
+
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
@@ -40,7 +47,7 @@ fn map_fails(dir: &Path, lines: &[String], expect_in_error: &str) {
     let input = dir.join("in.jsonl");
     let output = dir.join("out.jsonl");
     write_lines(&input, lines);
-    let out = run(&["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let out = map(&input, &output, &[]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains(expect_in_error), "expected `{expect_in_error}` in: {err}");
@@ -55,7 +62,7 @@ fn a_sequence_maps_every_frame_deterministically() {
     write_lines(&input, &sequence_lines(15));
     let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
     for out in [&a, &b] {
-        let result = run(&["map", "--in", input.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let result = map(&input, out, &[]);
         assert_eq!(result.status.code(), Some(0), "{}", stderr(&result));
     }
     let text = std::fs::read_to_string(&a).unwrap();
@@ -79,8 +86,7 @@ fn a_sequence_maps_every_frame_deterministically() {
     // The average needs three frames to reach the open jaw; One Euro and none also run.
     assert!(lines[30]["weights"]["JawOpen"].as_f64().unwrap() < last["weights"]["JawOpen"].as_f64().unwrap());
     for smooth in ["none", "one-euro"] {
-        let r =
-            run(&["map", "--in", input.to_str().unwrap(), "--out", a.to_str().unwrap(), "--smooth", smooth]);
+        let r = map(&input, &a, &["--smooth", smooth]);
         assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     }
     std::fs::remove_dir_all(&dir).unwrap();
@@ -93,33 +99,17 @@ fn a_single_frame_needs_a_saved_calibration() {
     write_lines(&input, &sequence_lines(1));
     let calibration = dir.join("calibration.json");
     let seq_out = dir.join("seq.jsonl");
-    let r = run(&[
-        "map",
-        "--in",
-        input.to_str().unwrap(),
-        "--out",
-        seq_out.to_str().unwrap(),
-        "--save-calibration",
-        calibration.to_str().unwrap(),
-    ]);
+    let r = map(&input, &seq_out, &["--save-calibration", calibration.to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let smile = face::project(&face::corner_image_right(&face::neutral(), 6.0, 3.0), 0.0, 0.0, 0.0);
     let single = dir.join("face.json");
     std::fs::write(&single, smile.to_face_recognition_json().to_string()).unwrap();
     let out = dir.join("out.jsonl");
-    let r = run(&["map", "--in", single.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let r = map(&single, &out, &[]);
     assert_eq!(r.status.code(), Some(2));
     assert!(stderr(&r).contains("--calibration"), "{}", stderr(&r));
     assert!(!out.exists());
-    let r = run(&[
-        "map",
-        "--in",
-        single.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--calibration",
-        calibration.to_str().unwrap(),
-    ]);
+    let r = map(&single, &out, &["--calibration", calibration.to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let line: serde_json::Value =
         serde_json::from_str(std::fs::read_to_string(&out).unwrap().trim()).unwrap();
@@ -182,7 +172,7 @@ fn a_single_bad_frame_late_in_a_sequence_is_skipped_and_reported() {
     let mut lines = sequence_lines(50);
     lines[60] = "{\"frame\": 60, \"t\": 2.0, \"landmarks\": [[1, 2]]}".into();
     write_lines(&input, &lines);
-    let r = run(&["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let r = map(&input, &output, &[]);
     let err = stderr(&r);
     assert_eq!(r.status.code(), Some(0), "{err}");
     assert!(err.contains("warning: skipped") && err.contains("in.jsonl:61:"), "{err}");
@@ -211,7 +201,7 @@ fn a_moving_lead_in_warns() {
         *line = face::jsonl_line(i, i as f64 / 30.0, &talking);
     }
     write_lines(&input, &lines);
-    let r = run(&["map", "--in", input.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let r = map(&input, &output, &[]);
     let err = stderr(&r);
     assert_eq!(r.status.code(), Some(0), "{err}");
     assert!(
@@ -230,13 +220,13 @@ fn a_pts_folder_is_a_sequence_and_a_bad_file_in_it_is_named() {
         std::fs::write(folder.join(format!("frame{i:03}.pts")), face::frontal().to_pts()).unwrap();
     }
     let output = dir.join("out.jsonl");
-    let r = run(&["map", "--in", folder.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let r = map(&folder, &output, &[]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let text = std::fs::read_to_string(&output).unwrap();
     assert_eq!(text.lines().count(), 31);
     assert!(text.lines().nth(30).unwrap().starts_with("{\"frame\":30,\"t\":1.0,"));
     std::fs::write(folder.join("frame005.pts"), "version: 1\nn_points: 67\n{\n}\n").unwrap();
-    let r = run(&["map", "--in", folder.to_str().unwrap(), "--out", output.to_str().unwrap()]);
+    let r = map(&folder, &output, &[]);
     let err = stderr(&r);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("frame005.pts") && err.contains("n_points is 67"), "{err}");
@@ -254,17 +244,7 @@ fn a_profile_file_is_used_and_a_bad_one_is_named() {
     let good = dir.join("profile.json");
     std::fs::write(&good, profile.to_json_string()).unwrap();
     let output = dir.join("out.jsonl");
-    let r = run(&[
-        "map",
-        "--in",
-        input.to_str().unwrap(),
-        "--out",
-        output.to_str().unwrap(),
-        "--profile",
-        good.to_str().unwrap(),
-        "--smooth",
-        "none",
-    ]);
+    let r = map(&input, &output, &["--profile", good.to_str().unwrap(), "--smooth", "none"]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let first: serde_json::Value =
         serde_json::from_str(std::fs::read_to_string(&output).unwrap().lines().next().unwrap()).unwrap();
@@ -275,15 +255,7 @@ fn a_profile_file_is_used_and_a_bad_one_is_named() {
     let bad = dir.join("bad.json");
     std::fs::write(&bad, profile.to_json_string().replace("\"amplifier\": 1.0", "\"amplifier\": -1.0"))
         .unwrap();
-    let r = run(&[
-        "map",
-        "--in",
-        input.to_str().unwrap(),
-        "--out",
-        output.to_str().unwrap(),
-        "--profile",
-        bad.to_str().unwrap(),
-    ]);
+    let r = map(&input, &output, &["--profile", bad.to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(2));
     assert!(stderr(&r).contains("bad.json") && stderr(&r).contains("amplifier"), "{}", stderr(&r));
     assert!(!output.exists());

@@ -10,6 +10,14 @@ fn yanimoji(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).env("RAYON_NUM_THREADS", "2").output().unwrap()
 }
 
+/// `yanimoji render --avatar GLB <options> --out OUT`, options split on whitespace.
+fn render(glb: &str, options: &str, out: &Path) -> std::process::Output {
+    let mut args = vec!["render", "--avatar", glb];
+    args.extend(options.split_whitespace());
+    args.extend(["--out", out.to_str().unwrap()]);
+    yanimoji(&args)
+}
+
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
@@ -26,63 +34,19 @@ fn renders_png_exr_and_sharded_sequences() {
     render_support::write_quad_glb(&glb, render_support::QUAD, Some((render_support::DELTA, "JawOpen")));
     let glb = glb.to_str().unwrap();
     let png = dir.join("a.png");
-    let out = yanimoji(&[
-        "render",
-        "--avatar",
-        glb,
-        "--size",
-        "40x30",
-        "--spp",
-        "2",
-        "--weights",
-        "JawOpen=0.5",
-        "--yaw",
-        "-20",
-        "--out",
-        png.to_str().unwrap(),
-    ]);
+    let out = render(glb, "--size 40x30 --spp 2 --weights JawOpen=0.5 --yaw -20", &png);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let image = image::open(&png).unwrap();
     assert_eq!((image.width(), image.height()), (40, 30));
     assert!(!image.color().has_alpha());
     let transparent = dir.join("t.png");
-    let out = yanimoji(&[
-        "render",
-        "--avatar",
-        glb,
-        "--size",
-        "16x16",
-        "--spp",
-        "1",
-        "--transparent",
-        "--tonemap",
-        "filmic",
-        "--weights",
-        "0=1",
-        "--out",
-        transparent.to_str().unwrap(),
-    ]);
+    let out = render(glb, "--size 16x16 --spp 1 --transparent --tonemap filmic --weights 0=1", &transparent);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rgba = image::open(&transparent).unwrap().to_rgba8();
     assert_eq!(rgba.get_pixel(0, 0)[3], 0, "corner is background");
     assert_eq!(rgba.get_pixel(8, 8)[3], 255, "centre is the quad");
     let exr = dir.join("a.exr");
-    let out = yanimoji(&[
-        "render",
-        "--avatar",
-        glb,
-        "--size",
-        "16x12",
-        "--spp",
-        "1",
-        "--exr-float",
-        "--light-dir",
-        "0,0,1",
-        "--light-irradiance",
-        "2",
-        "--out",
-        exr.to_str().unwrap(),
-    ]);
+    let out = render(glb, "--size 16x12 --spp 1 --exr-float --light-dir 0,0,1 --light-irradiance 2", &exr);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(std::fs::metadata(&exr).unwrap().len() > 100);
 
@@ -97,41 +61,14 @@ fn renders_png_exr_and_sharded_sequences() {
     )
     .unwrap();
     for shard in ["0/2", "1/2"] {
-        let out = yanimoji(&[
-            "render",
-            "--avatar",
-            glb,
-            "--size",
-            "12x12",
-            "--spp",
-            "1",
-            "--sequence",
-            seq.to_str().unwrap(),
-            "--shard",
-            shard,
-            "--out",
-            frames.to_str().unwrap(),
-        ]);
+        let options = format!("--size 12x12 --spp 1 --sequence {} --shard {shard}", seq.display());
+        let out = render(glb, &options, &frames);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     }
     assert_eq!(files_in(&frames), ["frame_00000.png", "frame_00001.png", "frame_00002.png"]);
     let whole = dir.join("whole");
     std::fs::create_dir(&whole).unwrap();
-    let out = yanimoji(&[
-        "render",
-        "--avatar",
-        glb,
-        "--size",
-        "12x12",
-        "--spp",
-        "1",
-        "--threads",
-        "1",
-        "--sequence",
-        seq.to_str().unwrap(),
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
+    let out = render(glb, &format!("--size 12x12 --spp 1 --threads 1 --sequence {}", seq.display()), &whole);
     assert!(out.status.success());
     for name in files_in(&whole) {
         assert_eq!(
@@ -190,7 +127,7 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
         assert!(stderr.contains(expected), "{extra:?}: {stderr}");
     }
     let wrong_ext = dir.join("out.jpg");
-    let out = yanimoji(&["render", "--avatar", glb, "--size", "8x8", "--out", wrong_ext.to_str().unwrap()]);
+    let out = render(glb, "--size 8x8", &wrong_ext);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains(".png or .exr"));
     assert_eq!(files_in(&dir), ["broken.glb", "quad.glb"], "no output and no temporary file left");

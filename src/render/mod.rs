@@ -14,6 +14,7 @@ pub mod sampling;
 pub mod scene;
 pub mod settings;
 pub mod shapes;
+mod stack;
 pub mod trace;
 pub mod traverse;
 pub mod triangles;

@@ -10,6 +10,7 @@
 
 use glam::Vec4;
 
+use super::stack::Stack;
 use super::traverse::{ChildRef, FlatNode, Hit, Ray, TriangleGroup, SLAB_FAR_SCALE, SLAB_NEAR_SCALE};
 
 /// Rays per 4-wide lane group; a packet holds `4 * K` rays.
@@ -106,39 +107,8 @@ struct Entry {
     t_near: f32,
 }
 
+/// Entries the stack holds in place.
 const STACK_SIZE: usize = 48;
-
-/// The traversal stack: a fixed array that spills to the heap rather than overwrite.
-struct Stack {
-    fixed: [Entry; STACK_SIZE],
-    len: usize,
-    overflow: Vec<Entry>,
-}
-
-impl Stack {
-    #[inline(always)]
-    fn new() -> Self {
-        let empty = Entry { child: ChildRef::inner(0), mask: 0, t_near: 0.0 };
-        Self { fixed: [empty; STACK_SIZE], len: 0, overflow: Vec::new() }
-    }
-    #[inline(always)]
-    fn push(&mut self, e: Entry) {
-        if self.len < STACK_SIZE {
-            self.fixed[self.len] = e;
-            self.len += 1;
-        } else {
-            self.overflow.push(e);
-        }
-    }
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
-        if let Some(e) = self.overflow.pop() {
-            return Some(e);
-        }
-        self.len = self.len.checked_sub(1)?;
-        Some(self.fixed[self.len])
-    }
-}
 
 /// The bound a ray's further hits must stay below to compete with `t`: the next float up, so a
 /// hit at exactly `t` with a lower slot still wins the tie.
@@ -194,7 +164,8 @@ fn traverse<const K: usize, const ANY: bool>(
     let mut tmax: [Vec4; K] =
         std::array::from_fn(|k| Vec4::from_array(std::array::from_fn(|i| rays[LANES * k + i].tmax)));
     let mut live: u32 = if count == 32 { u32::MAX } else { (1 << count) - 1 };
-    let mut stack = Stack::new();
+    let mut stack: Stack<Entry, STACK_SIZE> =
+        Stack::new(Entry { child: ChildRef::inner(0), mask: 0, t_near: 0.0 });
     let mut current = Entry { child: ChildRef::inner(0), mask: live, t_near: 0.0 };
     loop {
         let leaf_size = current.child.count();

@@ -71,7 +71,7 @@ pub fn render(
                 let (x0, y0) = ((t as u32 % tiles_x) * tile, (t as u32 / tiles_x) * tile);
                 let x1 = (x0 + tile).min(camera.width_px);
                 let y1 = (y0 + tile).min(camera.height_px);
-                let pixels = render_tile(scene, camera, settings, (x0, y0), (x1, y1));
+                let pixels = render_tile(scene, camera, settings, Tile { lo: (x0, y0), hi: (x1, y1) });
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 (x0, y0, pixels)
             })
@@ -94,16 +94,18 @@ pub fn ray_epsilon(scene: &Scene) -> f32 {
     1e-4 * (hi - lo).length().max(lo.abs().max(hi.abs()).max_element()).max(1e-3)
 }
 
-/// The pixels of the tile `lo..hi`, row by row.
-fn render_tile(
-    scene: &Scene,
-    camera: &Camera,
-    settings: &Settings,
+/// A rectangle of pixels, `lo` inclusive to `hi` exclusive.
+#[derive(Clone, Copy, Debug)]
+struct Tile {
     lo: (u32, u32),
     hi: (u32, u32),
-) -> Vec<(Vec4, PixelAovs)> {
+}
+
+/// The pixels of `tile`, row by row.
+fn render_tile(scene: &Scene, camera: &Camera, settings: &Settings, tile: Tile) -> Vec<(Vec4, PixelAovs)> {
+    let Tile { lo, hi } = tile;
     match settings.integrator {
-        Integrator::Direct => render_tile_direct(scene, camera, settings, lo, hi),
+        Integrator::Direct => render_tile_direct(scene, camera, settings, tile),
         Integrator::Path => (lo.1..hi.1)
             .flat_map(|y| (lo.0..hi.0).map(move |x| (x, y)))
             .map(|(x, y)| render_pixel_path(scene, camera, settings, x, y))
@@ -115,7 +117,7 @@ fn render_tile(
 const BLOCK_PX: u32 = 4;
 
 /// The tile's pixels block by block (4×4, row by row inside), so packets hold neighbours.
-fn block_order(lo: (u32, u32), hi: (u32, u32)) -> Vec<(u32, u32)> {
+fn block_order(Tile { lo, hi }: Tile) -> Vec<(u32, u32)> {
     let mut order = Vec::with_capacity(((hi.0 - lo.0) * (hi.1 - lo.1)) as usize);
     for by in (lo.1..hi.1).step_by(BLOCK_PX as usize) {
         for bx in (lo.0..hi.0).step_by(BLOCK_PX as usize) {
@@ -140,10 +142,10 @@ fn render_tile_direct(
     scene: &Scene,
     camera: &Camera,
     settings: &Settings,
-    lo: (u32, u32),
-    hi: (u32, u32),
+    tile: Tile,
 ) -> Vec<(Vec4, PixelAovs)> {
-    let order = block_order(lo, hi);
+    let Tile { lo, hi } = tile;
+    let order = block_order(tile);
     let samplers: Vec<PixelSampler> =
         order.iter().map(|&(x, y)| pixel_sampler(settings, camera, x, y)).collect();
     let epsilon = ray_epsilon(scene);

@@ -1,7 +1,7 @@
-//! Our own traversal over obvhs-built BVH2 nodes: each flat node holds both children's boxes
-//! (one fetch tests two boxes), children are visited near-first, the stack is a fixed array with
-//! a heap overflow (obvhs's fixed stacks overwrite their top slot when full), and triangles are
-//! tested four at a time (see `triangles`).
+//! Our own single-ray traversal over obvhs-built BVH2 nodes: each flat node holds both children's
+//! boxes (one fetch tests two boxes), children are visited near-first, the stack spills to the
+//! heap rather than overwrite (`stack`), and triangles are tested four at a time (`triangles`).
+//! Coherent rays go faster in packets (`packet`), with the same answers.
 //!
 //! Measured per CPU-second on the bundled avatar (31k triangles, 56 % of rays hitting): 8.3 M
 //! primary rays/s against 5.3 M for `Bvh2::ray_traverse` with the same triangle test. A 4-wide
@@ -11,6 +11,7 @@
 use glam::{Vec3A, Vec4, Vec4Swizzles};
 
 use super::packet::{better, limit_after};
+use super::stack::Stack;
 
 pub use super::triangles::{intersect_any_axis, TriangleGroup, TrianglePositions};
 
@@ -162,41 +163,8 @@ struct Entry {
     t_near: f32,
 }
 
+/// Entries the stack holds in place; the bundled avatar's tree is about 20 deep.
 const STACK_SIZE: usize = 40;
-
-/// A fixed stack that spills to the heap instead of overwriting (the guard obvhs lacks).
-struct Stack {
-    fixed: [Entry; STACK_SIZE],
-    len: usize,
-    overflow: Vec<Entry>,
-}
-
-impl Stack {
-    #[inline(always)]
-    fn new() -> Self {
-        Self { fixed: [Entry { child: ChildRef(0), t_near: 0.0 }; STACK_SIZE], len: 0, overflow: Vec::new() }
-    }
-    #[inline(always)]
-    fn push(&mut self, e: Entry) {
-        if self.len < STACK_SIZE {
-            self.fixed[self.len] = e;
-            self.len += 1;
-        } else {
-            self.overflow.push(e);
-        }
-    }
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
-        if !self.overflow.is_empty() {
-            return self.overflow.pop();
-        }
-        if self.len == 0 {
-            return None;
-        }
-        self.len -= 1;
-        Some(self.fixed[self.len])
-    }
-}
 
 #[inline(always)]
 fn planes(v: Vec4, negative: bool) -> Vec4 {
@@ -240,7 +208,7 @@ fn traverse<const KZ: usize, const ANY: bool>(
     if nodes.is_empty() {
         return None;
     }
-    let mut stack = Stack::new();
+    let mut stack: Stack<Entry, STACK_SIZE> = Stack::new(Entry { child: ChildRef(0), t_near: 0.0 });
     let mut best: Option<Hit> = None;
     let mut tmax = ray.tmax;
     // Triangle hits must stay below this: just above the best `t`, so ties go to the lower slot.
@@ -313,21 +281,4 @@ pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> bool
         _ => traverse::<2, true>(nodes, groups, ray),
     }
     .is_some()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_stack_spills_instead_of_overwriting() {
-        let mut stack = Stack::new();
-        for i in 0..(STACK_SIZE as u32 + 10) {
-            stack.push(Entry { child: ChildRef::inner(i), t_near: 0.0 });
-        }
-        for i in (0..(STACK_SIZE as u32 + 10)).rev() {
-            assert_eq!(stack.pop().unwrap().child, ChildRef::inner(i));
-        }
-        assert!(stack.pop().is_none());
-    }
 }
