@@ -1,6 +1,8 @@
 //! The renderable scene: a posed mesh's triangles in BVH order, the obvhs BVH2 over them
 //! (built once, refit per frame) flattened for our traversal, and the materials and textures.
 
+use std::sync::OnceLock;
+
 use glam::{Vec2, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
@@ -66,12 +68,20 @@ pub struct SurfacePoint {
 /// A scene ready for tracing. Build once per topology, then [`Scene::update`] per posed frame.
 #[derive(Clone)]
 pub struct Scene {
+    /// obvhs's tree with the boxes of the pose it was built for.
     bvh: Bvh2,
+    /// The same tree refit to the current pose, made on first use (only the reference
+    /// traversal [`Scene::intersect_with_obvhs`] needs it).
+    bvh_current: OnceLock<Bvh2>,
     nodes: Vec<FlatNode>,
     groups: Vec<TriangleGroup>,
     triangles: Vec<TrianglePositions>,
     /// BVH slot → index into `topology.triangles`.
     order: Vec<u32>,
+    /// BVH slot → its triangle's vertex indices (`topology.triangles` in BVH order).
+    slot_vertices: Vec<[u32; 3]>,
+    /// The box around each triangle group, kept by [`Scene::update`].
+    group_bounds: Vec<(Vec3A, Vec3A)>,
     topology: Topology,
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
@@ -119,10 +129,13 @@ impl Scene {
         }
         let mut scene = Self {
             bvh: Bvh2::default(),
+            bvh_current: OnceLock::new(),
             nodes: Vec::new(),
             groups: Vec::new(),
             triangles: Vec::new(),
             order: Vec::new(),
+            slot_vertices: Vec::new(),
+            group_bounds: Vec::new(),
             topology: topology.clone(),
             positions: posed.positions.clone(),
             normals: posed.normals.clone(),
@@ -175,6 +188,7 @@ impl Scene {
         if n == 0 {
             self.bvh = Bvh2::default();
             self.order.clear();
+            self.slot_vertices.clear();
             self.triangles.clear();
             self.nodes.clear();
             self.groups.clear();
@@ -203,18 +217,21 @@ impl Scene {
             None,
         );
         self.order = bvh.primitive_indices.clone();
+        self.slot_vertices = self.order.iter().map(|&t| self.topology.triangles[t as usize]).collect();
         self.bvh = bvh;
+        self.bvh_current = OnceLock::new();
         self.update_triangles();
         self.flatten();
     }
 
+    /// Re-reads the triangles in BVH order from the positions, in place (a fresh 1.5 MB
+    /// allocation per frame cost a quarter of the refit).
     fn update_triangles(&mut self) {
-        let (tris, pos) = (&self.topology.triangles, &self.positions);
-        self.triangles = self
-            .order
-            .iter()
-            .map(|&t| TrianglePositions(tris[t as usize].map(|i| Vec3A::from(pos[i as usize]))))
-            .collect();
+        let pos = &self.positions;
+        self.triangles.resize(self.slot_vertices.len(), TrianglePositions::default());
+        for (triangle, vertices) in self.triangles.iter_mut().zip(&self.slot_vertices) {
+            *triangle = TrianglePositions(vertices.map(|i| Vec3A::from(pos[i as usize])));
+        }
     }
 
     /// Copies the obvhs nodes into flat two-child nodes, depth first, so a parent's near child
@@ -266,9 +283,12 @@ impl Scene {
         }
     }
 
-    /// Moves the vertices to a new pose of the same topology: leaf boxes from the triangles,
-    /// obvhs `refit_all` for the inner nodes, then the flat copy. Measured far cheaper than a
-    /// rebuild with no traversal loss for morphs (benches/render.rs, `bvh_update`).
+    /// Moves the vertices to a new pose of the same topology and refits the tree in place: each
+    /// triangle group re-reads its triangles, then every flat node's two boxes are recomputed
+    /// from the last node to the first (children come after their parent), leaves from their
+    /// groups. The boxes equal those of obvhs's `refit_all` followed by a fresh flat copy, at a
+    /// fraction of the cost; far cheaper than a rebuild, with no traversal loss for morphs
+    /// (benches/render.rs, `bvh_update`).
     ///
     /// # Panics
     /// If `posed` has a different vertex count than the topology it was built with.
@@ -277,24 +297,56 @@ impl Scene {
         self.positions.clone_from(&posed.positions);
         self.normals.clone_from(&posed.normals);
         self.bounds = posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
+        self.bvh_current = OnceLock::new();
         if self.order.is_empty() {
             return;
         }
         self.update_triangles();
-        for i in 0..self.bvh.nodes.len() {
-            let node = self.bvh.nodes[i];
-            if node.is_leaf() {
-                let mut aabb = Aabb::empty();
-                for slot in node.first_index..node.first_index + node.prim_count {
-                    for v in self.triangles[slot as usize].0 {
-                        aabb.extend(v);
-                    }
+        self.group_bounds.clear();
+        self.group_bounds.extend(self.groups.iter_mut().map(|g| g.refresh(&self.triangles)));
+        // A single-leaf tree's second child is the empty box, which stays empty.
+        let children_to_fit = if self.bvh.nodes[0].is_leaf() { 1 } else { 2 };
+        for i in (0..self.nodes.len()).rev() {
+            let children = self.nodes[i].children();
+            let fit = |slot: usize| {
+                let child = children[slot];
+                let (first, count) = (child.index() as usize, child.count() as usize);
+                if slot >= children_to_fit {
+                    FlatNode::EMPTY_BOX
+                } else if count == 0 {
+                    self.nodes[first].union_box()
+                } else {
+                    self.group_bounds[first..first + count]
+                        .iter()
+                        .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), (a, b)| {
+                            (lo.min(*a), hi.max(*b))
+                        })
                 }
-                self.bvh.nodes[i].set_aabb(aabb);
-            }
+            };
+            // One whole-node store: lane-by-lane writes stalled the next read of the node.
+            self.nodes[i] = FlatNode::new([fit(0), fit(1)], children);
         }
-        self.bvh.refit_all();
-        self.flatten();
+    }
+
+    /// obvhs's tree with its boxes fitted to the current triangles.
+    fn bvh_for_current_pose(&self) -> &Bvh2 {
+        self.bvh_current.get_or_init(|| {
+            let mut bvh = self.bvh.clone();
+            for i in 0..bvh.nodes.len() {
+                let node = bvh.nodes[i];
+                if node.is_leaf() {
+                    let mut aabb = Aabb::empty();
+                    for slot in node.first_index..node.first_index + node.prim_count {
+                        for v in self.triangles[slot as usize].0 {
+                            aabb.extend(v);
+                        }
+                    }
+                    bvh.nodes[i].set_aabb(aabb);
+                }
+            }
+            bvh.refit_all();
+            bvh
+        })
     }
 
     /// Moves the vertices and rebuilds the BVH from scratch (for comparison with [`Scene::update`]).
@@ -354,7 +406,7 @@ impl Scene {
         let obvhs_ray = obvhs::ray::Ray::new(ray.origin, ray.direction, ray.tmin, ray.tmax);
         let mut hit = obvhs::ray::RayHit::none();
         let mut best = None;
-        self.bvh.ray_traverse(obvhs_ray, &mut hit, |r, slot| {
+        self.bvh_for_current_pose().ray_traverse(obvhs_ray, &mut hit, |r, slot| {
             match traverse::intersect_any_axis(&self.triangles[slot], ray, r.tmax) {
                 Some((t, b1, b2)) => {
                     best = Some(Hit { t, slot: slot as u32, b1, b2 });
@@ -423,5 +475,42 @@ impl Scene {
             },
             material_index,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::shapes;
+
+    #[test]
+    fn refit_in_place_equals_obvhs_refit_and_a_fresh_flat_copy() {
+        let (topology, posed) = shapes::bumpy_sphere(5_000);
+        let moved = PosedMesh {
+            positions: posed
+                .positions
+                .iter()
+                .map(|p| Vec3::new(p.x * 1.3 + 0.2 * p.y, p.y * 0.7, p.z))
+                .collect(),
+            normals: posed.normals.clone(),
+        };
+        let mut scene = Scene::build(&topology, &posed, &[Material::default()], &[]);
+        let built_nodes = scene.nodes.clone();
+        scene.update(&moved);
+        assert_ne!(scene.nodes, built_nodes, "the boxes moved");
+        let mut reference = scene.clone();
+        reference.bvh = reference.bvh_for_current_pose().clone();
+        reference.flatten();
+        assert_eq!(scene.nodes, reference.nodes);
+        assert_eq!(scene.groups, reference.groups);
+        // A tree that is a single leaf keeps its empty second box.
+        let one = Topology { triangles: vec![[0, 1, 2]], triangle_materials: vec![0], ..Topology::default() };
+        let one_posed =
+            PosedMesh { positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y], normals: vec![Vec3::Z; 3] };
+        let mut tiny = Scene::build(&one, &one_posed, &[Material::default()], &[]);
+        assert!(tiny.bvh.nodes[0].is_leaf(), "one triangle makes one leaf");
+        let before = tiny.nodes.clone();
+        tiny.update(&one_posed);
+        assert_eq!(tiny.nodes, before);
     }
 }

@@ -113,20 +113,24 @@ impl ChildRef {
         Self(count << 28 | first)
     }
 
+    /// 0 for an inner node, else the leaf's group count.
     #[inline(always)]
-    pub(super) fn count(self) -> u32 {
+    #[must_use]
+    pub fn count(self) -> u32 {
         self.0 >> 28
     }
 
+    /// The inner node's index, or the leaf's first group.
     #[inline(always)]
-    pub(super) fn index(self) -> u32 {
+    #[must_use]
+    pub fn index(self) -> u32 {
         self.0 & Self::MAX_INDEX
     }
 }
 
 /// Both children's boxes of one BVH2 inner node, structure-of-arrays so one 4-wide operation
 /// per axis tests both: `x = (min0.x, min1.x, max0.x, max1.x)`, likewise `y`, `z`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct FlatNode {
     pub(super) x: Vec4,
@@ -154,6 +158,20 @@ impl FlatNode {
     /// Re-points child `slot`.
     pub fn set_child(&mut self, slot: usize, child: ChildRef) {
         self.children[slot] = child;
+    }
+
+    /// The children's references.
+    #[must_use]
+    pub fn children(&self) -> [ChildRef; 2] {
+        self.children
+    }
+
+    /// The box enclosing both children.
+    #[must_use]
+    pub fn union_box(&self) -> (Vec3A, Vec3A) {
+        let lo = Vec3A::new(self.x.x.min(self.x.y), self.y.x.min(self.y.y), self.z.x.min(self.z.y));
+        let hi = Vec3A::new(self.x.z.max(self.x.w), self.y.z.max(self.y.w), self.z.z.max(self.z.w));
+        (lo, hi)
     }
 }
 

@@ -6,7 +6,7 @@
 //! cracks); exact zeros are re-evaluated in f64. The 4-wide version does the same f32 operations
 //! in the same order per lane, so it returns bit-identical results to the scalar one.
 
-use glam::{BVec4A, Vec3A, Vec4};
+use glam::{BVec4A, Mat4, Vec3A, Vec4};
 
 use super::traverse::{Hit, Ray};
 
@@ -71,7 +71,7 @@ pub fn intersect_any_axis(tri: &TrianglePositions, ray: &Ray, tmax: f32) -> Opti
 
 /// Up to four triangles in structure-of-arrays form: `v[vertex][axis]` holds that coordinate
 /// for the four lanes. Short groups repeat their first triangle (same slot, same hit).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TriangleGroup {
     v: [[Vec4; 3]; 3],
     /// BVH slot of each lane's triangle.
@@ -93,6 +93,24 @@ impl TriangleGroup {
             ]
         });
         Self { v, slots: lane_slots }
+    }
+
+    /// Re-reads the group's triangles (after the scene's vertices moved) and returns the box
+    /// around them.
+    pub fn refresh(&mut self, triangles: &[TrianglePositions]) -> (Vec3A, Vec3A) {
+        let lanes = self.slots.map(|slot| &triangles[slot as usize].0);
+        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        for (k, vertex) in self.v.iter_mut().enumerate() {
+            let p = lanes.map(|t| t[k]);
+            // A 4×4 transpose turns the four lanes' points into x, y and z rows.
+            let rows =
+                Mat4::from_cols(p[0].extend(0.0), p[1].extend(0.0), p[2].extend(0.0), p[3].extend(0.0))
+                    .transpose();
+            *vertex = [rows.x_axis, rows.y_axis, rows.z_axis];
+            lo = lo.min(p[0].min(p[1]).min(p[2].min(p[3])));
+            hi = hi.max(p[0].max(p[1]).max(p[2].max(p[3])));
+        }
+        (lo, hi)
     }
 
     fn lane(&self, i: usize) -> TrianglePositions {
