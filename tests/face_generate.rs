@@ -8,6 +8,9 @@ use glam::{Vec2, Vec3};
 use yanimoji::face::{contour, noise, Contour, FaceParams, Identity, Noise};
 use yanimoji::{Blendshape, HeadPose, Weights};
 
+/// A mesh vertex on the occluding contour: its normal within about 11° of perpendicular to the ray.
+const ON_CONTOUR_COS: f32 = 0.2;
+
 fn params() -> FaceParams {
     FaceParams::default()
 }
@@ -157,6 +160,9 @@ fn points_behind_the_camera_are_an_error_not_a_panic() {
 
 #[test]
 fn silhouette_jaw_points_sit_on_the_occluding_contour() {
+    // The ellipsoid has no jaw: below the cheeks its outline lies beyond the face patch (the chin
+    // anchors are 2 cm above its bottom), and there the anchors stay; the cheeks turning away from
+    // the camera always have their outline inside the patch.
     let g = face_support::generator();
     let mesh = face_support::mesh(96, 192);
     for yaw in [-30.0f32, 0.0, 15.0, 30.0] {
@@ -172,29 +178,21 @@ fn silhouette_jaw_points_sit_on_the_occluding_contour() {
         let silhouette = g.generate(&p).unwrap().landmarks;
         let centre = anchored.point(30);
         for (j, v) in chosen.iter().enumerate() {
-            let far_side = (yaw > 0.0 && j >= 8) || (yaw < 0.0 && j <= 8);
+            let far_cheek = (yaw >= 15.0 && j >= 12) || (yaw <= -15.0 && j <= 4);
             let Some(v) = *v else {
-                // No contour in the ring: only allowed on the near side, whose outline is behind
-                // the face's depth window; the anchor is kept.
-                assert!(yaw != 0.0 && !far_side, "yaw {yaw} jaw {j}: no contour found");
+                assert!(!far_cheek, "yaw {yaw} jaw {j}: no outline found on a cheek turning away");
                 assert_eq!(silhouette.point(j), anchored.point(j));
                 continue;
             };
+            // The outline crossing's vertex: its normal within ~11° of perpendicular to the ray.
             let q = pose.transform_point3(mesh.positions[v as usize]);
             let n = pose.transform_vector3(mesh.normals[v as usize]);
             let cos = n.dot((q - eye).normalize());
-            if yaw == 0.0 {
-                assert!(cos.abs() < contour::CONTOUR_COS, "frontal jaw {j}: n·view = {cos}");
-            } else if far_side {
-                // The outline of a turning-away cheek: within ~11° of perpendicular to the ray.
-                assert!(cos.abs() < contour::CONTOUR_COS, "yaw {yaw} jaw {j}: n·view = {cos}");
-            } else {
-                // yaw > 0 turns the image-right jaw (j ≥ 8) away; on the near side the outline
-                // never lies inwards of the anchors.
-                let u = (anchored.point(j) - centre).normalize();
-                let inwards = -(silhouette.point(j) - anchored.point(j)).dot(u);
-                assert!(inwards < contour::MARGIN_PX + 0.5, "yaw {yaw} jaw {j}");
-            }
+            assert!(cos.abs() < ON_CONTOUR_COS, "yaw {yaw} jaw {j}: n·view = {cos}");
+            // Never further inwards than the margin.
+            let u = (anchored.point(j) - centre).normalize();
+            let inwards = -(silhouette.point(j) - anchored.point(j)).dot(u);
+            assert!(inwards < contour::MARGIN_PX + 0.5, "yaw {yaw} jaw {j}");
         }
     }
 }

@@ -48,6 +48,7 @@ fn from_avatar_matches_the_model_built_from_its_parts() {
             })
             .collect(),
         neutral: mesh,
+        triangles: glb::triangles(),
     };
     let by_hand = Generator::new(FaceModel::from_parts(anchors, deltas, Some(glb::pivot()), &basis).unwrap());
     let w = Weights::NEUTRAL.with(Blendshape::JawOpen, 0.6).with(Blendshape::MouthSmileR, 1.0);

@@ -1,25 +1,34 @@
 //! Jaw points 0–16: `anchored` keeps them on their surface anchors; `silhouette` slides them to the
 //! visible outline of the posed head, where real detectors put them.
 //!
-//! Silhouette method. At load, each jaw point gets a ring of candidate vertices: the face-surface
-//! vertices in a narrow wedge around the anchor's direction from the face centre (angle in the
-//! frontal xy plane), within a depth window in front of the ears and a radial window that leaves
-//! out eyes and teeth, with outward-facing normals. Per sample the candidates are morphed (their
-//! own linear basis, positions and normals), warped, posed and projected. The occluding contour is
-//! where the normal is perpendicular to the view ray: candidates with |cos| < [`CONTOUR_COS`]
-//! count, and the jaw point is the innermost of them along the image direction from the face
-//! centre through the anchor, no further in than [`MARGIN_PX`] inside the anchor — the first
-//! outline met walking out from the face, so the chin stops at the chin, not at the neck's edge
-//! further out. A soft arg-min (temperature [`SOFTNESS_PX`]), weighted by how close to
-//! perpendicular each candidate is, makes the point glide with the pose instead of hopping.
+//! Silhouette rule: the outermost visible occluding contour. Each jaw point j searches along a ray
+//! in the image, from the projected face centre c through its projected anchor. The face patch
+//! ([`super::patch`]: the lower face between the ears, chosen once) is morphed, warped, posed and
+//! projected, and the ray cuts its front-facing triangles (`face/outline.rs`). A cut that leaves
+//! its triangle into a back-facing one crosses the occluding contour there; the jaw point is the
+//! outermost such crossing that no other cut covers nearer the camera, searched from [`MARGIN_PX`]
+//! inside the anchor out to [`REACH`] times its distance from c. So on the far side of a turned
+//! head the point goes past the hidden anchor to the cheek's outline, at the chin to the chin's
+//! edge in front of the neck; where the face runs on without an outline (under a chin tipped up,
+//! round the near cheek of a turned head towards the ear) the anchor is kept.
+//!
+//! Every point stays on its own ray from c, so while the anchors' directions turn one way round c
+//! the jaw line cannot fold over itself, and a contour crossing of a triangle mesh moves
+//! continuously with the pose, so the points glide. Rejected: a soft arg-min over contour vertices
+//! (|n·v| < 0.2) in fixed wedges round each anchor — at 30° yaw its points lay up to 43 px off their
+//! rays, bunched near the mouth corner and behind the cheek, and frontal ones 2–4 px inside the
+//! rendered outline.
+
+use std::cell::RefCell;
 
 use glam::{Affine3A, Vec2, Vec3, Vec3A};
 
-use crate::blendshape::{Blendshape, Weights};
+use crate::blendshape::Weights;
 use crate::camera::Camera;
 
 use super::identity::IdentityWarp;
-use super::model::MeshBasis;
+use super::outline::{outermost_visible, Cut, Exit};
+use super::patch::{FacePatch, BORDER};
 
 /// Where the jaw points 0–16 go.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -31,123 +40,57 @@ pub enum Contour {
     Silhouette,
 }
 
-/// Temperature of the soft arg-min along the search direction, in pixels: contour candidates
-/// within a pixel or so of the innermost one share the point.
-pub const SOFTNESS_PX: f32 = 0.5;
-
-/// A candidate is on the occluding contour when |cos(normal, view ray)| < this (about 11°); its
-/// weight falls linearly to 0 at the band's edge.
-pub const CONTOUR_COS: f32 = 0.2;
-
-/// Softness of the inner limit, pixels (steeper than [`SOFTNESS_PX`]).
-pub const INSIDE_SOFTNESS_PX: f32 = 0.2;
-
-/// Contour candidates up to this far inside the anchor (along the search direction) still count.
+/// An outline found more than this far inside the anchor (pixels, along the ray) is not taken.
 pub const MARGIN_PX: f32 = 3.0;
 
-const NO_SLOT: u16 = u16::MAX;
-// Bounds the per-sample cost whatever the mesh density: 17 × 192 candidates at ~30 ns each
-// (morph, pose, project) is ≤ 100 µs, twice the 5k samples/s target.
-const MAX_PER_RING: usize = 192;
+/// An outline further out than this multiple of the anchor's distance from the centre is not taken.
+pub const REACH: f32 = 1.6;
 
-/// The candidate rings of the 17 jaw points.
-#[derive(Clone, Debug)]
-pub(crate) struct Rings {
-    /// The face centre the directions are measured from (model space).
-    pub(crate) centre: Vec3,
-    /// Candidates of jaw point j are `start[j]..start[j + 1]`.
-    start: [u32; 18],
-    /// Mesh vertex index of each candidate.
-    pub(crate) vertex: Vec<u32>,
-    base: Vec<Vec3>,
-    base_normal: Vec<Vec3>,
-    slot_of: [u16; Blendshape::COUNT],
-    deltas: Vec<Vec<Vec3>>,
-    normal_deltas: Vec<Vec<Vec3>>,
+// The rays run this far (pixels) to one side of the true ones: a ray exactly through mesh vertices
+// (the mid-plane seam under a frontal chin) would leave the mesh at a vertex, where the triangle it
+// leaves by is ambiguous; 1e-3 px is 30 f32 steps at 300 px, so crossings still order exactly.
+const NUDGE_PX: f32 = 1e-3;
+
+/// Per-thread buffers of one sample (the patch has a few thousand vertices).
+#[derive(Default)]
+struct Scratch {
+    positions: Vec<Vec3>,
+    pixels: Vec<Vec2>,
+    depths: Vec<f32>,
+    bins: Vec<u8>,
+    cuts: [Vec<Cut>; 17],
+    order: Vec<u32>,
 }
 
-fn angle_about(p: Vec3, c: Vec3) -> f32 {
-    (p.y - c.y).atan2(p.x - c.x)
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
 }
 
-fn angle_gap(a: f32, b: f32) -> f32 {
-    let d = (a - b).rem_euclid(std::f32::consts::TAU);
-    d.min(std::f32::consts::TAU - d)
-}
-
-impl Rings {
-    /// The face centre: on the mid-plane at the nose tip's height, at the depth of the jaw ends.
-    pub(crate) fn centre_of(anchors: &[Vec3; 68]) -> Vec3 {
-        let mid_x = 0.5 * (anchors[0].x + anchors[16].x);
-        Vec3::new(mid_x, anchors[30].y, 0.5 * (anchors[0].z + anchors[16].z))
+/// A monotone stand-in for the angle of `v` from `axis` in (−2, 2] (the "diamond angle": no
+/// trigonometry), the cut at −axis.
+fn pseudo_angle(axis: Vec2, v: Vec2) -> f32 {
+    let (a, b) = (axis.dot(v), axis.perp_dot(v));
+    let sum = a.abs() + b.abs();
+    if sum == 0.0 {
+        return 0.0;
     }
-
-    /// Chooses each jaw point's candidate vertices on the neutral mesh.
-    pub(crate) fn select(anchors: &[Vec3; 68], mesh: &MeshBasis) -> Self {
-        let centre = Self::centre_of(anchors);
-        let depth = (anchors[30].z - centre.z).abs().max(1e-3);
-        let angles: Vec<f32> = (0..17).map(|j| angle_about(anchors[j], centre)).collect();
-        let mut rings = Rings {
-            centre,
-            start: [0; 18],
-            vertex: Vec::new(),
-            base: Vec::new(),
-            base_normal: Vec::new(),
-            slot_of: [NO_SLOT; Blendshape::COUNT],
-            deltas: Vec::new(),
-            normal_deltas: Vec::new(),
-        };
-        let positions = &mesh.neutral.positions;
-        let normals = &mesh.neutral.normals;
-        for j in 0..17usize {
-            let neighbour_gap: f32 = [j.checked_sub(1), (j < 16).then_some(j + 1)]
-                .into_iter()
-                .flatten()
-                .map(|k| angle_gap(angles[j], angles[k]))
-                .fold(f32::INFINITY, f32::min);
-            let half_wedge = (0.5 * neighbour_gap).clamp(1.5f32.to_radians(), 6f32.to_radians());
-            let anchor = anchors[j];
-            let radius = Vec2::new(anchor.x - centre.x, anchor.y - centre.y).length();
-            let mut ring: Vec<u32> = (0..positions.len() as u32)
-                .filter(|&v| {
-                    let (p, n) = (positions[v as usize], normals[v as usize]);
-                    let out = Vec2::new(p.x - centre.x, p.y - centre.y);
-                    let r = out.length();
-                    angle_gap(angle_about(p, centre), angles[j]) <= half_wedge
-                        && (0.6 * radius..=1.25 * radius).contains(&r)
-                        && (anchor.z - 0.4 * depth..=anchor.z + 0.8 * depth).contains(&p.z)
-                        && Vec2::new(n.x, n.y).dot(out) > 0.0
-                })
-                .collect();
-            if ring.len() > MAX_PER_RING {
-                let stride = ring.len().div_ceil(MAX_PER_RING);
-                ring = ring.into_iter().step_by(stride).collect();
-            }
-            rings.start[j] = rings.vertex.len() as u32;
-            rings.vertex.extend(ring);
-        }
-        rings.start[17] = rings.vertex.len() as u32;
-        rings.base = rings.vertex.iter().map(|&v| positions[v as usize]).collect();
-        rings.base_normal = rings.vertex.iter().map(|&v| normals[v as usize]).collect();
-        for (shape, dp, dn) in &mesh.deltas {
-            let d: Vec<Vec3> = rings.vertex.iter().map(|&v| dp[v as usize]).collect();
-            let e: Vec<Vec3> = rings.vertex.iter().map(|&v| dn[v as usize]).collect();
-            if d.iter().chain(&e).any(|x| *x != Vec3::ZERO) {
-                rings.slot_of[shape.index()] = rings.deltas.len() as u16;
-                rings.deltas.push(d);
-                rings.normal_deltas.push(e);
-            }
-        }
-        rings
+    if a >= 0.0 {
+        b / sum
+    } else if b >= 0.0 {
+        2.0 - b / sum
+    } else {
+        -2.0 - b / sum
     }
+}
 
-    /// Number of candidates of jaw point `j`.
+impl FacePatch {
+    /// Triangles of the patch in jaw point `j`'s sector.
     pub(crate) fn len_of(&self, j: usize) -> usize {
-        (self.start[j + 1] - self.start[j]) as usize
+        self.per_sector[j] as usize
     }
 
-    /// The silhouette jaw points in pixels, and for each the candidate index that weighs most
-    /// (`None` when no candidate is on the contour and the anchor is kept).
+    /// The silhouette jaw points in pixels, and for each the mesh vertex nearest its outline
+    /// crossing (`None` where the anchor is kept).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn silhouette(
         &self,
@@ -158,15 +101,8 @@ impl Rings {
         camera_from_world: &Affine3A,
         anchors_px: &[Vec2; 68],
     ) -> ([Vec2; 17], [Option<u32>; 17]) {
-        let mut active = [(0u16, 0f32); Blendshape::COUNT];
-        let mut n_active = 0;
-        for (shape, w) in weights.nonzero() {
-            let slot = self.slot_of[shape.index()];
-            if slot != NO_SLOT {
-                active[n_active] = (slot, w);
-                n_active += 1;
-            }
-        }
+        let mut points = *anchors_px.first_chunk::<17>().expect("68 ≥ 17");
+        let mut chosen = [None; 17];
         let camera_from_model = *camera_from_world * *world_from_model;
         let to_px = |q: Vec3A| {
             let inv = -1.0 / q.z;
@@ -177,56 +113,127 @@ impl Rings {
         };
         let warped = |p: Vec3| warp.map_or(p, |w| w.apply(p));
         let centre = camera_from_model.transform_point3a(Vec3A::from(warped(self.centre)));
-        let mut points = *anchors_px.first_chunk::<17>().expect("68 ≥ 17");
-        let mut chosen = [None; 17];
-        if centre.z >= 0.0 {
+        if centre.z >= 0.0 || self.triangles.is_empty() {
             return (points, chosen);
         }
         let c = to_px(centre);
-        for j in 0..17 {
-            let Some(u) = (anchors_px[j] - c).try_normalize() else { continue };
-            let s_anchor = (anchors_px[j] - c).dot(u);
-            let (mut sum, mut total, mut best) = (Vec2::ZERO, 0.0f32, (0.0f32, None));
-            for i in self.start[j] as usize..self.start[j + 1] as usize {
-                let (mut p, mut n) = (self.base[i], self.base_normal[i]);
-                for &(slot, w) in &active[..n_active] {
-                    p += self.deltas[slot as usize][i] * w;
-                    n += self.normal_deltas[slot as usize][i] * w;
-                }
+        let rays: [Vec2; 17] = std::array::from_fn(|j| (anchors_px[j] - c).normalize_or_zero());
+        let axis = if rays[8] == Vec2::ZERO { Vec2::Y } else { rays[8] };
+        // Rays sorted by angle about c, so the rays through a triangle are a run of this order.
+        let mut order: [(f32, usize); 17] = std::array::from_fn(|j| (pseudo_angle(axis, rays[j]), j));
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let sorted_angles: [f32; 17] = order.map(|o| o.0);
+        SCRATCH.with_borrow_mut(|scratch| {
+            let Scratch { positions, pixels, depths, bins, cuts, order: by_distance } = scratch;
+            self.morph_into(weights, positions);
+            pixels.clear();
+            depths.clear();
+            for &p in positions.iter() {
                 let q = camera_from_model.transform_point3a(Vec3A::from(warped(p)));
-                if q.z >= 0.0 {
+                pixels.push(if q.z < 0.0 { to_px(q) } else { Vec2::NAN });
+                depths.push(-q.z);
+            }
+            // Each vertex's place among the sorted rays: a triangle whose corners share a place lies
+            // between two neighbouring rays and crosses none (the cheap test most triangles stop at).
+            bins.clear();
+            bins.extend(pixels.iter().map(|&p| {
+                let angle = pseudo_angle(axis, p - c);
+                // A branch-free count, not bisection: the whole sample went from 92 to 50 µs.
+                sorted_angles.iter().map(|&a| u8::from(a < angle)).sum::<u8>()
+            }));
+            for ray_cuts in cuts.iter_mut() {
+                ray_cuts.clear();
+            }
+            // Counter-clockwise seen from outside is clockwise in y-down pixels when it faces us.
+            let faces_camera = |t: &[u32; 3]| {
+                let [a, b, d] = t.map(|v| pixels[v as usize]);
+                (b - a).perp_dot(d - a) < 0.0
+            };
+            for (i, t) in self.triangles.iter().enumerate() {
+                let [b0, b1, b2] = t.map(|v| bins[v as usize]);
+                let (first, last) = (b0.min(b1).min(b2) as usize, b0.max(b1).max(b2) as usize);
+                if first == last {
                     continue;
                 }
-                // Normals skip the identity warp: its Jacobian tilts them by a few degrees at most,
-                // well inside the contour band.
-                let n = camera_from_model.transform_vector3a(Vec3A::from(n));
-                let cos = n.dot(q) / (n.length() * q.length()).max(1e-12);
-                let on_contour = 1.0 - cos.abs() / CONTOUR_COS;
-                if on_contour <= 0.0 {
+                let p = t.map(|v| pixels[v as usize] - c);
+                if !p.iter().all(|q| q.is_finite()) || !faces_camera(t) {
                     continue;
                 }
-                let px = to_px(q);
-                let s = (px - c).dot(u);
-                // Distance beyond the innermost allowed position: weights fall off gently
-                // outwards (the soft arg-min) and steeply inwards (the margin), continuously.
-                let beyond = s - (s_anchor - MARGIN_PX);
-                if beyond < -1.0 {
-                    // Deeper inside than the margin: an inner fold (lips, nostrils), not the outline.
-                    continue;
-                }
-                let falloff = if beyond >= 0.0 { beyond / SOFTNESS_PX } else { -beyond / INSIDE_SOFTNESS_PX };
-                let weight = on_contour * (-falloff.min(80.0)).exp();
-                sum += px * weight;
-                total += weight;
-                if weight > best.0 {
-                    best = (weight, Some(i as u32));
+                let d = t.map(|v| depths[v as usize]);
+                for &(_, j) in &order[first..last] {
+                    let u = rays[j];
+                    let h = p.map(|q| u.perp_dot(q) - NUDGE_PX);
+                    // Two of the three edges change sign (no corner is on the nudged ray).
+                    let mut ends = [(0.0f32, 0.0f32, 0usize); 2];
+                    let mut n = 0;
+                    for k in 0..3 {
+                        let (ha, hb) = (h[k], h[(k + 1) % 3]);
+                        if (ha >= 0.0) != (hb >= 0.0) && n < 2 {
+                            let along = ha / (ha - hb);
+                            let s_px = u.dot(p[k].lerp(p[(k + 1) % 3], along));
+                            ends[n] = (s_px, d[k] + along * (d[(k + 1) % 3] - d[k]), k);
+                            n += 1;
+                        }
+                    }
+                    if n < 2 {
+                        continue;
+                    }
+                    let (entry, exit) =
+                        if ends[0].0 <= ends[1].0 { (ends[0], ends[1]) } else { (ends[1], ends[0]) };
+                    let across = self.neighbours[i][exit.2];
+                    let contour = across != BORDER && !faces_camera(&self.triangles[across as usize]);
+                    cuts[j].push(Cut {
+                        s_in_px: entry.0,
+                        s_out_px: exit.0,
+                        depth_in_m: entry.1,
+                        depth_out_m: exit.1,
+                        exit: if contour { Exit::Contour } else { Exit::Surface },
+                        tag: 3 * i as u32 + exit.2 as u32,
+                    });
                 }
             }
-            if total > 0.0 && total.is_finite() {
-                points[j] = sum / total;
-                chosen[j] = best.1;
+            for j in 0..17 {
+                let s_anchor = (anchors_px[j] - c).length();
+                let found = outermost_visible(
+                    &cuts[j],
+                    s_anchor - MARGIN_PX,
+                    REACH * s_anchor,
+                    self.tolerance_m,
+                    by_distance,
+                );
+                let Some(k) = found else { continue };
+                let cut = cuts[j][k];
+                let point = c + rays[j] * cut.s_out_px;
+                points[j] = point;
+                let (i, edge) = ((cut.tag / 3) as usize, (cut.tag % 3) as usize);
+                let (a, b) = (self.triangles[i][edge], self.triangles[i][(edge + 1) % 3]);
+                let nearer = if pixels[a as usize].distance(point) <= pixels[b as usize].distance(point) {
+                    a
+                } else {
+                    b
+                };
+                chosen[j] = Some(self.vertex[nearer as usize]);
             }
-        }
+        });
         (points, chosen)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pseudo_angle_is_monotone_and_cut_opposite_the_axis() {
+        let axis = Vec2::Y;
+        let values: Vec<f32> = (-179..=179)
+            .map(|d: i32| {
+                let a = (d as f32).to_radians();
+                pseudo_angle(axis, Vec2::new(-a.sin(), a.cos()) * 3.0)
+            })
+            .collect();
+        assert!(values.windows(2).all(|w| w[0] < w[1]), "monotone from −179° to 179°");
+        assert!(values[0] > -2.0 && values[values.len() - 1] <= 2.0);
+        assert_eq!(pseudo_angle(axis, Vec2::ZERO), 0.0);
     }
 }

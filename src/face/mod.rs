@@ -13,6 +13,8 @@ pub mod frame;
 pub mod identity;
 pub mod model;
 pub mod noise;
+mod outline;
+pub mod patch;
 pub mod plot;
 pub mod presets;
 pub mod random;
@@ -143,7 +145,8 @@ impl Generator {
         anchors.map(|p| transform.transform_point3(p))
     }
 
-    /// Makes one sample. Allocation-free.
+    /// Makes one sample. Allocation-free (the silhouette contour reuses per-thread buffers, sized by
+    /// a thread's first silhouette sample).
     ///
     /// # Errors
     /// [`GenerateError::OffCamera`] when a point cannot be projected.
@@ -160,7 +163,7 @@ impl Generator {
         if params.contour == Contour::Silhouette {
             let warp = self.identity_warp(&params.identity);
             let warp = (!params.identity.is_neutral()).then_some(&warp);
-            let (jaw, _) = self.model.rings.silhouette(
+            let (jaw, _) = self.model.patch.silhouette(
                 &params.weights,
                 warp,
                 &self.pose_transform(&params.pose),
@@ -191,7 +194,7 @@ impl Generator {
             *p = q;
         }
         let warp = self.identity_warp(&params.identity);
-        let (_, chosen) = self.model.rings.silhouette(
+        let (_, chosen) = self.model.patch.silhouette(
             &params.weights,
             Some(&warp),
             &self.pose_transform(&params.pose),
@@ -199,7 +202,7 @@ impl Generator {
             &camera.world_from_camera.inverse(),
             &points,
         );
-        chosen.map(|c| c.map(|i| self.model.rings.vertex[i as usize]))
+        chosen
     }
 }
 

@@ -1,5 +1,5 @@
 //! The generator's view of an avatar: its 68 anchors as a linear blendshape basis, the head pivot,
-//! the identity frame, and the candidate vertices for silhouette jaw points — all computed once,
+//! the identity frame, and the face patch the silhouette jaw points search — all computed once,
 //! so a sample costs a few hundred multiply-adds and no allocation.
 //!
 //! The basis is exact, not an approximation: the glTF morph formula is linear in the weights and
@@ -11,8 +11,8 @@ use glam::Vec3;
 use crate::avatar::{Avatar, MorphWeights, PosedMesh};
 use crate::blendshape::{Blendshape, Weights};
 
-use super::contour::Rings;
 use super::identity::FaceFrame;
+use super::patch::FacePatch;
 
 /// Why an avatar cannot drive the generator.
 #[derive(Debug, thiserror::Error)]
@@ -32,15 +32,18 @@ pub struct FaceModel {
     pub(crate) anchor_deltas: Box<[[Vec3; 68]; Blendshape::COUNT]>,
     pub(crate) head_pivot: Vec3,
     pub(crate) frame: FaceFrame,
-    pub(crate) rings: Rings,
+    pub(crate) patch: FacePatch,
 }
 
-/// A mesh and its 51 blendshape displacements (positions and normals), the raw input of
-/// [`FaceModel::from_parts`].
+/// A mesh, its triangles and its 51 blendshape displacements (positions and normals), the raw
+/// input of [`FaceModel::from_parts`].
 #[derive(Clone, Debug, Default)]
 pub struct MeshBasis {
     /// The neutral mesh.
     pub neutral: PosedMesh,
+    /// Triangles (vertex indices, counter-clockwise seen from outside); without them the
+    /// silhouette contour keeps the anchors.
+    pub triangles: Vec<[u32; 3]>,
     /// `(shape, position deltas, normal deltas)`; shapes that move no vertex may be left out.
     pub deltas: Vec<(Blendshape, Vec<Vec3>, Vec<Vec3>)>,
 }
@@ -72,7 +75,8 @@ impl FaceModel {
             }
         }
         let pivot = avatar.head_pivot();
-        Self::from_parts(neutral_anchors, anchor_deltas, pivot, &MeshBasis { neutral, deltas })
+        let triangles = avatar.topology().triangles.clone();
+        Self::from_parts(neutral_anchors, anchor_deltas, pivot, &MeshBasis { neutral, triangles, deltas })
     }
 
     /// Builds the model from its parts (what [`FaceModel::from_avatar`] extracts). `head_pivot`
@@ -91,12 +95,15 @@ impl FaceModel {
         {
             return Err(ModelError::Shape(format!("{n} positions but normals or deltas of another length")));
         }
+        if let Some(t) = mesh.triangles.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+            return Err(ModelError::Shape(format!("triangle {t:?} indexes past the {n} vertices")));
+        }
         let centroid = neutral_anchors.iter().copied().sum::<Vec3>() / 68.0;
         let depth = neutral_anchors[30].z - 0.5 * (neutral_anchors[0].z + neutral_anchors[16].z);
         let head_pivot = head_pivot.unwrap_or(centroid - Vec3::new(0.0, 0.0, 2.0 * depth.abs()));
         let frame = FaceFrame::measure(&neutral_anchors);
-        let rings = Rings::select(&neutral_anchors, mesh);
-        Ok(Self { neutral_anchors, anchor_deltas, head_pivot, frame, rings })
+        let patch = FacePatch::select(&neutral_anchors, mesh);
+        Ok(Self { neutral_anchors, anchor_deltas, head_pivot, frame, patch })
     }
 
     /// The morphed, unposed anchors for `weights` (model/world space of the avatar).
@@ -130,10 +137,10 @@ impl FaceModel {
         &self.frame
     }
 
-    /// How many candidate vertices the silhouette contour searches for jaw point `j` (0–16).
+    /// How many face-patch triangles the silhouette contour has in jaw point `j`'s sector (0–16).
     #[must_use]
     pub fn silhouette_candidates(&self, j: usize) -> usize {
-        self.rings.len_of(j)
+        self.patch.len_of(j)
     }
 
     /// Which anchors a blendshape moves by more than `min_m` metres.

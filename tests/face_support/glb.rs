@@ -22,15 +22,7 @@ fn vertex(i: usize, j: usize) -> usize {
 
 /// Triangles, counter-clockwise seen from outside; triangle `2 · vertex(i, j)` starts at (i, j).
 pub fn triangles() -> Vec<[u32; 3]> {
-    let mut t = Vec::new();
-    for i in 1..RINGS - 1 {
-        for j in 0..SEGMENTS {
-            let (a, b, c, d) = (vertex(i, j), vertex(i + 1, j), vertex(i, j + 1), vertex(i + 1, j + 1));
-            t.push([a as u32, b as u32, c as u32]);
-            t.push([b as u32, d as u32, c as u32]);
-        }
-    }
-    t
+    super::triangles(RINGS, SEGMENTS)
 }
 
 /// For each of the 68 landmarks, the mesh vertex nearest its template point (not on the last row).

@@ -114,6 +114,21 @@ pub fn mesh(rings: usize, segments: usize) -> PosedMesh {
     mesh
 }
 
+/// The triangles of [`mesh`]`(rings, segments)`, counter-clockwise seen from outside; triangle
+/// `2 · ((i − 1) · segments + j)` starts at row `i`, longitude `j` (the poles are left open).
+pub fn triangles(rings: usize, segments: usize) -> Vec<[u32; 3]> {
+    let vertex = |i: usize, j: usize| ((i - 1) * segments + j % segments) as u32;
+    let mut t = Vec::new();
+    for i in 1..rings - 1 {
+        for j in 0..segments {
+            let (a, b, c, d) = (vertex(i, j), vertex(i + 1, j), vertex(i, j + 1), vertex(i + 1, j + 1));
+            t.push([a, b, c]);
+            t.push([b, d, c]);
+        }
+    }
+    t
+}
+
 /// The synthetic face model with a mesh of about `rings × segments` vertices.
 pub fn model(rings: usize, segments: usize) -> FaceModel {
     let anchors = template().map(|p| surface(p.x, p.y));
@@ -129,7 +144,7 @@ pub fn model(rings: usize, segments: usize) -> FaceModel {
             (s, dp, vec![Vec3::ZERO; neutral.positions.len()])
         })
         .collect();
-    let basis = MeshBasis { neutral, deltas: mesh_deltas };
+    let basis = MeshBasis { neutral, triangles: triangles(rings, segments), deltas: mesh_deltas };
     FaceModel::from_parts(anchors, deltas, Some(CENTRE - Vec3::new(0.0, 0.08, 0.02)), &basis).unwrap()
 }
 
