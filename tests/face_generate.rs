@@ -223,3 +223,21 @@ fn silhouette_moves_far_side_points_out_to_the_outline() {
     let steps: Vec<Vec2> = (0..20).map(|k| near(20.0 + 0.05 * k as f32)).collect();
     assert!(steps.windows(2).all(|w| w[0].distance(w[1]) < 0.6), "{steps:?}");
 }
+
+#[test]
+fn a_mesh_without_triangles_keeps_the_anchors_and_bad_triangles_are_refused() {
+    use yanimoji::face::{FaceModel, Generator, MeshBasis, ModelError};
+    let anchors = face_support::template().map(|p| face_support::surface(p.x, p.y));
+    let deltas = Box::new([[Vec3::ZERO; 68]; Blendshape::COUNT]);
+    let points = MeshBasis { neutral: face_support::mesh(48, 96), ..MeshBasis::default() };
+    let g = Generator::new(FaceModel::from_parts(anchors, deltas.clone(), None, &points).unwrap());
+    let at = |contour| {
+        let p = FaceParams { pose: HeadPose::from_degrees(30.0, 0.0, 0.0), contour, ..params() };
+        g.generate(&p).unwrap().landmarks
+    };
+    assert_eq!(at(Contour::Silhouette), at(Contour::Anchored));
+    let n = points.neutral.positions.len() as u32;
+    let bad = MeshBasis { triangles: vec![[0, 1, n]], ..points };
+    let err = FaceModel::from_parts(anchors, deltas, None, &bad).unwrap_err();
+    assert!(matches!(&err, ModelError::Shape(m) if m.contains("past the")), "{err}");
+}

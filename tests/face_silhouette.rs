@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 use glam::{Vec2, Vec3};
 use yanimoji::avatar::{Avatar, MorphWeights};
 use yanimoji::camera::Camera;
-use yanimoji::face::{Contour, FaceParams, Generator, Preset};
+use yanimoji::face::{Contour, FaceParams, Generator, Identity, Preset};
 use yanimoji::render::{traverse::Ray, Scene};
 use yanimoji::{HeadPose, Landmarks};
 
@@ -42,7 +42,8 @@ struct View {
 impl View {
     fn of(params: &FaceParams) -> Self {
         let g = generator();
-        let mesh = avatar().morph(&MorphWeights::from(params.weights));
+        let mut mesh = avatar().morph(&MorphWeights::from(params.weights));
+        g.identity_warp(&params.identity).warp_mesh(&mut mesh);
         let posed = mesh.transformed(&g.pose_transform(&params.pose));
         let a = avatar();
         Self { scene: Scene::build(a.topology(), &posed, a.materials(), a.textures()), camera: *g.camera() }
@@ -62,7 +63,8 @@ fn centre_px(params: &FaceParams) -> Vec2 {
     let g = generator();
     let a = g.model().neutral_anchors();
     let centre = Vec3::new(0.5 * (a[0].x + a[16].x), a[30].y, 0.5 * (a[0].z + a[16].z));
-    g.camera().project(g.pose_transform(&params.pose).transform_point3(centre)).unwrap()
+    let warped = g.identity_warp(&params.identity).apply(centre);
+    g.camera().project(g.pose_transform(&params.pose).transform_point3(warped)).unwrap()
 }
 
 fn landmarks(params: &FaceParams, contour: Contour) -> Landmarks {
@@ -157,11 +159,16 @@ fn turned_and_tilted_jaw_points_are_visible_on_the_outer_outline_and_do_not_fold
 }
 
 #[test]
-fn expressions_keep_the_rule() {
-    for (preset, yaw) in [(Preset::Surprise, 28.0), (Preset::JawLeft, -22.0), (Preset::Smile, 18.0)] {
+fn expressions_and_identities_keep_the_rule() {
+    for (k, (preset, yaw)) in
+        [(Preset::Surprise, 28.0), (Preset::JawLeft, -22.0), (Preset::Smile, 18.0), (Preset::Kiss, -30.0)]
+            .into_iter()
+            .enumerate()
+    {
         let params = FaceParams {
             weights: preset.weights(),
             pose: HeadPose::from_degrees(yaw, 4.0, 0.0),
+            identity: if k % 2 == 1 { Identity::random(11, k as u64) } else { Identity::NEUTRAL },
             ..FaceParams::default()
         };
         check_pose(&params);
