@@ -160,3 +160,36 @@ fn exact_ties_go_to_the_same_triangle_whatever_the_order() {
         assert_eq!(scene.intersect(ray), scene.intersect_brute_force(ray), "ray {i}: the least (t, slot)");
     }
 }
+
+#[test]
+fn rays_in_the_mirror_plane_of_the_bundled_head_hit_it() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("avatars/yanimoji-head.glb");
+    let avatar = yanimoji::avatar::load(&path).expect("bundled avatar");
+    let posed = avatar.morph(&yanimoji::avatar::MorphWeights::default());
+    let scene = Scene::build(avatar.topology(), &posed, avatar.materials(), avatar.textures());
+    let (lo, hi) = posed.bounds().unwrap();
+    let mut misses = Vec::new();
+    for k in 1..200 {
+        let y = lo.y + (hi.y - lo.y) * k as f32 / 200.0;
+        // Straight on, and from an eye above and below (directions with y and z, no x).
+        // Eyes just off the plane (a camera's rounding) with directions exactly in it or nearly.
+        for eye_y in [y, hi.y + 0.3, lo.y - 0.2] {
+            for (eye_x, dir_x) in
+                [(0.0, 0.0), (-3.3e-10, 0.0), (3.3e-10, 0.0), (-3.3e-10, 1e-9), (2e-9, -1e-10)]
+            {
+                let eye = Vec3A::new(eye_x, eye_y, hi.z + 0.6);
+                let direction = (Vec3A::new(0.0, y, 0.0) - eye).normalize();
+                let ray = Ray::new(eye, Vec3A::new(dir_x, direction.y, direction.z), 0.0, f32::INFINITY);
+                if scene.intersect(&ray).is_none() {
+                    misses.push((y, eye_y, eye_x, dir_x));
+                }
+            }
+        }
+    }
+    assert!(
+        misses.is_empty(),
+        "{} rays in or next to x = 0 missed: {:?}",
+        misses.len(),
+        &misses[..misses.len().min(5)]
+    );
+}

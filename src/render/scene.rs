@@ -254,12 +254,10 @@ impl Scene {
                 ChildRef::inner(0)
             }
         };
-        let bounds = |n: &Bvh2Node| (n.aabb().min, n.aabb().max);
+        let unfitted = [FlatNode::EMPTY_BOX; 2];
         if root.is_leaf() {
-            self.nodes.push(FlatNode::new(
-                [bounds(root), FlatNode::EMPTY_BOX],
-                [reference(root), ChildRef::leaf(0, 1)],
-            ));
+            self.nodes.push(FlatNode::new(unfitted, [reference(root), ChildRef::leaf(0, 1)]));
+            self.fit_boxes();
             return;
         }
         // (obvhs inner node, flat index of the parent, which child slot of it) work list.
@@ -272,7 +270,7 @@ impl Scene {
             }
             let a = self.bvh.nodes[node.first_index as usize];
             let b = self.bvh.nodes[node.first_index as usize + 1];
-            self.nodes.push(FlatNode::new([bounds(&a), bounds(&b)], [reference(&a), reference(&b)]));
+            self.nodes.push(FlatNode::new(unfitted, [reference(&a), reference(&b)]));
             // Push b first so a (its sibling) is laid out right after the parent.
             if !b.is_leaf() {
                 pending.push((node.first_index as usize + 1, flat_index, 1));
@@ -281,13 +279,11 @@ impl Scene {
                 pending.push((node.first_index as usize, flat_index, 0));
             }
         }
+        self.fit_boxes();
     }
 
-    /// Moves the vertices to a new pose of the same topology and refits the tree in place: each
-    /// triangle group re-reads its triangles, then every flat node's two boxes are recomputed
-    /// from the last node to the first (children come after their parent), leaves from their
-    /// groups. The boxes equal those of obvhs's `refit_all` followed by a fresh flat copy, at a
-    /// fraction of the cost; far cheaper than a rebuild, with no traversal loss for morphs
+    /// Moves the vertices to a new pose of the same topology and refits the tree in place (see
+    /// [`Scene::fit_boxes`]): far cheaper than a rebuild, with no traversal loss for morphs
     /// (benches/render.rs, `bvh_update`).
     ///
     /// # Panics
@@ -302,6 +298,15 @@ impl Scene {
             return;
         }
         self.update_triangles();
+        self.fit_boxes();
+    }
+
+    /// Fits every box of the flat tree to the current triangles: each group re-reads its
+    /// triangles and reports their box, a leaf's box is its groups' box grown by two ulps (so a
+    /// ray lying in a face's plane still enters, see `traverse::padded`), and inner nodes are
+    /// fitted from the last to the first (children come after their parent) as the union of
+    /// their children's boxes.
+    fn fit_boxes(&mut self) {
         self.group_bounds.clear();
         self.group_bounds.extend(self.groups.iter_mut().map(|g| g.refresh(&self.triangles)));
         // A single-leaf tree's second child is the empty box, which stays empty.
@@ -316,11 +321,13 @@ impl Scene {
                 } else if count == 0 {
                     self.nodes[first].union_box()
                 } else {
-                    self.group_bounds[first..first + count]
-                        .iter()
-                        .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), (a, b)| {
-                            (lo.min(*a), hi.max(*b))
-                        })
+                    traverse::padded(
+                        self.group_bounds[first..first + count]
+                            .iter()
+                            .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), (a, b)| {
+                                (lo.min(*a), hi.max(*b))
+                            }),
+                    )
                 }
             };
             // One whole-node store: lane-by-lane writes stalled the next read of the node.
@@ -483,8 +490,24 @@ mod tests {
     use super::*;
     use crate::render::shapes;
 
+    /// The vertices under child `slot` of flat node `i`.
+    fn subtree_vertices(scene: &Scene, i: usize, slot: usize, out: &mut Vec<Vec3A>) {
+        let child = scene.nodes[i].children()[slot];
+        let (first, count) = (child.index() as usize, child.count() as usize);
+        if count == 0 {
+            subtree_vertices(scene, first, 0, out);
+            subtree_vertices(scene, first, 1, out);
+        } else {
+            for group in &scene.groups[first..first + count] {
+                for slot in group.slots() {
+                    out.extend(scene.triangles[slot as usize].0);
+                }
+            }
+        }
+    }
+
     #[test]
-    fn refit_in_place_equals_obvhs_refit_and_a_fresh_flat_copy() {
+    fn refit_boxes_hold_their_triangles_tightly() {
         let (topology, posed) = shapes::bumpy_sphere(5_000);
         let moved = PosedMesh {
             positions: posed
@@ -498,11 +521,29 @@ mod tests {
         let built_nodes = scene.nodes.clone();
         scene.update(&moved);
         assert_ne!(scene.nodes, built_nodes, "the boxes moved");
-        let mut reference = scene.clone();
-        reference.bvh = reference.bvh_for_current_pose().clone();
-        reference.flatten();
-        assert_eq!(scene.nodes, reference.nodes);
-        assert_eq!(scene.groups, reference.groups);
+        for i in 0..scene.nodes.len() {
+            for slot in 0..2 {
+                let mut vertices = Vec::new();
+                subtree_vertices(&scene, i, slot, &mut vertices);
+                let lo = vertices.iter().fold(Vec3A::INFINITY, |m, v| m.min(*v));
+                let hi = vertices.iter().fold(Vec3A::NEG_INFINITY, |m, v| m.max(*v));
+                let (box_lo, box_hi) = scene.nodes[i].child_box(slot);
+                let slack = lo.abs().max(hi.abs()) * (4.0 * f32::EPSILON) + Vec3A::splat(1e-30);
+                assert!(
+                    box_lo.cmple(lo).all() && box_hi.cmpge(hi).all(),
+                    "node {i}.{slot} holds its triangles"
+                );
+                assert!(
+                    (lo - box_lo).cmple(slack).all() && (box_hi - hi).cmple(slack).all(),
+                    "node {i}.{slot} is tight"
+                );
+            }
+        }
+        // Refitting in place gives the boxes a fresh flat copy of the same tree gets.
+        let mut fresh = scene.clone();
+        fresh.flatten();
+        assert_eq!(scene.nodes, fresh.nodes);
+        assert_eq!(scene.groups, fresh.groups);
         // A tree that is a single leaf keeps its empty second box.
         let one = Topology { triangles: vec![[0, 1, 2]], triangle_materials: vec![0], ..Topology::default() };
         let one_posed =

@@ -36,12 +36,17 @@ pub struct Ray {
     pub(crate) kz: u8,
 }
 
+/// Largest inverse direction component: a zero component gets this, not ∞, so the slab test's
+/// `plane·inv − origin·inv` never meets 0·∞ or ∞ − ∞ (coordinates stay below 10⁸ m).
+const MAX_INVERSE: f32 = 1e30;
+
 fn safe_inverse(x: f32) -> f32 {
-    // A huge finite value instead of ∞ keeps 0·∞ = NaN out of the slab test.
-    if x.abs() <= f32::EPSILON {
-        1.0 / f32::EPSILON.copysign(x)
+    // Clamping at 1/ε instead (as before) let a ray in a mirror plane, its origin 1e-10 off it
+    // by rounding, "leave" the seam's boxes within the scene: the whole plane missed the head.
+    if x == 0.0 {
+        MAX_INVERSE.copysign(x)
     } else {
-        1.0 / x
+        (1.0 / x).clamp(-MAX_INVERSE, MAX_INVERSE)
     }
 }
 
@@ -128,6 +133,18 @@ impl ChildRef {
     }
 }
 
+/// `(lo, hi)` grown by about two ulps of its coordinates, so a ray lying exactly in a face's
+/// plane (a zero direction component, the origin on the plane) still enters; an empty box
+/// (`lo > hi`) stays empty.
+#[must_use]
+pub(super) fn padded((lo, hi): (Vec3A, Vec3A)) -> (Vec3A, Vec3A) {
+    if lo.cmpgt(hi).any() {
+        return (lo, hi);
+    }
+    let pad = lo.abs().max(hi.abs()) * (2.0 * f32::EPSILON) + Vec3A::splat(f32::MIN_POSITIVE);
+    (lo - pad, hi + pad)
+}
+
 /// Both children's boxes of one BVH2 inner node, structure-of-arrays so one 4-wide operation
 /// per axis tests both: `x = (min0.x, min1.x, max0.x, max1.x)`, likewise `y`, `z`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -164,6 +181,15 @@ impl FlatNode {
     #[must_use]
     pub fn children(&self) -> [ChildRef; 2] {
         self.children
+    }
+
+    /// Child `slot`'s box.
+    #[must_use]
+    pub fn child_box(&self, slot: usize) -> (Vec3A, Vec3A) {
+        (
+            Vec3A::new(self.x[slot], self.y[slot], self.z[slot]),
+            Vec3A::new(self.x[slot + 2], self.y[slot + 2], self.z[slot + 2]),
+        )
     }
 
     /// The box enclosing both children.

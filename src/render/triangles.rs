@@ -95,6 +95,12 @@ impl TriangleGroup {
         Self { v, slots: lane_slots }
     }
 
+    /// The BVH slots of the four lanes (a short group repeats its first).
+    #[must_use]
+    pub fn slots(&self) -> [u32; 4] {
+        self.slots
+    }
+
     /// Re-reads the group's triangles (after the scene's vertices moved) and returns the box
     /// around them.
     pub fn refresh(&mut self, triangles: &[TrianglePositions]) -> (Vec3A, Vec3A) {
