@@ -5,11 +5,13 @@
 //! remembering its vertex range, node transform and morph deltas.
 
 pub mod build;
+mod container;
 mod load;
 mod material;
 mod morph;
 pub mod observability;
 
+pub use container::glb_bytes;
 pub use material::{Material, Texture};
 
 use std::path::{Path, PathBuf};

@@ -149,26 +149,8 @@ impl GltfBuilder {
 
     /// The document as a .glb (JSON chunk padded with spaces, BIN chunk with zeros).
     pub fn glb(&self) -> Vec<u8> {
-        let mut json = serde_json::to_vec(&self.with_buffer(None)).unwrap();
-        while json.len() % 4 != 0 {
-            json.push(b' ');
-        }
-        let mut bin = self.bin.clone();
-        while bin.len() % 4 != 0 {
-            bin.push(0);
-        }
-        let total = 12 + 8 + json.len() + 8 + bin.len();
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&json);
-        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&bin);
-        out
+        let json = serde_json::to_vec(&self.with_buffer(None)).unwrap();
+        yanimoji::avatar::glb_bytes(&json, &self.bin)
     }
 
     /// The document as .gltf text with the buffer in a base64 data URI.

@@ -121,23 +121,6 @@ pub fn write(path: &Path) {
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}]
     });
-    let mut json_bytes = serde_json::to_vec(&doc).unwrap();
-    while json_bytes.len() % 4 != 0 {
-        json_bytes.push(b' ');
-    }
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    std::fs::write(path, out).unwrap();
+    let json_bytes = serde_json::to_vec(&doc).unwrap();
+    std::fs::write(path, yanimoji::avatar::glb_bytes(&json_bytes, &bin)).unwrap();
 }

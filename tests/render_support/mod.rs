@@ -78,25 +78,7 @@ pub fn write_quad_glb(path: &Path, positions: [[f32; 3]; 4], target: Option<([[f
         views.join(","),
         bin.len()
     );
-    let mut json = json.into_bytes();
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut glb = Vec::new();
-    glb.extend_from_slice(b"glTF");
-    glb.extend_from_slice(&2u32.to_le_bytes());
-    glb.extend_from_slice(&(total as u32).to_le_bytes());
-    glb.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    glb.extend_from_slice(b"JSON");
-    glb.extend_from_slice(&json);
-    glb.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    glb.extend_from_slice(b"BIN\0");
-    glb.extend_from_slice(&bin);
-    std::fs::write(path, glb).unwrap();
+    std::fs::write(path, yanimoji::avatar::glb_bytes(json.as_bytes(), &bin)).unwrap();
 }
 
 /// `QUAD + DELTA`, computed as the glTF morph formula does for weight 1.

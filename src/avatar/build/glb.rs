@@ -237,20 +237,6 @@ pub fn to_glb(parts: &[BuiltPart], extras: &Extras<'_>) -> Vec<u8> {
         extensions: None,
         extras: Default::default(),
     });
-    let mut json_bytes = json::serialize::to_vec(&w.root).expect("glTF JSON serialises");
-    while json_bytes.len() % 4 != 0 {
-        json_bytes.push(b' ');
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + w.bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(w.bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&w.bin);
-    out
+    let json_bytes = json::serialize::to_vec(&w.root).expect("glTF JSON serialises");
+    crate::avatar::glb_bytes(&json_bytes, &w.bin)
 }
