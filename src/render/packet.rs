@@ -28,75 +28,76 @@ struct Lanes<const K: usize> {
 
 impl<const K: usize> Lanes<K> {
     fn new(rays: &[Ray]) -> Self {
-        let lane = |f: &dyn Fn(&Ray) -> f32| -> [Vec4; K] {
+        fn lane<const K: usize>(rays: &[Ray], f: impl Fn(&Ray) -> f32) -> [Vec4; K] {
             std::array::from_fn(|k| Vec4::from_array(std::array::from_fn(|i| f(&rays[LANES * k + i]))))
-        };
+        }
         Self {
-            inv: [lane(&|r| r.inv_direction.x), lane(&|r| r.inv_direction.y), lane(&|r| r.inv_direction.z)],
-            scaled: [
-                lane(&|r| r.origin_scaled.x),
-                lane(&|r| r.origin_scaled.y),
-                lane(&|r| r.origin_scaled.z),
+            inv: [
+                lane(rays, |r| r.inv_direction.x),
+                lane(rays, |r| r.inv_direction.y),
+                lane(rays, |r| r.inv_direction.z),
             ],
-            tmin: lane(&|r| r.tmin),
+            scaled: [
+                lane(rays, |r| r.origin_scaled.x),
+                lane(rays, |r| r.origin_scaled.y),
+                lane(rays, |r| r.origin_scaled.z),
+            ],
+            tmin: lane(rays, |r| r.tmin),
             signs: rays.iter().all(|r| r.negative == rays[0].negative).then_some(rays[0].negative),
         }
     }
 
-    /// Which rays (bit per ray, limited to `mask`) enter child `c` of `node` before their `tmax`,
-    /// and the nearest entry distance among them.
+    /// Which rays (bits, limited to `mask`) enter each child of `node` before their `tmax`, and
+    /// (with `with_nearest`) the nearest entry distance among them per child.
     #[inline(always)]
-    fn enter(&self, node: &FlatNode, c: usize, tmax: &[Vec4; K], mask: u32) -> (u32, f32) {
-        let (lo, hi) = (c, c + 2);
-        let lo_plane = [node.x[lo], node.y[lo], node.z[lo]].map(Vec4::splat);
-        let hi_plane = [node.x[hi], node.y[hi], node.z[hi]].map(Vec4::splat);
+    fn enter(&self, node: &FlatNode, tmax: &[Vec4; K], mask: u32, with_nearest: bool) -> [(u32, f32); 2] {
+        // Per child and axis, the lower and upper planes, splat across the lanes.
+        let plane = |coord: Vec4, i: usize| Vec4::splat(coord[i]);
+        let lo = [0, 1].map(|c| [plane(node.x, c), plane(node.y, c), plane(node.z, c)]);
+        let hi = [2, 3].map(|c| [plane(node.x, c), plane(node.y, c), plane(node.z, c)]);
         // With every ray's direction signs equal, each axis's near and far planes are known
         // without a min/max per lane (the values are the same either way).
         let (near_plane, far_plane) = match self.signs {
             Some(negative) => {
-                let pick = |axis: usize, near: bool| {
-                    if negative[axis] == near {
-                        hi_plane[axis]
-                    } else {
-                        lo_plane[axis]
-                    }
+                let pick = |c: usize, near: bool| -> [Vec4; 3] {
+                    std::array::from_fn(|axis| if negative[axis] == near { hi[c][axis] } else { lo[c][axis] })
                 };
-                (
-                    [pick(0, true), pick(1, true), pick(2, true)],
-                    [pick(0, false), pick(1, false), pick(2, false)],
-                )
+                ([pick(0, true), pick(1, true)], [pick(0, false), pick(1, false)])
             }
-            None => (lo_plane, hi_plane),
+            None => (lo, hi),
         };
-        let mut bits = 0;
-        let mut nearest = Vec4::INFINITY;
+        let mut bits = [0; 2];
+        let mut nearest = [Vec4::INFINITY; 2];
         // `k` indexes several parallel lane arrays.
         #[allow(clippy::needless_range_loop)]
         for k in 0..K {
             if (mask >> (LANES * k)) & 0xF == 0 {
                 continue;
             }
-            let t = |plane: &[Vec4; 3], axis: usize| plane[axis] * self.inv[axis][k] - self.scaled[axis][k];
-            let (near, far) = if self.signs.is_some() {
-                (
-                    t(&near_plane, 0).max(t(&near_plane, 1)).max(t(&near_plane, 2)),
-                    t(&far_plane, 0).min(t(&far_plane, 1)).min(t(&far_plane, 2)),
-                )
-            } else {
-                let (x0, x1) = (t(&near_plane, 0), t(&far_plane, 0));
-                let (y0, y1) = (t(&near_plane, 1), t(&far_plane, 1));
-                let (z0, z1) = (t(&near_plane, 2), t(&far_plane, 2));
-                (x0.min(x1).max(y0.min(y1)).max(z0.min(z1)), x0.max(x1).min(y0.max(y1)).min(z0.max(z1)))
-            };
-            // Scaling after the max/min gives the same values as scaling each axis (rounding is
-            // monotonic), as the single-ray test does.
-            let near = (near * SLAB_NEAR_SCALE).max(self.tmin[k]);
-            let far = (far * SLAB_FAR_SCALE).min(tmax[k]);
-            let inside = near.cmple(far);
-            bits |= inside.bitmask() << (LANES * k);
-            nearest = nearest.min(Vec4::select(inside, near, Vec4::INFINITY));
+            let (inv, scaled) = ([0, 1, 2].map(|a| self.inv[a][k]), [0, 1, 2].map(|a| self.scaled[a][k]));
+            for c in 0..2 {
+                let t = |plane: &[Vec4; 3], axis: usize| plane[axis] * inv[axis] - scaled[axis];
+                let (np, fp) = (&near_plane[c], &far_plane[c]);
+                let (near, far) = if self.signs.is_some() {
+                    (t(np, 0).max(t(np, 1)).max(t(np, 2)), t(fp, 0).min(t(fp, 1)).min(t(fp, 2)))
+                } else {
+                    let (x0, x1) = (t(np, 0), t(fp, 0));
+                    let (y0, y1) = (t(np, 1), t(fp, 1));
+                    let (z0, z1) = (t(np, 2), t(fp, 2));
+                    (x0.min(x1).max(y0.min(y1)).max(z0.min(z1)), x0.max(x1).min(y0.max(y1)).min(z0.max(z1)))
+                };
+                // Scaling after the max/min gives the same values as scaling each axis (rounding
+                // is monotonic), as the single-ray test does.
+                let near = (near * SLAB_NEAR_SCALE).max(self.tmin[k]);
+                let far = (far * SLAB_FAR_SCALE).min(tmax[k]);
+                let inside = near.cmple(far);
+                bits[c] |= inside.bitmask() << (LANES * k);
+                if with_nearest {
+                    nearest[c] = nearest[c].min(Vec4::select(inside, near, Vec4::INFINITY));
+                }
+            }
         }
-        (bits & mask, nearest.min_element())
+        [0, 1].map(|c| (bits[c] & mask, if with_nearest { nearest[c].min_element() } else { 0.0 }))
     }
 }
 
@@ -172,8 +173,7 @@ fn traverse<const K: usize, const ANY: bool>(
         if leaf_size == 0 {
             let node = &nodes[current.child.index() as usize];
             let mask = current.mask & live;
-            let (m0, t0) = lanes.enter(node, 0, &tmax, mask);
-            let (m1, t1) = lanes.enter(node, 1, &tmax, mask);
+            let [(m0, t0), (m1, t1)] = lanes.enter(node, &tmax, mask, !ANY);
             let [c0, c1] = node.children;
             match (m0 != 0, m1 != 0) {
                 (true, true) => {
