@@ -6,8 +6,9 @@
 //! ([`super::patch`]: the lower face between the ears, chosen once) is morphed, warped, posed and
 //! projected, and the ray cuts its front-facing triangles (`face/outline.rs`). A cut that leaves
 //! its triangle into a back-facing one crosses the occluding contour there; the jaw point is the
-//! outermost such crossing that no other cut covers nearer the camera, searched from [`MARGIN_PX`]
-//! inside the anchor out to [`REACH`] times its distance from c. So on the far side of a turned
+//! outermost such crossing with no other cut over it in front or less than a tolerance behind (the
+//! same surface running on past a fold), searched from [`MARGIN_PX`] inside the anchor out to
+//! [`REACH`] times its distance from c. So on the far side of a turned
 //! head the point goes past the hidden anchor to the cheek's outline, at the chin to the chin's
 //! edge in front of the neck; where the face runs on without an outline (under a chin tipped up,
 //! round the near cheek of a turned head towards the ear) the anchor is kept.

@@ -1,7 +1,13 @@
 //! Along one search ray: where the face patch's visible outline is. The input is the ray's cuts
 //! through the patch's front-facing triangles, each an interval of distance along the ray with the
 //! depths at its ends and how the ray leaves the triangle; the answer is the outermost cut whose far
-//! end is an occluding contour and is not hidden by another cut nearer the camera.
+//! end is an occluding contour that neither hides behind another cut nor has the surface run on
+//! past it.
+
+/// A cut starting this little (pixels) beyond a contour crossing continues the surface there: a
+/// back-facing sliver between two front-facing triangles (the surface folding under itself for a
+/// moment) leaves such a gap between the cut into it and the cut out of it.
+pub(crate) const ABUTTING_PX: f32 = 0.25;
 
 /// How the ray leaves a front-facing triangle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,15 +38,23 @@ impl Cut {
         self.depth_in_m + t * (self.depth_out_m - self.depth_in_m)
     }
 
-    /// Whether this cut covers `s_px` in front of `depth_m` by more than `tolerance_m`.
-    fn hides(&self, s_px: f32, depth_m: f32, tolerance_m: f32) -> bool {
-        self.s_in_px < s_px && s_px < self.s_out_px && self.depth_at(s_px) < depth_m - tolerance_m
+    /// Whether this cut covers `s_px` (or starts within [`ABUTTING_PX`] beyond it) nearer the
+    /// camera than `tolerance_m` behind `depth_m`: in front it hides a crossing there, within the
+    /// tolerance the surface runs on past it.
+    fn covers(&self, s_px: f32, depth_m: f32, tolerance_m: f32) -> bool {
+        self.s_in_px < s_px + ABUTTING_PX
+            && s_px < self.s_out_px
+            && self.depth_at(s_px) < depth_m + tolerance_m
     }
 }
 
 /// The outermost visible contour crossing within `[min_px, max_px]`: its index in `cuts`. A
-/// crossing is hidden when another cut covers it more than `tolerance_m` nearer the camera (the
-/// tolerance absorbs a polygonal surface's overlaps at grazing angles). `order` is scratch.
+/// crossing is the outline only when no other cut covers it nearer the camera than `tolerance_m`
+/// behind it: a cover in front hides it; a cover within the tolerance, in front or behind, is the
+/// same surface running on past a small fold (a polygonal surface at grazing angles folds over by
+/// fractions of a millimetre, as where the chin runs on into the neck), so the outline, if any,
+/// is further out. Only a surface deeper by more than the tolerance may lie behind it (the neck
+/// behind the chin, the ear behind the cheek). `order` is scratch.
 pub(crate) fn outermost_visible(
     cuts: &[Cut],
     min_px: f32,
@@ -60,7 +74,7 @@ pub(crate) fn outermost_visible(
     });
     order.iter().map(|&i| i as usize).find(|&i| {
         let c = &cuts[i];
-        !cuts.iter().any(|m| m.hides(c.s_out_px, c.depth_out_m, tolerance_m))
+        !cuts.iter().any(|m| m.covers(c.s_out_px, c.depth_out_m, tolerance_m))
     })
 }
 
@@ -78,7 +92,7 @@ mod tests {
         let cuts = [
             cut((90.0, 100.0), (0.40, 0.41), Exit::Contour),
             cut((95.0, 110.0), (0.45, 0.46), Exit::Contour),
-            cut((100.0, 104.0), (0.41, 0.42), Exit::Surface),
+            cut((100.5, 104.0), (0.41, 0.42), Exit::Surface),
         ];
         assert_eq!(outermost_visible(&cuts, 80.0, 200.0, 1e-3, &mut order), Some(1));
         // Beyond the reach: the next one in.
@@ -98,12 +112,30 @@ mod tests {
             cut((80.0, 92.0), (0.38, 0.385), Exit::Contour),
         ];
         assert_eq!(outermost_visible(&cuts, 85.0, 200.0, 1e-3, &mut order), Some(2));
-        // Within the tolerance a cover does not hide (grazing overlaps of one surface).
-        let grazing = [
-            cut((100.0, 105.0), (0.4005, 0.4005), Exit::Contour),
-            cut((90.0, 106.0), (0.40, 0.40), Exit::Surface),
+        // A cover within the tolerance, in front or behind, is the surface running on past a
+        // fold: not the outline, and here nothing is further out.
+        for depth_m in [0.3995, 0.4005] {
+            let folded = [
+                cut((100.0, 105.0), (0.40, 0.40), Exit::Contour),
+                cut((104.9, 112.0), (depth_m, depth_m), Exit::Surface),
+            ];
+            assert_eq!(outermost_visible(&folded, 85.0, 200.0, 1e-3, &mut order), None, "{depth_m}");
+        }
+        // A cut starting just past the crossing (out of a back-facing sliver) continues the
+        // surface; one starting further out leaves a gap, and the crossing is the outline.
+        for (start, expected) in [(105.1, None), (105.5, Some(0))] {
+            let sliver = [
+                cut((100.0, 105.0), (0.40, 0.40), Exit::Contour),
+                cut((start, 112.0), (0.4002, 0.401), Exit::Surface),
+            ];
+            assert_eq!(outermost_visible(&sliver, 85.0, 200.0, 1e-3, &mut order), expected, "{start}");
+        }
+        // Deeper than the tolerance behind it: the neck behind the chin, the crossing is the outline.
+        let occluding = [
+            cut((100.0, 105.0), (0.40, 0.40), Exit::Contour),
+            cut((90.0, 120.0), (0.4015, 0.4015), Exit::Surface),
         ];
-        assert_eq!(outermost_visible(&grazing, 85.0, 200.0, 1e-3, &mut order), Some(0));
+        assert_eq!(outermost_visible(&occluding, 85.0, 200.0, 1e-3, &mut order), Some(0));
     }
 
     #[test]

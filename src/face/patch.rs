@@ -6,7 +6,7 @@
 //! above jaw point 16, radius between [`INNER_RADIUS`] and [`OUTER_RADIUS`] times the jaw line's
 //! radius at that angle (interpolated between the 17 anchors), and no deeper than [`BACK_DEPTH`]
 //! face depths behind the jaw line. The outer radius leaves out the neck below the jaw line, the
-//! depth limit the ears behind its ends; the inner radius the nose, mouth and eyes.
+//! depth limit the ears behind its ends; the inner radius the nose and the middle of the face.
 
 use glam::{Vec2, Vec3};
 
@@ -14,11 +14,14 @@ use crate::blendshape::Blendshape;
 
 use super::model::MeshBasis;
 
-/// The patch extends this far (degrees about the face centre) beyond jaw points 0 and 16.
-pub const REACH_BEYOND_ENDS_DEG: f32 = 20.0;
+/// The patch extends this far (degrees about the face centre) beyond jaw points 0 and 16. With the
+/// head turned 30° and tipped 15°, jaw point 0's ray meets the far cheek's outline beside the eye,
+/// beyond 20° and inside 0.6 jaw radii; there, tipped 10–15° either way, points 2, 3, 13 and 14
+/// meet it inside 0.6 jaw radii along the jaw too.
+pub const REACH_BEYOND_ENDS_DEG: f32 = 30.0;
 
-/// Inner limit of the patch, a fraction of the jaw line's radius.
-pub const INNER_RADIUS: f32 = 0.6;
+/// Inner limit of the patch, a fraction of the jaw line's radius (see [`REACH_BEYOND_ENDS_DEG`]).
+pub const INNER_RADIUS: f32 = 0.4;
 
 /// Outer limit of the patch, a fraction of the jaw line's radius: the jaw line's own outline at
 /// any pose lies inside (it is on or in front of the anchors), the neck below it does not.
@@ -27,6 +30,11 @@ pub const OUTER_RADIUS: f32 = 1.08;
 /// Depth limit of the patch behind the jaw line, in face depths (nose tip to jaw ends, 8.9 cm on
 /// the bundled avatar): 2 cm there, in front of the ears, which start 2–3.5 cm behind points 0/16.
 pub const BACK_DEPTH: f32 = 0.25;
+
+/// Depth tolerance of the outline search, a fraction of the face depth: 4.5 mm on the bundled
+/// avatar, above the depth steps of its surface between neighbouring rays at grazing angles
+/// (≤ 3 mm) and below the smallest occlusion (the jaw over the neck with the mouth open, 9.6 mm).
+pub const FOLD_TOLERANCE: f32 = 0.05;
 
 /// No neighbour across this edge: the patch's (or the mesh's) border.
 pub(crate) const BORDER: u32 = u32::MAX;
@@ -46,8 +54,8 @@ pub(crate) struct FacePatch {
     pub(crate) triangles: Vec<[u32; 3]>,
     /// For triangle `t`, the triangle across edge `k` (`t[k]` → `t[(k + 1) % 3]`), or [`BORDER`].
     pub(crate) neighbours: Vec<[u32; 3]>,
-    /// Depth within which one cut does not hide another (metres): 1 % of the face depth, 0.9 mm
-    /// on the bundled avatar, above the overlaps of a polygonal surface folding away from the view.
+    /// Depth within which the surface beyond a contour crossing is the same surface running on
+    /// (metres): [`FOLD_TOLERANCE`] of the face depth.
     pub(crate) tolerance_m: f32,
     /// Triangles in each jaw point's sector (the angles nearer its anchor than its neighbours').
     pub(crate) per_sector: [u32; 17],
@@ -129,7 +137,7 @@ impl FacePatch {
             base: Vec::new(),
             triangles: Vec::new(),
             neighbours: Vec::new(),
-            tolerance_m: 0.01 * depth,
+            tolerance_m: FOLD_TOLERANCE * depth,
             per_sector: [0; 17],
             slot_of: [NO_SLOT; Blendshape::COUNT],
             deltas: Vec::new(),
