@@ -10,7 +10,8 @@ use std::sync::OnceLock;
 use glam::{Vec2, Vec3};
 use yanimoji::avatar::{Avatar, MorphWeights};
 use yanimoji::camera::Camera;
-use yanimoji::face::{Contour, FaceParams, Generator, Identity, Preset};
+use yanimoji::face::sequence::HeadBounds;
+use yanimoji::face::{rng, Contour, FaceParams, Generator, Identity, Preset};
 use yanimoji::render::{traverse::Ray, Scene};
 use yanimoji::{HeadPose, Landmarks};
 
@@ -49,10 +50,9 @@ impl View {
         Self { scene: Scene::build(a.topology(), &posed, a.materials(), a.textures()), camera: *g.camera() }
     }
 
-    /// Distance to the first surface through pixel `px` (nudged off the exact mid-plane, where a
-    /// ray through the seam's vertices can slip between its triangles).
+    /// Distance to the first surface through pixel `px`.
     fn depth(&self, px: Vec2) -> Option<f32> {
-        let (origin, direction) = self.camera.ray_through(px + Vec2::new(0.013, 0.0));
+        let (origin, direction) = self.camera.ray_through(px);
         self.scene.intersect(&Ray::new(origin, direction, 0.0, f32::INFINITY)).map(|h| h.t)
     }
 }
@@ -71,22 +71,29 @@ fn landmarks(params: &FaceParams, contour: Contour) -> Landmarks {
     generator().generate(&FaceParams { contour, ..*params }).unwrap().landmarks
 }
 
-/// Where along `u` near `p` (within ±`window_px`) the visible surface ends: a hit followed by a
-/// miss or an occlusion step. Returns the depth just inside.
-fn outline_near(view: &View, p: Vec2, u: Vec2, window_px: f32) -> Option<f32> {
-    let steps = (2.0 * window_px / 0.1).round() as i32;
-    let at = |k: i32| p + u * (-window_px + 0.1 * k as f32);
+/// Where along `u` from `p` the visible surface first ends within `[from_px, to_px]` (0.1 px
+/// steps): a hit followed by a miss or an occlusion step. Returns the distance and the depth just
+/// inside.
+fn outline_along(view: &View, p: Vec2, u: Vec2, from_px: f32, to_px: f32) -> Option<(f32, f32)> {
+    let steps = ((to_px - from_px) / 0.1).round() as i32;
+    let s = |k: i32| from_px + 0.1 * k as f32;
     (0..steps).find_map(|k| {
-        let inside = view.depth(at(k))?;
-        match view.depth(at(k + 1)) {
+        let inside = view.depth(p + u * s(k))?;
+        match view.depth(p + u * s(k + 1)) {
             Some(next) if next - inside < OCCLUSION_STEP_M => None,
-            _ => Some(inside),
+            _ => Some((s(k), inside)),
         }
     })
 }
 
-/// Checks every jaw point of one pose; returns how many left their anchors.
-fn check_pose(params: &FaceParams) -> usize {
+/// A kept anchor on the far side of a turned head is visible and the surface runs on past it at
+/// least this fraction of its distance from the centre without an outline: the chin tipped up or
+/// rolled away shows its underside running on into the neck, whose own outline (40 % further out
+/// at yaw −20°, pitch −15°, roll 10°) is not the jaw's.
+const FAR_RUN_ON: f32 = 0.2;
+
+/// Checks every jaw point of one pose: how many left their anchors, or what is wrong (all of it).
+fn check_pose(params: &FaceParams) -> Result<usize, Vec<String>> {
     let g = generator();
     let view = View::of(params);
     let anchored = landmarks(params, Contour::Anchored);
@@ -94,68 +101,134 @@ fn check_pose(params: &FaceParams) -> usize {
     let anchors_world = g.posed_anchors(params);
     let c = centre_px(params);
     let yaw = params.pose.yaw;
+    let mut problems = Vec::new();
     let mut moved = 0;
     for (j, anchor_world) in anchors_world.iter().enumerate().take(17) {
         let (a, p) = (anchored.point(j), silhouette.point(j));
         let u = (a - c).normalize();
         let tag = format!("pose {:?} jaw {j}", params.pose);
-        assert!(u.perp_dot(p - c).abs() < 0.05, "{tag}: off its search ray by {} px", u.perp_dot(p - c));
+        if u.perp_dot(p - c).abs() >= 0.05 {
+            problems.push(format!("{tag}: off its search ray by {} px", u.perp_dot(p - c)));
+        }
         if p == a {
             // A kept anchor is seen: the first surface along its ray is the anchor itself, or the
             // anchor is on the outline (within 2 px), where its ray grazes the surface.
             let own = anchor_world.distance(g.camera().position());
             let seen = view.depth(a).is_some_and(|d| (d - own).abs() < 1e-3);
-            assert!(seen || outline_near(&view, a, u, 2.0).is_some(), "{tag}: anchor hidden");
-            // On the far side of a turned head the outline is always found.
+            if !seen && outline_along(&view, a, u, -2.0, 2.0).is_none() {
+                problems.push(format!("{tag}: anchor hidden"));
+            }
+            // On the far side of a turned head the outline is always found, unless the surface
+            // runs on past the anchor.
             let far = (yaw >= 15.0 && j >= 9) || (yaw <= -15.0 && j <= 7);
-            assert!(!far, "{tag}: the far side kept its (hidden) anchor");
+            let run_on = (a - c).length() * FAR_RUN_ON;
+            if far && !(seen && outline_along(&view, a, u, 0.0, run_on).is_none()) {
+                problems.push(format!("{tag}: the far side kept its anchor short of the outline"));
+            }
             continue;
         }
         moved += 1;
         // On a visible outline: within 1 px of p the visible surface ends.
-        let depth =
-            outline_near(&view, p, u, 1.0).unwrap_or_else(|| panic!("{tag}: {p} is not on an outline"));
+        let Some((_, depth)) = outline_along(&view, p, u, -1.0, 1.0) else {
+            problems.push(format!("{tag}: {p} is not on an outline"));
+            continue;
+        };
         // The outer outline: further out along the ray nothing lies at the face's depth.
-        for k in 15..400 {
-            let q = p + u * (0.1 * k as f32);
-            if let Some(d) = view.depth(q) {
-                assert!(
-                    d - depth > OCCLUSION_STEP_M,
-                    "{tag}: face surface {:.1} px beyond the point",
-                    0.1 * k as f32
-                );
-            }
+        if let Some(k) = (15..400)
+            .find(|k| view.depth(p + u * (0.1 * *k as f32)).is_some_and(|d| d - depth <= OCCLUSION_STEP_M))
+        {
+            problems.push(format!("{tag}: face surface {:.1} px beyond the point", 0.1 * k as f32));
         }
     }
     // The jaw line winds one way round the centre, less than a full turn: it cannot fold.
     let turns: Vec<f32> =
         (0..16).map(|j| (silhouette.point(j) - c).perp_dot(silhouette.point(j + 1) - c)).collect();
-    assert!(
-        turns.iter().all(|t| *t < 0.0) || turns.iter().all(|t| *t > 0.0),
-        "pose {:?}: the jaw line turns back: {turns:?}",
-        params.pose
-    );
+    if !(turns.iter().all(|t| *t < 0.0) || turns.iter().all(|t| *t > 0.0)) {
+        problems.push(format!("pose {:?}: the jaw line turns back: {turns:?}", params.pose));
+    }
     let total: f32 =
         (0..16).map(|j| (silhouette.point(j) - c).angle_to(silhouette.point(j + 1) - c).abs()).sum();
-    assert!(total < std::f32::consts::TAU, "pose {:?}: winds {total} rad", params.pose);
-    moved
+    if total >= std::f32::consts::TAU {
+        problems.push(format!("pose {:?}: winds {total} rad", params.pose));
+    }
+    if problems.is_empty() {
+        Ok(moved)
+    } else {
+        Err(problems)
+    }
+}
+
+/// Checks every pose, then fails listing every problem found.
+fn check_poses(poses: impl IntoIterator<Item = FaceParams>, min_moved_when_turned: usize) {
+    let mut problems = Vec::new();
+    let mut count = 0;
+    for params in poses {
+        count += 1;
+        match check_pose(&params) {
+            Ok(moved) if moved >= min_moved_when_turned || params.pose.yaw.abs() < 15.0 => {}
+            Ok(moved) => {
+                problems.push(format!("pose {:?}: only {moved} points found the outline", params.pose))
+            }
+            Err(found) => problems.extend(found),
+        }
+    }
+    assert!(problems.is_empty(), "{} problems in {count} poses:\n{}", problems.len(), problems.join("\n"));
+}
+
+/// `(yaw, pitch, roll)` degrees drawn uniformly within `±bounds` by the crate's counter hash.
+fn drawn_poses(stream: u64, count: u64, bounds: [f32; 3]) -> impl Iterator<Item = (f32, f32, f32)> {
+    let draw = move |k: u64, bound: f32| (2.0 * rng::unit(7, stream, k) as f32 - 1.0) * bound;
+    (0..count).map(move |i| (draw(3 * i, bounds[0]), draw(3 * i + 1, bounds[1]), draw(3 * i + 2, bounds[2])))
+}
+
+fn at_pose((yaw, pitch, roll): (f32, f32, f32)) -> FaceParams {
+    FaceParams { pose: HeadPose::from_degrees(yaw, pitch, roll), ..FaceParams::default() }
+}
+
+/// The poses checked: yaw −30…30 in 10° steps × pitch −15, 0, 15 (roll 0), roll ±10 at a few
+/// turns and tilts, and 20 drawn within the sequence's head bounds (±25° yaw, ±15° pitch, ±10°
+/// roll).
+fn poses() -> Vec<(f32, f32, f32)> {
+    let mut poses = Vec::new();
+    for yaw in [-30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0] {
+        for pitch in [-15.0, 0.0, 15.0] {
+            poses.push((yaw, pitch, 0.0));
+        }
+    }
+    for roll in [-10.0, 10.0] {
+        poses.extend([
+            (0.0, 0.0, roll),
+            (25.0, -10.0, roll),
+            (-20.0, 10.0, roll),
+            (30.0, 15.0, roll),
+            (-30.0, -15.0, roll),
+        ]);
+    }
+    let b = HeadBounds::default();
+    poses.extend(drawn_poses(0, 20, [b.yaw_deg, b.pitch_deg, b.roll_deg]));
+    poses
 }
 
 #[test]
 fn turned_and_tilted_jaw_points_are_visible_on_the_outer_outline_and_do_not_fold() {
-    for (yaw, pitch, roll) in [
-        (-30.0, 0.0, 0.0),
-        (-20.0, 0.0, 0.0),
-        (20.0, 0.0, 0.0),
-        (30.0, 0.0, 0.0),
-        (0.0, 15.0, 0.0),
-        (0.0, -15.0, 0.0),
-        (25.0, -10.0, 6.0),
-    ] {
-        let params = FaceParams { pose: HeadPose::from_degrees(yaw, pitch, roll), ..FaceParams::default() };
-        let moved = check_pose(&params);
-        assert!(moved >= 4, "pose {:?}: only {moved} points found the outline", params.pose);
+    check_poses(poses().into_iter().map(at_pose), 4);
+}
+
+/// A wider sweep (5° grid over yaw ±30, pitch ±15, roll −10/0/10, and 300 drawn poses, roll ±10):
+/// 573 poses, 7 s in release. `cargo test --release --test face_silhouette -- --ignored`.
+#[test]
+#[ignore = "a slow sweep for changes to the rule; the default test covers the same ranges"]
+fn wide_pose_sweep() {
+    let mut poses = Vec::new();
+    for yaw in -6..=6 {
+        for pitch in -3..=3 {
+            for roll in [-10.0, 0.0, 10.0] {
+                poses.push((5.0 * yaw as f32, 5.0 * pitch as f32, roll));
+            }
+        }
     }
+    poses.extend(drawn_poses(1, 300, [30.0, 15.0, 10.0]));
+    check_poses(poses.into_iter().map(at_pose), 4);
 }
 
 #[test]
@@ -171,14 +244,14 @@ fn expressions_and_identities_keep_the_rule() {
             identity: if k % 2 == 1 { Identity::random(11, k as u64) } else { Identity::NEUTRAL },
             ..FaceParams::default()
         };
-        check_pose(&params);
+        check_poses([params], 0);
     }
 }
 
 #[test]
 fn frontal_points_stay_on_the_anchors_which_are_the_outline() {
     let params = FaceParams::default();
-    check_pose(&params);
+    check_poses([params], 0);
     let (anchored, silhouette) =
         (landmarks(&params, Contour::Anchored), landmarks(&params, Contour::Silhouette));
     // The avatar's jaw anchors lie on its frontal outline, 0 and 16 up to 1.7 px inside it (the
