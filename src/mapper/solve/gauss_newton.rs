@@ -9,7 +9,8 @@
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::basis::LinearBasis;
-use super::cholesky::solve_in_place;
+pub use super::normal::Workspace;
+use super::normal::{accumulate, bounded_step};
 use crate::camera::Camera;
 
 /// The camera in double precision.
@@ -39,7 +40,7 @@ impl Projector {
     }
 
     /// Projects a world point; also returns the 2×3 derivative rows (∂u/∂X, ∂v/∂X).
-    fn project_with_jacobian(&self, world: DVec3) -> (DVec2, [DVec3; 2]) {
+    pub(super) fn project_with_jacobian(&self, world: DVec3) -> (DVec2, [DVec3; 2]) {
         let c = self.camera_from_world * world + self.camera_offset;
         let depth = (-c.z).max(1e-6);
         let f = self.focal_px;
@@ -90,19 +91,6 @@ pub struct Iterations {
     pub tolerance: f64,
 }
 
-/// Reused buffers, so a frame allocates nothing.
-#[derive(Clone, Debug, Default)]
-pub struct Workspace {
-    hessian: Vec<f64>,
-    gradient: Vec<f64>,
-    reduced: Vec<f64>,
-    step: Vec<f64>,
-    free: Vec<usize>,
-    held: Vec<bool>,
-    full_step: Vec<f64>,
-    trial: Vec<f64>,
-}
-
 /// Squared reprojection error plus the ridge terms.
 fn cost(
     basis: &LinearBasis,
@@ -134,9 +122,6 @@ pub fn fit(
     iterations: Iterations,
     work: &mut Workspace,
 ) -> f64 {
-    let n = 6 + basis.columns.len();
-    work.hessian.resize(n * n, 0.0);
-    work.gradient.resize(n, 0.0);
     let mut damping = 1e-4;
     let mut current = cost(basis, projector, observed, weights, est);
     // The normal equations only change when a step is accepted; a rejected step just re-solves
@@ -182,8 +167,10 @@ pub fn fit(
             }
         } else {
             work.trial = trial.x;
-            // A step that cannot lower the cost even by rounding error means convergence.
-            if trial_cost - current <= 1e-9 * current.max(1e-12) {
+            // A step that cannot lower the cost even by rounding error means convergence, and so
+            // does a rejected step below the tolerance: more damping only shrinks it further (the
+            // old rule ran on with damping up to 1e4 and cost ~4 wasted steps of a cold frame's 9).
+            if largest < iterations.tolerance || trial_cost - current <= 1e-9 * current.max(1e-12) {
                 break;
             }
             // Multiplicative damping only bites near 1: jump there rather than creep up.
@@ -194,122 +181,4 @@ pub fn fit(
         }
     }
     current
-}
-
-/// The damped Gauss–Newton step within the bounds, into `work.full_step`: an active-set solve of
-/// the box-constrained quadratic model. Variables at a bound whose gradient pushes outward are
-/// held; a free variable whose step would cross a bound is moved onto it and held, and the rest
-/// re-solved with that move folded into the right-hand side (a few rounds at most). Returns false
-/// when the system is not positive definite.
-fn bounded_step(basis: &LinearBasis, est: &Estimate, damping: f64, work: &mut Workspace) -> bool {
-    let n = 6 + basis.columns.len();
-    work.full_step.clear();
-    work.full_step.resize(n, 0.0);
-    work.held.clear();
-    work.held.resize(n, false);
-    for (k, c) in basis.columns.iter().enumerate() {
-        let (x, g) = (est.x[k], work.gradient[6 + k]);
-        let pinned = (x <= c.lo && g > 0.0) || (x >= c.hi && g < 0.0);
-        work.held[6 + k] = pinned || work.hessian[(6 + k) * n + 6 + k] <= 0.0;
-    }
-    for _round in 0..8 {
-        work.free.clear();
-        work.free.extend((0..n).filter(|&i| !work.held[i]));
-        let m = work.free.len();
-        work.reduced.resize(m * m, 0.0);
-        work.step.resize(m, 0.0);
-        for (a, &i) in work.free.iter().enumerate() {
-            for (b, &j) in work.free.iter().enumerate() {
-                work.reduced[a * m + b] = work.hessian[i * n + j];
-            }
-            work.reduced[a * m + a] = work.reduced[a * m + a] * (1.0 + damping) + 1e-9;
-            // −(g + H·Δ_held): held variables may have been moved onto a bound this step.
-            let mut rhs = -work.gradient[i];
-            for j in 0..n {
-                if work.held[j] && work.full_step[j] != 0.0 {
-                    rhs -= work.hessian[i * n + j] * work.full_step[j];
-                }
-            }
-            work.step[a] = rhs;
-        }
-        if !solve_in_place(&mut work.reduced, &mut work.step, m) {
-            return false;
-        }
-        let mut crossed = false;
-        for (a, &i) in work.free.iter().enumerate() {
-            work.full_step[i] = work.step[a];
-            if i >= 6 {
-                let c = &basis.columns[i - 6];
-                let target = est.x[i - 6] + work.step[a];
-                if target < c.lo || target > c.hi {
-                    work.full_step[i] = target.clamp(c.lo, c.hi) - est.x[i - 6];
-                    work.held[i] = true;
-                    crossed = true;
-                }
-            }
-        }
-        if !crossed {
-            break;
-        }
-    }
-    true
-}
-
-/// The normal equations `H = JᵀWJ + ridge`, `g = JᵀW r + ridge·(x − prior)` at `est`.
-fn accumulate(
-    basis: &LinearBasis,
-    projector: &Projector,
-    observed: &[DVec2; 68],
-    weights: &[f64; 68],
-    est: &Estimate,
-    work: &mut Workspace,
-) {
-    let n = 6 + basis.columns.len();
-    work.hessian.iter_mut().for_each(|v| *v = 0.0);
-    work.gradient.iter_mut().for_each(|v| *v = 0.0);
-    let rotation = DMat3::from_quat(est.rotation);
-    let anchors = basis.anchors(&est.x);
-    // Column index and the two derivative rows (u, v) of each unknown touching landmark i.
-    let mut cols: Vec<(usize, [f64; 2])> = Vec::with_capacity(64);
-    for i in 0..68 {
-        if weights[i] == 0.0 {
-            continue;
-        }
-        let offset = rotation * (anchors[i] - basis.pivot);
-        let world = basis.pivot + offset + est.translation;
-        let (uv, [du, dv]) = projector.project_with_jacobian(world);
-        let r = uv - observed[i];
-        cols.clear();
-        // ∂X/∂δ for X = p + exp([δ]×)·offset + t at δ = 0 is −[offset]×: column j is e_j × offset.
-        for j in 0..3 {
-            let mut e = DVec3::ZERO;
-            e[j] = 1.0;
-            let dx = e.cross(offset);
-            cols.push((j, [du.dot(dx), dv.dot(dx)]));
-        }
-        for j in 0..3 {
-            cols.push((3 + j, [du[j], dv[j]]));
-        }
-        for &(k, d) in &basis.support[i] {
-            let dx = rotation * d;
-            cols.push((6 + k, [du.dot(dx), dv.dot(dx)]));
-        }
-        let w = weights[i];
-        for (a, &(ia, ja)) in cols.iter().enumerate() {
-            work.gradient[ia] += w * (ja[0] * r.x + ja[1] * r.y);
-            for &(ib, jb) in &cols[a..] {
-                let h = w * (ja[0] * jb[0] + ja[1] * jb[1]);
-                work.hessian[ia * n + ib] += h;
-                if ia != ib {
-                    work.hessian[ib * n + ia] += h;
-                }
-            }
-        }
-    }
-    for (k, c) in basis.columns.iter().enumerate() {
-        work.hessian[(6 + k) * n + 6 + k] += c.ridge;
-        // The lasso only acts where x ≥ prior (see `Column::l1`), so its gradient is constant; at
-        // x = prior it decides, with the data, whether the active set pins the variable there.
-        work.gradient[6 + k] += c.ridge * (est.x[k] - c.prior) + c.l1;
-    }
 }

@@ -4,6 +4,7 @@
 pub mod basis;
 mod cholesky;
 pub mod gauss_newton;
+mod normal;
 mod solver;
 
 pub use solver::{Solve, SolveCalibration, SolveSettings};

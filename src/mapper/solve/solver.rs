@@ -36,7 +36,7 @@ impl Default for SolveSettings {
     fn default() -> Self {
         Self {
             ridge_px2: 0.05,
-            lasso_px2: 6.0,
+            lasso_px2: 12.0,
             confusable_ridge_px2: 1.0,
             jaw_outline_weight: 1.0,
             cold_steps: 10,
