@@ -34,6 +34,12 @@ pub struct Workspace {
     landmark_rows: Vec<(usize, [f64; 2])>,
     /// Per active slot: held at its bound for this step.
     held: Vec<bool>,
+    /// Per active slot: the bound it is held at is the upper one.
+    at_upper: Vec<bool>,
+    /// Per active slot: the step so far.
+    delta: Vec<f64>,
+    /// Per active slot: the damped diagonal of the model.
+    diagonal: Vec<f64>,
     /// Slots solved for in an active-set round.
     free: Vec<usize>,
     reduced: Vec<f64>,
@@ -148,34 +154,46 @@ pub(super) fn accumulate(
     }
 }
 
-/// The damped Gauss–Newton step within the bounds, into `work.full_step`: an active-set solve of
-/// the box-constrained quadratic model. Pinned columns (see [`accumulate`]) stay put; a free
-/// variable whose step would cross a bound is moved onto it and held, and the rest re-solved with
-/// that move folded into the right-hand side (a few rounds at most). Returns false when the
-/// system is not positive definite.
+/// Active-set rounds per step: each is one small Cholesky solve.
+const MAX_ROUNDS: usize = 16;
+
+/// The damped Gauss–Newton step within the bounds, into `work.full_step`: a primal active-set
+/// solve of the box-constrained quadratic model over the active variables (pinned columns, see
+/// [`accumulate`], stay put). From a zero step, each round solves for the free variables with the
+/// held ones fixed, walks towards that solution only as far as the first bound it meets (which
+/// then joins the held set), and once a solve stays inside, releases the held variable whose
+/// multiplier most wants it back inside. Every round lowers the model, so the step is a descent
+/// step; clamping every crossing variable at once (the old rule) was not, and made ~40% of cold
+/// frames' first full steps climb. Returns false when the system is not positive definite.
 pub(super) fn bounded_step(basis: &LinearBasis, est: &Estimate, damping: f64, work: &mut Workspace) -> bool {
     let n = 6 + basis.columns.len();
     let m = work.active.len();
-    work.full_step.clear();
-    work.full_step.resize(n, 0.0);
+    work.delta.clear();
+    work.delta.resize(m, 0.0);
     work.held.clear();
-    work.held.extend((0..m).map(|s| s >= 6 && work.hessian[s * m + s] <= 0.0));
-    for _round in 0..8 {
+    work.held.resize(m, false);
+    work.at_upper.clear();
+    work.at_upper.resize(m, false);
+    // The damped diagonal; off the diagonal the model's matrix is `work.hessian` as built.
+    work.diagonal.clear();
+    work.diagonal.extend((0..m).map(|s| work.hessian[s * m + s] * (1.0 + damping) + 1e-9));
+    for _round in 0..MAX_ROUNDS {
         work.free.clear();
         work.free.extend((0..m).filter(|&s| !work.held[s]));
         let f = work.free.len();
         work.reduced.resize(f * f, 0.0);
         work.step.resize(f, 0.0);
         for (a, &sa) in work.free.iter().enumerate() {
+            let row = &work.hessian[sa * m..(sa + 1) * m];
             for (b, &sb) in work.free.iter().enumerate() {
-                work.reduced[a * f + b] = work.hessian[sa * m + sb];
+                work.reduced[a * f + b] = row[sb];
             }
-            work.reduced[a * f + a] = work.reduced[a * f + a] * (1.0 + damping) + 1e-9;
-            // −(g + H·Δ_held): held variables may have been moved onto a bound this step.
+            work.reduced[a * f + a] = work.diagonal[sa];
+            // −(g + H·Δ_held): held variables sit on their bounds.
             let mut rhs = -work.gradient[work.active[sa]];
-            for (sb, &vb) in work.active.iter().enumerate() {
-                if work.held[sb] && work.full_step[vb] != 0.0 {
-                    rhs -= work.hessian[sa * m + sb] * work.full_step[vb];
+            for (sb, &held) in work.held.iter().enumerate() {
+                if held {
+                    rhs -= row[sb] * work.delta[sb];
                 }
             }
             work.step[a] = rhs;
@@ -183,23 +201,74 @@ pub(super) fn bounded_step(basis: &LinearBasis, est: &Estimate, damping: f64, wo
         if !solve_in_place(&mut work.reduced, &mut work.step, f) {
             return false;
         }
-        let mut crossed = false;
+        // The ratio test: how far towards the solve's answer before a free weight meets a bound.
+        // Every weight meeting one there is held (at a zero reach, often several at once).
+        let mut reach = 1.0_f64;
         for (a, &s) in work.free.iter().enumerate() {
-            let v = work.active[s];
-            work.full_step[v] = work.step[a];
-            if v >= 6 {
-                let c = &basis.columns[v - 6];
-                let target = est.x[v - 6] + work.step[a];
-                if target < c.lo || target > c.hi {
-                    work.full_step[v] = target.clamp(c.lo, c.hi) - est.x[v - 6];
-                    work.held[s] = true;
-                    crossed = true;
-                }
+            if let Some((t, _, _)) = crossing(basis, est, work.active[s], work.delta[s], work.step[a]) {
+                reach = reach.min(t);
             }
         }
-        if !crossed {
-            break;
+        let mut blocked = false;
+        for (a, &s) in work.free.iter().enumerate() {
+            match crossing(basis, est, work.active[s], work.delta[s], work.step[a]) {
+                Some((t, at, upper)) if t <= reach => {
+                    work.delta[s] = at;
+                    work.held[s] = true;
+                    work.at_upper[s] = upper;
+                    blocked = true;
+                }
+                _ => work.delta[s] += reach * (work.step[a] - work.delta[s]),
+            }
+        }
+        if blocked {
+            continue;
+        }
+        // Inside the box: release the held variable whose model gradient points inside the most.
+        let mut release = None;
+        let mut strongest = 0.0;
+        for s in 0..m {
+            if !work.held[s] {
+                continue;
+            }
+            let row = &work.hessian[s * m..(s + 1) * m];
+            let mut slope = work.gradient[work.active[s]];
+            for (sb, (&h, &d)) in row.iter().zip(&work.delta).enumerate() {
+                slope += if sb == s { work.diagonal[s] * d } else { h * d };
+            }
+            // Inward is +x at the lower bound and −x at the upper one.
+            let inward = if work.at_upper[s] { slope } else { -slope };
+            if inward > strongest {
+                strongest = inward;
+                release = Some(s);
+            }
+        }
+        match release {
+            Some(s) => work.held[s] = false,
+            None => break,
         }
     }
+    work.full_step.clear();
+    work.full_step.resize(n, 0.0);
+    for (&v, &d) in work.active.iter().zip(&work.delta) {
+        work.full_step[v] = d;
+    }
     true
+}
+
+/// Where variable `v`, moving from step `from` to step `to`, leaves its box: the fraction of
+/// the way, the step onto the bound, and whether that bound is the upper one. Pose unknowns are
+/// unbounded.
+fn crossing(basis: &LinearBasis, est: &Estimate, v: usize, from: f64, to: f64) -> Option<(f64, f64, bool)> {
+    let k = v.checked_sub(6)?;
+    let c = &basis.columns[k];
+    let x = est.x[k];
+    let (bound, upper) = if x + to < c.lo {
+        (c.lo, false)
+    } else if x + to > c.hi {
+        (c.hi, true)
+    } else {
+        return None;
+    };
+    Some((((bound - x - from) / (to - from)).clamp(0.0, 1.0), bound - x, upper))
 }

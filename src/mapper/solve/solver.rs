@@ -30,6 +30,11 @@ pub struct SolveSettings {
     pub cold_steps: u32,
     /// Gauss–Newton steps for a warm-started frame.
     pub warm_steps: u32,
+    /// Pose-only steps that align the neutral face before a frame without a warm start.
+    pub rigid_steps: u32,
+    /// A fit stops once an accepted step moves no weight (units) and no rotation (radians) by
+    /// more than this.
+    pub tolerance: f64,
 }
 
 impl Default for SolveSettings {
@@ -41,6 +46,8 @@ impl Default for SolveSettings {
             jaw_outline_weight: 1.0,
             cold_steps: 10,
             warm_steps: 3,
+            rigid_steps: 2,
+            tolerance: 1e-3,
         }
     }
 }
@@ -80,6 +87,8 @@ pub struct Solve {
     settings: SolveSettings,
     landmark_weights: [f64; 68],
     basis: LinearBasis,
+    /// The basis's neutral anchors alone: the rigid face a cold start aligns first.
+    rigid: LinearBasis,
     shapes: Vec<Blendshape>,
     calibrated: Estimate,
     previous: Option<Estimate>,
@@ -103,12 +112,14 @@ impl Solve {
         }
         let (basis, shapes) = expression_basis(&model, &Identity::NEUTRAL, &settings);
         let calibrated = Estimate::initial(&basis);
+        let rigid = rigid_face(&basis);
         Self {
             model,
             projector: Projector::new(camera),
             settings,
             landmark_weights,
             basis,
+            rigid,
             shapes,
             calibrated,
             previous: None,
@@ -161,6 +172,7 @@ impl Solve {
         let identity =
             Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
         let (basis, shapes) = expression_basis(&self.model, &identity, &self.settings);
+        self.rigid = rigid_face(&basis);
         self.basis = basis;
         self.shapes = shapes;
         self.calibrated = Estimate {
@@ -193,7 +205,7 @@ impl Solve {
             &observed,
             &self.landmark_weights,
             &mut start,
-            Iterations { max_steps: steps, tolerance: 1e-5 },
+            Iterations { max_steps: steps, tolerance: self.settings.tolerance },
             &mut self.work,
         );
         let mut weights = Weights::NEUTRAL;
@@ -203,9 +215,32 @@ impl Solve {
         (MapperOutput { weights, pose: to_head_pose(&start) }, start)
     }
 
-    /// Fits one frame on its own, from the calibrated pose and neutral weights.
+    /// The calibrated estimate with its pose re-fitted rigidly (neutral expression) to `landmarks`:
+    /// Gauss–Newton from the calibrated pose otherwise spends its first steps letting the weights
+    /// absorb a head turn (up to 20° in the bench), then undoing it. Two pose-only steps (6×6
+    /// systems, no weight columns) took a cold frame from 4.8 full steps to 3.3.
+    fn cold_start(&mut self, landmarks: &Landmarks) -> Estimate {
+        let observed = landmarks.points().map(|p| p.as_dvec2());
+        let mut pose = Estimate {
+            rotation: self.calibrated.rotation,
+            translation: self.calibrated.translation,
+            x: Vec::new(),
+        };
+        fit(
+            &self.rigid,
+            &self.projector,
+            &observed,
+            &self.landmark_weights,
+            &mut pose,
+            Iterations { max_steps: self.settings.rigid_steps, tolerance: self.settings.tolerance },
+            &mut self.work,
+        );
+        Estimate { rotation: pose.rotation, translation: pose.translation, x: self.calibrated.x.clone() }
+    }
+
+    /// Fits one frame on its own, from the calibrated pose (rigidly re-aligned) and neutral weights.
     pub fn solve_single(&mut self, landmarks: &Landmarks) -> MapperOutput {
-        let start = self.calibrated.clone();
+        let start = self.cold_start(landmarks);
         let steps = self.settings.cold_steps;
         self.solve_from(landmarks, start, steps).0
     }
@@ -215,7 +250,7 @@ impl Mapper for Solve {
     fn map(&mut self, _t_s: f64, landmarks: &Landmarks) -> MapperOutput {
         let (start, steps) = match self.previous.take() {
             Some(previous) => (previous, self.settings.warm_steps),
-            None => (self.calibrated.clone(), self.settings.cold_steps),
+            None => (self.cold_start(landmarks), self.settings.cold_steps),
         };
         let (output, estimate) = self.solve_from(landmarks, start, steps);
         self.previous = Some(estimate);
@@ -225,6 +260,10 @@ impl Mapper for Solve {
     fn reset(&mut self) {
         self.previous = None;
     }
+}
+
+fn rigid_face(basis: &LinearBasis) -> LinearBasis {
+    LinearBasis::new(basis.neutral, Vec::new(), basis.pivot)
 }
 
 fn to_head_pose(est: &Estimate) -> HeadPose {
