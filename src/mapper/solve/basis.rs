@@ -35,6 +35,8 @@ pub struct LinearBasis {
     pub pivot: DVec3,
     /// For each landmark, the columns that move it and by how much per unit.
     pub(super) support: Vec<Vec<(usize, DVec3)>>,
+    /// For each column, the landmarks it moves and by how much per unit (the same entries).
+    by_column: Vec<Vec<(usize, DVec3)>>,
 }
 
 /// Displacements below this (metres per unit) are treated as zero: 1 µm.
@@ -53,17 +55,26 @@ impl LinearBasis {
                     .map(|(k, c)| (k, c.deltas[i]))
                     .collect()
             })
+            .collect::<Vec<Vec<_>>>();
+        let by_column = (0..columns.len())
+            .map(|k| {
+                (0..68).filter_map(|i| support[i].iter().find(|e| e.0 == k).map(|&(_, d)| (i, d))).collect()
+            })
             .collect();
-        Self { neutral, columns, pivot, support }
+        Self { neutral, columns, pivot, support, by_column }
     }
 
     /// The anchors for the variable values `x`.
     #[must_use]
     pub fn anchors(&self, x: &[f64]) -> [DVec3; 68] {
         let mut out = self.neutral;
-        for (i, p) in out.iter_mut().enumerate() {
-            for &(k, d) in &self.support[i] {
-                *p += d * x[k];
+        // Column by column, skipping zeros: a frame has a handful of non-zero weights of ~50, and
+        // each anchor still sums its terms in column order.
+        for (column, &xk) in self.by_column.iter().zip(x) {
+            if xk != 0.0 {
+                for &(i, d) in column {
+                    out[i] += d * xk;
+                }
             }
         }
         out
@@ -72,6 +83,6 @@ impl LinearBasis {
     /// Whether column `k` moves any landmark at all (an unobservable shape does not).
     #[must_use]
     pub fn is_observable(&self, k: usize) -> bool {
-        self.support.iter().any(|s| s.iter().any(|&(j, _)| j == k))
+        !self.by_column[k].is_empty()
     }
 }

@@ -28,8 +28,8 @@ pub struct Workspace {
     hessian: Vec<f64>,
     /// Per landmark, the (∂u, ∂v) rows of the six pose unknowns.
     pose_rows: Vec<[[f64; 2]; 6]>,
-    /// Per landmark support entry (landmark-major, as `LinearBasis::support`), its (∂u, ∂v) row.
-    column_rows: Vec<[f64; 2]>,
+    /// Per landmark, the derivatives of its (u, v) wrt its model-space anchor.
+    model_rows: Vec<[DVec3; 2]>,
     /// One landmark's (slot, row) pairs for the outer product.
     landmark_rows: Vec<(usize, [f64; 2])>,
     /// Per active slot: held at its bound for this step.
@@ -64,41 +64,38 @@ pub(super) fn accumulate(
     work.gradient.clear();
     work.gradient.resize(n, 0.0);
     work.pose_rows.resize(68, [[0.0; 2]; 6]);
-    work.column_rows.clear();
+    work.model_rows.resize(68, [DVec3::ZERO; 2]);
     let rotation = DMat3::from_quat(est.rotation);
+    let unrotate = rotation.transpose();
     let anchors = basis.anchors(&est.x);
-    for i in 0..68 {
-        let support = &basis.support[i];
-        if weights[i] == 0.0 {
-            work.column_rows.resize(work.column_rows.len() + support.len(), [0.0; 2]);
+    let mut pose_gradient = [0.0; 6];
+    for (i, &w) in weights.iter().enumerate() {
+        if w == 0.0 {
             continue;
         }
         let offset = rotation * (anchors[i] - basis.pivot);
-        let world = basis.pivot + offset + est.translation;
-        let (uv, [du, dv]) = projector.project_with_jacobian(world);
+        let (uv, [du, dv]) = projector.project_with_jacobian(basis.pivot + offset + est.translation);
         let r = uv - observed[i];
-        let w = weights[i];
+        // ∂X/∂δ for X = p + exp([δ]×)·offset + t at δ = 0 is −[offset]×, so the rotation rows
+        // are du·(e_j × offset) = (offset × du)_j; the translation rows are du itself.
+        let (turn_u, turn_v) = (offset.cross(du), offset.cross(dv));
         let pose = &mut work.pose_rows[i];
-        // ∂X/∂δ for X = p + exp([δ]×)·offset + t at δ = 0 is −[offset]×: column j is e_j × offset.
-        for (j, row) in pose.iter_mut().take(3).enumerate() {
-            let mut e = DVec3::ZERO;
-            e[j] = 1.0;
-            let dx = e.cross(offset);
-            *row = [du.dot(dx), dv.dot(dx)];
+        for j in 0..3 {
+            pose[j] = [turn_u[j], turn_v[j]];
+            pose[3 + j] = [du[j], dv[j]];
         }
-        for (j, row) in pose.iter_mut().skip(3).enumerate() {
-            *row = [du[j], dv[j]];
+        for (g, row) in pose_gradient.iter_mut().zip(pose.iter()) {
+            *g += w * (row[0] * r.x + row[1] * r.y);
         }
-        for (j, row) in pose.iter().enumerate() {
-            work.gradient[j] += w * (row[0] * r.x + row[1] * r.y);
-        }
-        for &(k, d) in support {
-            let dx = rotation * d;
-            let row = [du.dot(dx), dv.dot(dx)];
-            work.gradient[6 + k] += w * (row[0] * r.x + row[1] * r.y);
-            work.column_rows.push(row);
+        // A column moves the anchor by d in model space, the image point by (a·d, b·d).
+        let (a, b) = (unrotate * du, unrotate * dv);
+        work.model_rows[i] = [a, b];
+        let pull = w * (a * r.x + b * r.y);
+        for &(k, d) in &basis.support[i] {
+            work.gradient[6 + k] += pull.dot(d);
         }
     }
+    work.gradient[..6].copy_from_slice(&pose_gradient);
     // Everything here is half the cost's derivative (the data term's ½·2 cancels): ridge·(x − p)
     // for ridge·(x − p)², and l1/2 for the lasso. The lasso once entered whole, so the steps aimed
     // at twice the lasso the cost accepted by, and near the optimum they were rejected in turn
@@ -124,29 +121,43 @@ pub(super) fn accumulate(
     let m = work.active.len();
     work.hessian.clear();
     work.hessian.resize(m * m, 0.0);
-    let mut entry = 0;
-    for ((support, &w), pose) in basis.support.iter().zip(weights).zip(&work.pose_rows) {
-        let rows = &work.column_rows[entry..entry + support.len()];
-        entry += support.len();
+    // The pose block is dense and touched by every landmark: summed in a local array rather than
+    // strided through `hessian` (it is 21 of a landmark's ~28 pair products).
+    let mut pose_block = [[0.0; 6]; 6];
+    for (i, &w) in weights.iter().enumerate() {
         if w == 0.0 {
             continue;
         }
-        work.landmark_rows.clear();
-        work.landmark_rows.extend(pose.iter().enumerate().map(|(j, &row)| (j, row)));
-        for (&(k, _), &row) in support.iter().zip(rows) {
-            let s = work.slot[6 + k];
-            if s != PINNED {
-                work.landmark_rows.push((s, row));
+        let pose = &work.pose_rows[i];
+        for (j, (block_row, pj)) in pose_block.iter_mut().zip(pose).enumerate() {
+            for (entry, pl) in block_row.iter_mut().zip(pose).skip(j) {
+                *entry += w * (pj[0] * pl[0] + pj[1] * pl[1]);
             }
         }
-        for (a, &(sa, ja)) in work.landmark_rows.iter().enumerate() {
-            for &(sb, jb) in &work.landmark_rows[a..] {
-                let h = w * (ja[0] * jb[0] + ja[1] * jb[1]);
-                work.hessian[sa * m + sb] += h;
-                if sa != sb {
-                    work.hessian[sb * m + sa] += h;
-                }
+        let [a, b] = work.model_rows[i];
+        work.landmark_rows.clear();
+        for &(k, d) in &basis.support[i] {
+            let s = work.slot[6 + k];
+            if s != PINNED {
+                work.landmark_rows.push((s, [a.dot(d), b.dot(d)]));
             }
+        }
+        // Slots ascend along a landmark's support, so every product lands in the upper triangle.
+        for (e, &(sa, ja)) in work.landmark_rows.iter().enumerate() {
+            for (j, row) in pose.iter().enumerate() {
+                work.hessian[j * m + sa] += w * (row[0] * ja[0] + row[1] * ja[1]);
+            }
+            for &(sb, jb) in &work.landmark_rows[e..] {
+                work.hessian[sa * m + sb] += w * (ja[0] * jb[0] + ja[1] * jb[1]);
+            }
+        }
+    }
+    for (j, block_row) in pose_block.iter().enumerate() {
+        work.hessian[j * m + j..j * m + 6].copy_from_slice(&block_row[j..]);
+    }
+    for a in 0..m {
+        for b in 0..a {
+            work.hessian[a * m + b] = work.hessian[b * m + a];
         }
     }
     for (s, &v) in work.active.iter().enumerate().skip(6) {
@@ -271,4 +282,51 @@ fn crossing(basis: &LinearBasis, est: &Estimate, v: usize, from: f64, to: f64) -
         return None;
     };
     Some((((bound - x - from) / (to - from)).clamp(0.0, 1.0), bound - x, upper))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapper::solve::basis::Column;
+
+    /// Two weights in [0, 1] at 0 with the model `gᵀδ + ½δᵀHδ` (pose decoupled, identity).
+    fn two_weight_model(g: [f64; 2], h: [[f64; 2]; 2]) -> (LinearBasis, Estimate, Workspace) {
+        let column = Column { deltas: [DVec3::X; 68], lo: 0.0, hi: 1.0, ridge: 0.0, prior: 0.0, l1: 0.0 };
+        let basis = LinearBasis::new([DVec3::ZERO; 68], vec![column.clone(), column], DVec3::ZERO);
+        let est = Estimate::initial(&basis);
+        let mut work = Workspace { active: (0..8).collect(), ..Workspace::default() };
+        work.gradient = vec![0.0; 8];
+        work.gradient[6..].copy_from_slice(&g);
+        work.hessian = vec![0.0; 64];
+        for s in 0..6 {
+            work.hessian[s * 8 + s] = 1.0;
+        }
+        for (a, row) in h.iter().enumerate() {
+            for (b, &v) in row.iter().enumerate() {
+                work.hessian[(6 + a) * 8 + 6 + b] = v;
+            }
+        }
+        (basis, est, work)
+    }
+
+    #[test]
+    fn the_bounded_step_is_the_box_constrained_minimum() {
+        // Unconstrained, the model wants δ ≈ (11.1, −8.9); with the first weight on its upper
+        // bound the second's optimum is −(g₂ + H₂₁·1)/H₂₂ = 0.1, inside. Clamping both crossing
+        // weights at once would leave the second at 0, where the model still falls towards 0.1.
+        let (basis, est, mut work) = two_weight_model([-3.0, -1.0], [[1.0, 0.9], [0.9, 1.0]]);
+        assert!(bounded_step(&basis, &est, 0.0, &mut work));
+        let step = &work.full_step[6..];
+        assert!((step[0] - 1.0).abs() < 1e-9 && (step[1] - 0.1).abs() < 1e-6, "{step:?}");
+        assert!(work.full_step[..6].iter().all(|&d| d == 0.0));
+    }
+
+    #[test]
+    fn a_weight_the_model_pushes_out_of_its_box_stays_on_the_bound() {
+        // The second weight's slope at the first's optimum (δ₁ = 0.5) is 0.2 + 0.5·0.5 > 0, out.
+        let (basis, est, mut work) = two_weight_model([-0.5, 0.2], [[1.0, 0.5], [0.5, 1.0]]);
+        assert!(bounded_step(&basis, &est, 0.0, &mut work));
+        let step = &work.full_step[6..];
+        assert!((step[0] - 0.5).abs() < 1e-6 && step[1] == 0.0, "{step:?}");
+    }
 }
