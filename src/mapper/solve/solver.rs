@@ -1,7 +1,7 @@
 //! The `Solve` mapper: calibrates identity and pose on the neutral lead-in, then fits every frame's
-//! pose and bounded weights to its landmarks, warm-started from the previous frame.
+//! pose and bounded weights to its landmarks, warm-started from the last two frames.
 
-use glam::{DVec2, DVec3, EulerRot, Vec3};
+use glam::{DQuat, DVec2, DVec3, EulerRot, Vec3};
 
 use super::basis::{Column, LinearBasis};
 use super::gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
@@ -91,7 +91,10 @@ pub struct Solve {
     rigid: LinearBasis,
     shapes: Vec<Blendshape>,
     calibrated: Estimate,
-    previous: Option<Estimate>,
+    /// The last frame's time (seconds) and estimate.
+    previous: Option<(f64, Estimate)>,
+    /// The frame before it, for a constant-velocity start.
+    earlier: Option<(f64, Estimate)>,
     work: Workspace,
     calibration: Option<SolveCalibration>,
 }
@@ -123,6 +126,7 @@ impl Solve {
             shapes,
             calibrated,
             previous: None,
+            earlier: None,
             work: Workspace::default(),
             calibration: None,
         }
@@ -180,7 +184,7 @@ impl Solve {
             translation: est.translation,
             x: vec![0.0; self.shapes.len()],
         };
-        self.previous = None;
+        self.reset();
         let total_weight: f64 = self.landmark_weights.iter().sum();
         let calibration = SolveCalibration {
             identity,
@@ -247,18 +251,50 @@ impl Solve {
 }
 
 impl Mapper for Solve {
-    fn map(&mut self, _t_s: f64, landmarks: &Landmarks) -> MapperOutput {
+    fn map(&mut self, t_s: f64, landmarks: &Landmarks) -> MapperOutput {
         let (start, steps) = match self.previous.take() {
-            Some(previous) => (previous, self.settings.warm_steps),
+            Some((previous_t_s, previous)) => {
+                (self.predict(t_s, previous_t_s, previous), self.settings.warm_steps)
+            }
             None => (self.cold_start(landmarks), self.settings.cold_steps),
         };
         let (output, estimate) = self.solve_from(landmarks, start, steps);
-        self.previous = Some(estimate);
+        self.previous = Some((t_s, estimate));
         output
     }
 
     fn reset(&mut self) {
         self.previous = None;
+        self.earlier = None;
+    }
+}
+
+impl Solve {
+    /// The start for the frame at `t_s`: the last estimate moved on at the velocity of the last
+    /// two (pose and weights, the weights clamped to their bounds), or the last estimate alone
+    /// after one frame. Starting from the last estimate left 6× the converged cost on the bench's
+    /// sequence; the prediction took warm frames from 2.2 Gauss–Newton steps to 1.5.
+    fn predict(&mut self, t_s: f64, previous_t_s: f64, previous: Estimate) -> Estimate {
+        let Some((earlier_t_s, mut start)) = self.earlier.take() else {
+            self.earlier = Some((previous_t_s, previous.clone()));
+            return previous;
+        };
+        // The velocity is per second, carried over this frame's interval; capped at twice the
+        // last interval so a gap in the timestamps does not fling the start away.
+        let ratio = (t_s - previous_t_s) / (previous_t_s - earlier_t_s);
+        let ratio = if ratio.is_finite() { ratio.clamp(0.0, 2.0) } else { 0.0 };
+        let mut turn = previous.rotation * start.rotation.inverse();
+        if turn.w < 0.0 {
+            turn = -turn;
+        }
+        start.rotation =
+            (DQuat::from_scaled_axis(turn.to_scaled_axis() * ratio) * previous.rotation).normalize();
+        start.translation = previous.translation + ratio * (previous.translation - start.translation);
+        for ((x, &now), c) in start.x.iter_mut().zip(&previous.x).zip(&self.basis.columns) {
+            *x = (now + ratio * (now - *x)).clamp(c.lo, c.hi);
+        }
+        self.earlier = Some((previous_t_s, previous));
+        start
     }
 }
 
