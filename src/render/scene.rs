@@ -1,6 +1,8 @@
 //! The renderable scene: a posed mesh's triangles in BVH order, the obvhs BVH2 over them
 //! (built once, refit per frame) flattened for our traversal, and the materials and textures.
 
+use std::sync::OnceLock;
+
 use glam::{Vec2, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
@@ -9,6 +11,7 @@ use obvhs::ploc::PlocBuilder;
 use obvhs::BvhBuildParams;
 
 use super::brdf::SurfaceMaterial;
+use super::packet;
 use super::traverse::{self, ChildRef, FlatNode, Hit, Ray, TriangleGroup, TrianglePositions};
 use crate::avatar::{Material, PosedMesh, Texture, Topology};
 
@@ -22,6 +25,8 @@ pub enum BuildPreset {
     Fast,
     /// `medium_build` (about Embree's build time).
     Medium,
+    /// `slow_build` without its pre-splitting (refits need one box per triangle).
+    Slow,
 }
 
 impl BuildPreset {
@@ -30,6 +35,7 @@ impl BuildPreset {
             BuildPreset::VeryFast => BvhBuildParams::very_fast_build(),
             BuildPreset::Fast => BvhBuildParams::fast_build(),
             BuildPreset::Medium => BvhBuildParams::medium_build(),
+            BuildPreset::Slow => BvhBuildParams::slow_build(),
         }
     }
 }
@@ -62,12 +68,20 @@ pub struct SurfacePoint {
 /// A scene ready for tracing. Build once per topology, then [`Scene::update`] per posed frame.
 #[derive(Clone)]
 pub struct Scene {
+    /// obvhs's tree with the boxes of the pose it was built for.
     bvh: Bvh2,
+    /// The same tree refit to the current pose, made on first use (only the reference
+    /// traversal [`Scene::intersect_with_obvhs`] needs it).
+    bvh_current: OnceLock<Bvh2>,
     nodes: Vec<FlatNode>,
     groups: Vec<TriangleGroup>,
     triangles: Vec<TrianglePositions>,
     /// BVH slot → index into `topology.triangles`.
     order: Vec<u32>,
+    /// BVH slot → its triangle's vertex indices (`topology.triangles` in BVH order).
+    slot_vertices: Vec<[u32; 3]>,
+    /// The box around each triangle group, kept by [`Scene::update`].
+    group_bounds: Vec<(Vec3A, Vec3A)>,
     topology: Topology,
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
@@ -115,10 +129,13 @@ impl Scene {
         }
         let mut scene = Self {
             bvh: Bvh2::default(),
+            bvh_current: OnceLock::new(),
             nodes: Vec::new(),
             groups: Vec::new(),
             triangles: Vec::new(),
             order: Vec::new(),
+            slot_vertices: Vec::new(),
+            group_bounds: Vec::new(),
             topology: topology.clone(),
             positions: posed.positions.clone(),
             normals: posed.normals.clone(),
@@ -127,7 +144,7 @@ impl Scene {
             textures: textures.to_vec(),
             bounds: posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO)),
         };
-        scene.rebuild_bvh(preset);
+        scene.rebuild_bvh_with(preset.params());
         scene
     }
 
@@ -163,16 +180,20 @@ impl Scene {
 
     /// Rebuilds the BVH from scratch for the current positions (the alternative to refitting).
     fn rebuild_bvh(&mut self, preset: BuildPreset) {
+        self.rebuild_bvh_with(preset.params());
+    }
+
+    fn rebuild_bvh_with(&mut self, params: BvhBuildParams) {
         let n = self.topology.triangles.len();
         if n == 0 {
             self.bvh = Bvh2::default();
             self.order.clear();
+            self.slot_vertices.clear();
             self.triangles.clear();
             self.nodes.clear();
             self.groups.clear();
             return;
         }
-        let params = preset.params();
         let aabbs = self.triangle_aabbs();
         // The builder steps of obvhs's `build_bvh2`, without its debug-build validation pass
         // (HashSet-heavy, seconds per frame in tests).
@@ -196,18 +217,21 @@ impl Scene {
             None,
         );
         self.order = bvh.primitive_indices.clone();
+        self.slot_vertices = self.order.iter().map(|&t| self.topology.triangles[t as usize]).collect();
         self.bvh = bvh;
+        self.bvh_current = OnceLock::new();
         self.update_triangles();
         self.flatten();
     }
 
+    /// Re-reads the triangles in BVH order from the positions, in place (a fresh 1.5 MB
+    /// allocation per frame cost a quarter of the refit).
     fn update_triangles(&mut self) {
-        let (tris, pos) = (&self.topology.triangles, &self.positions);
-        self.triangles = self
-            .order
-            .iter()
-            .map(|&t| TrianglePositions(tris[t as usize].map(|i| Vec3A::from(pos[i as usize]))))
-            .collect();
+        let pos = &self.positions;
+        self.triangles.resize(self.slot_vertices.len(), TrianglePositions::default());
+        for (triangle, vertices) in self.triangles.iter_mut().zip(&self.slot_vertices) {
+            *triangle = TrianglePositions(vertices.map(|i| Vec3A::from(pos[i as usize])));
+        }
     }
 
     /// Copies the obvhs nodes into flat two-child nodes, depth first, so a parent's near child
@@ -230,12 +254,10 @@ impl Scene {
                 ChildRef::inner(0)
             }
         };
-        let bounds = |n: &Bvh2Node| (n.aabb().min, n.aabb().max);
+        let unfitted = [FlatNode::EMPTY_BOX; 2];
         if root.is_leaf() {
-            self.nodes.push(FlatNode::new(
-                [bounds(root), FlatNode::EMPTY_BOX],
-                [reference(root), ChildRef::leaf(0, 1)],
-            ));
+            self.nodes.push(FlatNode::new(unfitted, [reference(root), ChildRef::leaf(0, 1)]));
+            self.fit_boxes();
             return;
         }
         // (obvhs inner node, flat index of the parent, which child slot of it) work list.
@@ -248,7 +270,7 @@ impl Scene {
             }
             let a = self.bvh.nodes[node.first_index as usize];
             let b = self.bvh.nodes[node.first_index as usize + 1];
-            self.nodes.push(FlatNode::new([bounds(&a), bounds(&b)], [reference(&a), reference(&b)]));
+            self.nodes.push(FlatNode::new(unfitted, [reference(&a), reference(&b)]));
             // Push b first so a (its sibling) is laid out right after the parent.
             if !b.is_leaf() {
                 pending.push((node.first_index as usize + 1, flat_index, 1));
@@ -257,11 +279,12 @@ impl Scene {
                 pending.push((node.first_index as usize, flat_index, 0));
             }
         }
+        self.fit_boxes();
     }
 
-    /// Moves the vertices to a new pose of the same topology: leaf boxes from the triangles,
-    /// obvhs `refit_all` for the inner nodes, then the flat copy. Measured far cheaper than a
-    /// rebuild with no traversal loss for morphs (benches/render.rs, `bvh_update`).
+    /// Moves the vertices to a new pose of the same topology and refits the tree in place (see
+    /// [`Scene::fit_boxes`]): far cheaper than a rebuild, with no traversal loss for morphs
+    /// (benches/render.rs, `bvh_update`).
     ///
     /// # Panics
     /// If `posed` has a different vertex count than the topology it was built with.
@@ -270,24 +293,67 @@ impl Scene {
         self.positions.clone_from(&posed.positions);
         self.normals.clone_from(&posed.normals);
         self.bounds = posed.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
+        self.bvh_current = OnceLock::new();
         if self.order.is_empty() {
             return;
         }
         self.update_triangles();
-        for i in 0..self.bvh.nodes.len() {
-            let node = self.bvh.nodes[i];
-            if node.is_leaf() {
-                let mut aabb = Aabb::empty();
-                for slot in node.first_index..node.first_index + node.prim_count {
-                    for v in self.triangles[slot as usize].0 {
-                        aabb.extend(v);
-                    }
+        self.fit_boxes();
+    }
+
+    /// Fits every box of the flat tree to the current triangles: each group re-reads its
+    /// triangles and reports their box, a leaf's box is its groups' box grown by two ulps (so a
+    /// ray lying in a face's plane still enters, see `traverse::padded`), and inner nodes are
+    /// fitted from the last to the first (children come after their parent) as the union of
+    /// their children's boxes.
+    fn fit_boxes(&mut self) {
+        self.group_bounds.clear();
+        self.group_bounds.extend(self.groups.iter_mut().map(|g| g.refresh(&self.triangles)));
+        // A single-leaf tree's second child is the empty box, which stays empty.
+        let children_to_fit = if self.bvh.nodes[0].is_leaf() { 1 } else { 2 };
+        for i in (0..self.nodes.len()).rev() {
+            let children = self.nodes[i].children();
+            let fit = |slot: usize| {
+                let child = children[slot];
+                let (first, count) = (child.index() as usize, child.count() as usize);
+                if slot >= children_to_fit {
+                    FlatNode::EMPTY_BOX
+                } else if count == 0 {
+                    self.nodes[first].union_box()
+                } else {
+                    traverse::padded(
+                        self.group_bounds[first..first + count]
+                            .iter()
+                            .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), (a, b)| {
+                                (lo.min(*a), hi.max(*b))
+                            }),
+                    )
                 }
-                self.bvh.nodes[i].set_aabb(aabb);
-            }
+            };
+            // One whole-node store: lane-by-lane writes stalled the next read of the node.
+            self.nodes[i] = FlatNode::new([fit(0), fit(1)], children);
         }
-        self.bvh.refit_all();
-        self.flatten();
+    }
+
+    /// obvhs's tree with its boxes fitted to the current triangles.
+    fn bvh_for_current_pose(&self) -> &Bvh2 {
+        self.bvh_current.get_or_init(|| {
+            let mut bvh = self.bvh.clone();
+            for i in 0..bvh.nodes.len() {
+                let node = bvh.nodes[i];
+                if node.is_leaf() {
+                    let mut aabb = Aabb::empty();
+                    for slot in node.first_index..node.first_index + node.prim_count {
+                        for v in self.triangles[slot as usize].0 {
+                            aabb.extend(v);
+                        }
+                    }
+                    bvh.nodes[i].set_aabb(aabb);
+                }
+            }
+            bvh.refit_all();
+            bvh
+        })
     }
 
     /// Moves the vertices and rebuilds the BVH from scratch (for comparison with [`Scene::update`]).
@@ -310,6 +376,33 @@ impl Scene {
         traverse::occluded(&self.nodes, &self.groups, ray)
     }
 
+    /// The closest hit of each ray, traced in packets (see [`packet`]): the same answers as
+    /// [`Scene::intersect`] ray by ray, faster when neighbouring rays are coherent.
+    pub fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        packet::closest_hits(&self.nodes, &self.groups, rays, hits);
+    }
+
+    /// Whether each ray is blocked, traced in packets: the same answers as [`Scene::occluded`].
+    pub fn occluded_many(&self, rays: &[Ray], blocked: &mut [bool]) {
+        packet::occluded(&self.nodes, &self.groups, rays, blocked);
+    }
+
+    /// The closest hit by testing every triangle, no BVH: the least `(t, slot)`, which every
+    /// traversal must return (the reference tests check them against).
+    #[must_use]
+    pub fn intersect_brute_force(&self, ray: &Ray) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for (slot, tri) in self.triangles.iter().enumerate() {
+            if let Some((t, b1, b2)) = traverse::intersect_any_axis(tri, ray, ray.tmax) {
+                let hit = Hit { t, slot: slot as u32, b1, b2 };
+                if best.is_none_or(|b| t < b.t || (t == b.t && hit.slot < b.slot)) {
+                    best = Some(hit);
+                }
+            }
+        }
+        best
+    }
+
     /// The closest hit found by obvhs's own `Bvh2::ray_traverse` with our triangle test: the
     /// reference our traversal is checked against.
     #[must_use]
@@ -320,7 +413,7 @@ impl Scene {
         let obvhs_ray = obvhs::ray::Ray::new(ray.origin, ray.direction, ray.tmin, ray.tmax);
         let mut hit = obvhs::ray::RayHit::none();
         let mut best = None;
-        self.bvh.ray_traverse(obvhs_ray, &mut hit, |r, slot| {
+        self.bvh_for_current_pose().ray_traverse(obvhs_ray, &mut hit, |r, slot| {
             match traverse::intersect_any_axis(&self.triangles[slot], ray, r.tmax) {
                 Some((t, b1, b2)) => {
                     best = Some(Hit { t, slot: slot as u32, b1, b2 });
@@ -389,5 +482,76 @@ impl Scene {
             },
             material_index,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::shapes;
+
+    /// The vertices under child `slot` of flat node `i`.
+    fn subtree_vertices(scene: &Scene, i: usize, slot: usize, out: &mut Vec<Vec3A>) {
+        let child = scene.nodes[i].children()[slot];
+        let (first, count) = (child.index() as usize, child.count() as usize);
+        if count == 0 {
+            subtree_vertices(scene, first, 0, out);
+            subtree_vertices(scene, first, 1, out);
+        } else {
+            for group in &scene.groups[first..first + count] {
+                for slot in group.slots() {
+                    out.extend(scene.triangles[slot as usize].0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn refit_boxes_hold_their_triangles_tightly() {
+        let (topology, posed) = shapes::bumpy_sphere(5_000);
+        let moved = PosedMesh {
+            positions: posed
+                .positions
+                .iter()
+                .map(|p| Vec3::new(p.x * 1.3 + 0.2 * p.y, p.y * 0.7, p.z))
+                .collect(),
+            normals: posed.normals.clone(),
+        };
+        let mut scene = Scene::build(&topology, &posed, &[Material::default()], &[]);
+        let built_nodes = scene.nodes.clone();
+        scene.update(&moved);
+        assert_ne!(scene.nodes, built_nodes, "the boxes moved");
+        for i in 0..scene.nodes.len() {
+            for slot in 0..2 {
+                let mut vertices = Vec::new();
+                subtree_vertices(&scene, i, slot, &mut vertices);
+                let lo = vertices.iter().fold(Vec3A::INFINITY, |m, v| m.min(*v));
+                let hi = vertices.iter().fold(Vec3A::NEG_INFINITY, |m, v| m.max(*v));
+                let (box_lo, box_hi) = scene.nodes[i].child_box(slot);
+                let slack = lo.abs().max(hi.abs()) * (4.0 * f32::EPSILON) + Vec3A::splat(1e-30);
+                assert!(
+                    box_lo.cmple(lo).all() && box_hi.cmpge(hi).all(),
+                    "node {i}.{slot} holds its triangles"
+                );
+                assert!(
+                    (lo - box_lo).cmple(slack).all() && (box_hi - hi).cmple(slack).all(),
+                    "node {i}.{slot} is tight"
+                );
+            }
+        }
+        // Refitting in place gives the boxes a fresh flat copy of the same tree gets.
+        let mut fresh = scene.clone();
+        fresh.flatten();
+        assert_eq!(scene.nodes, fresh.nodes);
+        assert_eq!(scene.groups, fresh.groups);
+        // A tree that is a single leaf keeps its empty second box.
+        let one = Topology { triangles: vec![[0, 1, 2]], triangle_materials: vec![0], ..Topology::default() };
+        let one_posed =
+            PosedMesh { positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y], normals: vec![Vec3::Z; 3] };
+        let mut tiny = Scene::build(&one, &one_posed, &[Material::default()], &[]);
+        assert!(tiny.bvh.nodes[0].is_leaf(), "one triangle makes one leaf");
+        let before = tiny.nodes.clone();
+        tiny.update(&one_posed);
+        assert_eq!(tiny.nodes, before);
     }
 }

@@ -1,7 +1,7 @@
-//! Our own traversal over obvhs-built BVH2 nodes: each flat node holds both children's boxes
-//! (one fetch tests two boxes), children are visited near-first, the stack is a fixed array with
-//! a heap overflow (obvhs's fixed stacks overwrite their top slot when full), and triangles are
-//! tested four at a time (see `triangles`).
+//! Our own single-ray traversal over obvhs-built BVH2 nodes: each flat node holds both children's
+//! boxes (one fetch tests two boxes), children are visited near-first, the stack spills to the
+//! heap rather than overwrite (`stack`), and triangles are tested four at a time (`triangles`).
+//! Coherent rays go faster in packets (`packet`), with the same answers.
 //!
 //! Measured per CPU-second on the bundled avatar (31k triangles, 56 % of rays hitting): 8.3 M
 //! primary rays/s against 5.3 M for `Bvh2::ray_traverse` with the same triangle test. A 4-wide
@@ -9,6 +9,9 @@
 //! halved node visits saved), as was a branch-free near/far selection (−15 %).
 
 use glam::{Vec3A, Vec4, Vec4Swizzles};
+
+use super::packet::{better, limit_after};
+use super::stack::Stack;
 
 pub use super::triangles::{intersect_any_axis, TriangleGroup, TrianglePositions};
 
@@ -23,22 +26,27 @@ pub struct Ray {
     pub tmin: f32,
     /// Hits further than this are ignored.
     pub tmax: f32,
-    inv_direction: Vec3A,
+    pub(super) inv_direction: Vec3A,
     /// origin × inv_direction, so a slab distance is one multiply and one subtract.
-    origin_scaled: Vec3A,
+    pub(super) origin_scaled: Vec3A,
     /// Per axis, whether the direction is negative (the far plane comes first).
-    negative: [bool; 3],
+    pub(super) negative: [bool; 3],
     /// Woop's shear constants (Sx, Sy, Sz) for the dominant axis `kz`.
     pub(crate) shear: Vec3A,
     pub(crate) kz: u8,
 }
 
+/// Largest inverse direction component: a zero component gets this, not ∞, so the slab test's
+/// `plane·inv − origin·inv` never meets 0·∞ or ∞ − ∞ (coordinates stay below 10⁸ m).
+const MAX_INVERSE: f32 = 1e30;
+
 fn safe_inverse(x: f32) -> f32 {
-    // A huge finite value instead of ∞ keeps 0·∞ = NaN out of the slab test.
-    if x.abs() <= f32::EPSILON {
-        1.0 / f32::EPSILON.copysign(x)
+    // Clamping at 1/ε instead (as before) let a ray in a mirror plane, its origin 1e-10 off it
+    // by rounding, "leave" the seam's boxes within the scene: the whole plane missed the head.
+    if x == 0.0 {
+        MAX_INVERSE.copysign(x)
     } else {
-        1.0 / x
+        (1.0 / x).clamp(-MAX_INVERSE, MAX_INVERSE)
     }
 }
 
@@ -110,26 +118,42 @@ impl ChildRef {
         Self(count << 28 | first)
     }
 
+    /// 0 for an inner node, else the leaf's group count.
     #[inline(always)]
-    fn count(self) -> u32 {
+    #[must_use]
+    pub fn count(self) -> u32 {
         self.0 >> 28
     }
 
+    /// The inner node's index, or the leaf's first group.
     #[inline(always)]
-    fn index(self) -> u32 {
+    #[must_use]
+    pub fn index(self) -> u32 {
         self.0 & Self::MAX_INDEX
     }
 }
 
+/// `(lo, hi)` grown by about two ulps of its coordinates, so a ray lying exactly in a face's
+/// plane (a zero direction component, the origin on the plane) still enters; an empty box
+/// (`lo > hi`) stays empty.
+#[must_use]
+pub(super) fn padded((lo, hi): (Vec3A, Vec3A)) -> (Vec3A, Vec3A) {
+    if lo.cmpgt(hi).any() {
+        return (lo, hi);
+    }
+    let pad = lo.abs().max(hi.abs()) * (2.0 * f32::EPSILON) + Vec3A::splat(f32::MIN_POSITIVE);
+    (lo - pad, hi + pad)
+}
+
 /// Both children's boxes of one BVH2 inner node, structure-of-arrays so one 4-wide operation
 /// per axis tests both: `x = (min0.x, min1.x, max0.x, max1.x)`, likewise `y`, `z`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct FlatNode {
-    x: Vec4,
-    y: Vec4,
-    z: Vec4,
-    children: [ChildRef; 2],
+    pub(super) x: Vec4,
+    pub(super) y: Vec4,
+    pub(super) z: Vec4,
+    pub(super) children: [ChildRef; 2],
 }
 
 impl FlatNode {
@@ -152,6 +176,29 @@ impl FlatNode {
     pub fn set_child(&mut self, slot: usize, child: ChildRef) {
         self.children[slot] = child;
     }
+
+    /// The children's references.
+    #[must_use]
+    pub fn children(&self) -> [ChildRef; 2] {
+        self.children
+    }
+
+    /// Child `slot`'s box.
+    #[must_use]
+    pub fn child_box(&self, slot: usize) -> (Vec3A, Vec3A) {
+        (
+            Vec3A::new(self.x[slot], self.y[slot], self.z[slot]),
+            Vec3A::new(self.x[slot + 2], self.y[slot + 2], self.z[slot + 2]),
+        )
+    }
+
+    /// The box enclosing both children.
+    #[must_use]
+    pub fn union_box(&self) -> (Vec3A, Vec3A) {
+        let lo = Vec3A::new(self.x.x.min(self.x.y), self.y.x.min(self.y.y), self.z.x.min(self.z.y));
+        let hi = Vec3A::new(self.x.z.max(self.x.w), self.y.z.max(self.y.w), self.z.z.max(self.z.w));
+        (lo, hi)
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -160,41 +207,8 @@ struct Entry {
     t_near: f32,
 }
 
+/// Entries the stack holds in place; the bundled avatar's tree is about 20 deep.
 const STACK_SIZE: usize = 40;
-
-/// A fixed stack that spills to the heap instead of overwriting (the guard obvhs lacks).
-struct Stack {
-    fixed: [Entry; STACK_SIZE],
-    len: usize,
-    overflow: Vec<Entry>,
-}
-
-impl Stack {
-    #[inline(always)]
-    fn new() -> Self {
-        Self { fixed: [Entry { child: ChildRef(0), t_near: 0.0 }; STACK_SIZE], len: 0, overflow: Vec::new() }
-    }
-    #[inline(always)]
-    fn push(&mut self, e: Entry) {
-        if self.len < STACK_SIZE {
-            self.fixed[self.len] = e;
-            self.len += 1;
-        } else {
-            self.overflow.push(e);
-        }
-    }
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
-        if !self.overflow.is_empty() {
-            return self.overflow.pop();
-        }
-        if self.len == 0 {
-            return None;
-        }
-        self.len -= 1;
-        Some(self.fixed[self.len])
-    }
-}
 
 #[inline(always)]
 fn planes(v: Vec4, negative: bool) -> Vec4 {
@@ -205,6 +219,13 @@ fn planes(v: Vec4, negative: bool) -> Vec4 {
     }
 }
 
+/// Slab distances are scaled by these (1 ∓ 2γ₃, Pharr, Jakob, Humphreys, PBR 4th ed. §6.8) so a
+/// box is never missed by rounding: a ray's answer then does not depend on the order boxes are
+/// visited in, and packets (`packet`) find exactly what single rays find.
+pub(super) const SLAB_NEAR_SCALE: f32 = 1.0 - 2.0 * GAMMA_3;
+pub(super) const SLAB_FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA_3;
+const GAMMA_3: f32 = 3.0 * (f32::EPSILON / 2.0) / (1.0 - 3.0 * (f32::EPSILON / 2.0));
+
 /// Entry distances of both children (∞ when missed).
 #[inline(always)]
 fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
@@ -214,14 +235,14 @@ fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
     let ty = planes(node.y, ray.negative[1]) * inv.y - Vec4::splat(o.y);
     let tz = planes(node.z, ray.negative[2]) * inv.z - Vec4::splat(o.z);
     // Lanes 0, 1 are the near planes of the two children, lanes 2, 3 their far planes.
-    let near = tx.max(ty).max(tz).max(Vec4::splat(ray.tmin));
-    let far = tx.min(ty).min(tz).min(Vec4::splat(tmax));
+    let near = (tx.max(ty).max(tz) * SLAB_NEAR_SCALE).max(Vec4::splat(ray.tmin));
+    let far = (tx.min(ty).min(tz) * SLAB_FAR_SCALE).min(Vec4::splat(tmax));
     let t0 = if near.x <= far.z { near.x } else { f32::INFINITY };
     let t1 = if near.y <= far.w { near.y } else { f32::INFINITY };
     (t0, t1)
 }
 
-/// The closest hit, or `None`. `ANY` stops at the first hit (shadow rays).
+/// The closest hit (least `(t, slot)`), or `None`. `ANY` stops at the first hit (shadow rays).
 #[inline(always)]
 fn traverse<const KZ: usize, const ANY: bool>(
     nodes: &[FlatNode],
@@ -231,9 +252,11 @@ fn traverse<const KZ: usize, const ANY: bool>(
     if nodes.is_empty() {
         return None;
     }
-    let mut stack = Stack::new();
+    let mut stack: Stack<Entry, STACK_SIZE> = Stack::new(Entry { child: ChildRef(0), t_near: 0.0 });
     let mut best: Option<Hit> = None;
     let mut tmax = ray.tmax;
+    // Triangle hits must stay below this: just above the best `t`, so ties go to the lower slot.
+    let mut limit = ray.tmax;
     let mut current = ChildRef::inner(0);
     loop {
         let count = current.count();
@@ -261,12 +284,15 @@ fn traverse<const KZ: usize, const ANY: bool>(
         } else {
             let first = current.index();
             for group in &groups[first as usize..(first + count) as usize] {
-                if let Some(hit) = group.intersect::<KZ>(ray, tmax) {
-                    best = Some(hit);
+                if let Some(hit) = group.intersect::<KZ>(ray, limit) {
                     if ANY {
-                        return best;
+                        return Some(hit);
                     }
-                    tmax = hit.t;
+                    if better(&hit, &best) {
+                        best = Some(hit);
+                        tmax = hit.t;
+                        limit = limit_after(hit.t);
+                    }
                 }
             }
         }
@@ -299,21 +325,4 @@ pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> bool
         _ => traverse::<2, true>(nodes, groups, ray),
     }
     .is_some()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_stack_spills_instead_of_overwriting() {
-        let mut stack = Stack::new();
-        for i in 0..(STACK_SIZE as u32 + 10) {
-            stack.push(Entry { child: ChildRef::inner(i), t_near: 0.0 });
-        }
-        for i in (0..(STACK_SIZE as u32 + 10)).rev() {
-            assert_eq!(stack.pop().unwrap().child, ChildRef::inner(i));
-        }
-        assert!(stack.pop().is_none());
-    }
 }

@@ -6,7 +6,7 @@
 //! cracks); exact zeros are re-evaluated in f64. The 4-wide version does the same f32 operations
 //! in the same order per lane, so it returns bit-identical results to the scalar one.
 
-use glam::{BVec4A, Vec3A, Vec4};
+use glam::{BVec4A, Mat4, Vec3A, Vec4};
 
 use super::traverse::{Hit, Ray};
 
@@ -71,7 +71,7 @@ pub fn intersect_any_axis(tri: &TrianglePositions, ray: &Ray, tmax: f32) -> Opti
 
 /// Up to four triangles in structure-of-arrays form: `v[vertex][axis]` holds that coordinate
 /// for the four lanes. Short groups repeat their first triangle (same slot, same hit).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TriangleGroup {
     v: [[Vec4; 3]; 3],
     /// BVH slot of each lane's triangle.
@@ -95,13 +95,37 @@ impl TriangleGroup {
         Self { v, slots: lane_slots }
     }
 
+    /// The BVH slots of the four lanes (a short group repeats its first).
+    #[must_use]
+    pub fn slots(&self) -> [u32; 4] {
+        self.slots
+    }
+
+    /// Re-reads the group's triangles (after the scene's vertices moved) and returns the box
+    /// around them.
+    pub fn refresh(&mut self, triangles: &[TrianglePositions]) -> (Vec3A, Vec3A) {
+        let lanes = self.slots.map(|slot| &triangles[slot as usize].0);
+        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        for (k, vertex) in self.v.iter_mut().enumerate() {
+            let p = lanes.map(|t| t[k]);
+            // A 4×4 transpose turns the four lanes' points into x, y and z rows.
+            let rows =
+                Mat4::from_cols(p[0].extend(0.0), p[1].extend(0.0), p[2].extend(0.0), p[3].extend(0.0))
+                    .transpose();
+            *vertex = [rows.x_axis, rows.y_axis, rows.z_axis];
+            lo = lo.min(p[0].min(p[1]).min(p[2].min(p[3])));
+            hi = hi.max(p[0].max(p[1]).max(p[2].max(p[3])));
+        }
+        (lo, hi)
+    }
+
     fn lane(&self, i: usize) -> TrianglePositions {
         TrianglePositions(std::array::from_fn(|k| {
             Vec3A::new(self.v[k][0][i], self.v[k][1][i], self.v[k][2][i])
         }))
     }
 
-    /// The closest hit among the four with `tmin < t < tmax`.
+    /// The closest hit among the four with `tmin < t < tmax` (the lowest lane on a tie).
     #[inline(always)]
     #[must_use]
     pub fn intersect<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> Option<Hit> {
@@ -127,11 +151,16 @@ impl TriangleGroup {
         let exact_zero = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
         let negative = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
         let positive = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+        let inside = !(negative & positive);
+        // Most tests miss every edge: skip the division (the answer is the same).
+        if !(inside | exact_zero).any() {
+            return None;
+        }
         let det = u + v + w;
         let t_scaled = (u * az + v * bz + w * cz) * Vec4::splat(s.z);
         let inv_det = Vec4::ONE / det;
         let t = t_scaled * inv_det;
-        let accept: BVec4A = !(negative & positive)
+        let accept: BVec4A = inside
             & det.cmpne(zero)
             & t.cmpgt(Vec4::splat(ray.tmin))
             & t.cmplt(Vec4::splat(tmax))
@@ -151,13 +180,18 @@ impl TriangleGroup {
             });
         }
         if exact_zero.any() {
-            // Rays through a vertex or an edge: the scalar test's f64 path decides.
+            // Rays through a vertex or an edge: the scalar test's f64 path decides, ties going
+            // to the lower slot as everywhere else.
             let mask = exact_zero.bitmask();
             for lane in 0..4 {
                 if mask & (1 << lane) != 0 {
-                    if let Some((t, b1, b2)) = intersect_triangle::<KZ>(&self.lane(lane), ray, best_t) {
-                        best_t = t;
-                        best = Some(Hit { t, slot: self.slots[lane], b1, b2 });
+                    let limit = if best.is_some() { super::packet::next_float_up(best_t) } else { best_t };
+                    if let Some((t, b1, b2)) = intersect_triangle::<KZ>(&self.lane(lane), ray, limit) {
+                        let hit = Hit { t, slot: self.slots[lane], b1, b2 };
+                        if best.is_none_or(|b| t < b.t || (t == b.t && hit.slot < b.slot)) {
+                            best_t = t;
+                            best = Some(hit);
+                        }
                     }
                 }
             }

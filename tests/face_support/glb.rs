@@ -22,15 +22,7 @@ fn vertex(i: usize, j: usize) -> usize {
 
 /// Triangles, counter-clockwise seen from outside; triangle `2 · vertex(i, j)` starts at (i, j).
 pub fn triangles() -> Vec<[u32; 3]> {
-    let mut t = Vec::new();
-    for i in 1..RINGS - 1 {
-        for j in 0..SEGMENTS {
-            let (a, b, c, d) = (vertex(i, j), vertex(i + 1, j), vertex(i, j + 1), vertex(i + 1, j + 1));
-            t.push([a as u32, b as u32, c as u32]);
-            t.push([b as u32, d as u32, c as u32]);
-        }
-    }
-    t
+    super::triangles(RINGS, SEGMENTS)
 }
 
 /// For each of the 68 landmarks, the mesh vertex nearest its template point (not on the last row).
@@ -129,23 +121,6 @@ pub fn write(path: &Path) {
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}]
     });
-    let mut json_bytes = serde_json::to_vec(&doc).unwrap();
-    while json_bytes.len() % 4 != 0 {
-        json_bytes.push(b' ');
-    }
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    std::fs::write(path, out).unwrap();
+    let json_bytes = serde_json::to_vec(&doc).unwrap();
+    std::fs::write(path, yanimoji::avatar::glb_bytes(&json_bytes, &bin)).unwrap();
 }
