@@ -1,7 +1,8 @@
 //! Bounded Gauss–Newton on the reprojection error: head rotation, translation and the linear
 //! basis's variables (weights in [0, 1], identity unbounded) fitted to 68 image points.
 //!
-//! Residuals are in pixels. The pose is updated on the left (`R ← exp([δ]×) R`), the variables by
+//! Residuals are in pixels. The pose is updated on the left (`R ← exp([δ]×) R`, `t ← t + τ`, with
+//! `δ` and `τ` solved for in camera axes, where the projection's derivative is sparse), the variables by
 //! a projected step with an active set (a variable at a bound whose gradient pushes outward is
 //! held there for that step), and every step is accepted only if it lowers the cost (otherwise
 //! the damping grows, Levenberg–Marquardt style).
@@ -17,9 +18,28 @@ use crate::camera::Camera;
 #[derive(Clone, Copy, Debug)]
 pub struct Projector {
     camera_from_world: DMat3,
+    /// Turns a step solved in camera axes into world axes.
+    world_from_camera: DMat3,
     camera_offset: DVec3,
     focal_px: f64,
     principal_px: DVec2,
+}
+
+/// An estimate's pose seen from the camera: anchor `a` sits at
+/// `camera_from_model · (a − pivot) + origin` in camera space.
+pub(super) struct View {
+    pub camera_from_model: DMat3,
+    pub origin: DVec3,
+}
+
+/// The derivative of a projected point wrt its camera-space position. A pinhole's `u` moves only
+/// with `c.x` and `c.z`, and `v` only with `c.y` and `c.z`: `∂u/∂c = (across, 0, du_dz)` and
+/// `∂v/∂c = (0, −across, dv_dz)`, so the hot loops skip the zeros.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Slope {
+    pub across: f64,
+    pub du_dz: f64,
+    pub dv_dz: f64,
 }
 
 impl Projector {
@@ -27,35 +47,42 @@ impl Projector {
     #[must_use]
     pub fn new(camera: &Camera) -> Self {
         let inverse = camera.world_from_camera.inverse();
+        let dmat =
+            |m: glam::Mat3A| DMat3::from_cols(m.x_axis.as_dvec3(), m.y_axis.as_dvec3(), m.z_axis.as_dvec3());
         Self {
-            camera_from_world: DMat3::from_cols(
-                inverse.matrix3.x_axis.as_dvec3(),
-                inverse.matrix3.y_axis.as_dvec3(),
-                inverse.matrix3.z_axis.as_dvec3(),
-            ),
+            camera_from_world: dmat(inverse.matrix3),
+            world_from_camera: dmat(camera.world_from_camera.matrix3),
             camera_offset: inverse.translation.as_dvec3(),
             focal_px: f64::from(camera.focal_px),
             principal_px: camera.principal_px.as_dvec2(),
         }
     }
 
-    /// Projects a world point; also returns the 2×3 derivative rows (∂u/∂X, ∂v/∂X).
-    pub(super) fn project_with_jacobian(&self, world: DVec3) -> (DVec2, [DVec3; 2]) {
-        let c = self.camera_from_world * world + self.camera_offset;
+    /// Where `est` puts `basis`'s anchors relative to the camera.
+    pub(super) fn view(&self, basis: &LinearBasis, est: &Estimate) -> View {
+        View {
+            camera_from_model: self.camera_from_world * DMat3::from_quat(est.rotation),
+            origin: self.camera_from_world * (basis.pivot + est.translation) + self.camera_offset,
+        }
+    }
+
+    /// Projects a camera-space point; also returns the projection's derivative there.
+    pub(super) fn project_camera(&self, c: DVec3) -> (DVec2, Slope) {
         let depth = (-c.z).max(1e-6);
-        let f = self.focal_px;
-        let uv = DVec2::new(self.principal_px.x + f * c.x / depth, self.principal_px.y - f * c.y / depth);
-        let du_dc = DVec3::new(f / depth, 0.0, f * c.x / (depth * depth));
-        let dv_dc = DVec3::new(0.0, -f / depth, -f * c.y / (depth * depth));
-        // (∂/∂X) = (∂/∂C) · camera_from_world
-        let m = self.camera_from_world.transpose();
-        (uv, [m * du_dc, m * dv_dc])
+        let across = self.focal_px / depth;
+        let uv = DVec2::new(self.principal_px.x + across * c.x, self.principal_px.y - across * c.y);
+        (uv, Slope { across, du_dz: across * c.x / depth, dv_dz: -across * c.y / depth })
     }
 
     /// Projects a world point.
     #[must_use]
     pub fn project(&self, world: DVec3) -> DVec2 {
-        self.project_with_jacobian(world).0
+        self.project_camera(self.camera_from_world * world + self.camera_offset).0
+    }
+
+    /// A direction (a rotation vector or a translation) in camera axes, in world axes.
+    pub(super) fn in_world_axes(&self, camera: DVec3) -> DVec3 {
+        self.world_from_camera * camera
     }
 }
 
@@ -100,11 +127,14 @@ fn cost(
     est: &Estimate,
 ) -> f64 {
     let anchors = basis.anchors(&est.x);
-    let rotation = DMat3::from_quat(est.rotation);
+    let view = projector.view(basis, est);
     let mut total = 0.0;
     for i in 0..68 {
-        let world = basis.pivot + rotation * (anchors[i] - basis.pivot) + est.translation;
-        total += weights[i] * (projector.project(world) - observed[i]).length_squared();
+        if weights[i] == 0.0 {
+            continue;
+        }
+        let camera = view.camera_from_model * (anchors[i] - basis.pivot) + view.origin;
+        total += weights[i] * (projector.project_camera(camera).0 - observed[i]).length_squared();
     }
     for (c, &x) in basis.columns.iter().zip(&est.x) {
         total += c.ridge * (x - c.prior).powi(2) + c.l1 * (x - c.prior).abs();
@@ -144,8 +174,9 @@ pub fn fit(
         trial.x.clear();
         trial.x.extend_from_slice(&est.x);
         let mut largest = 0.0_f64;
-        let delta_rotation = DVec3::new(work.full_step[0], work.full_step[1], work.full_step[2]);
-        trial.translation += DVec3::new(work.full_step[3], work.full_step[4], work.full_step[5]);
+        let step = &work.full_step;
+        let delta_rotation = projector.in_world_axes(DVec3::new(step[0], step[1], step[2]));
+        trial.translation += projector.in_world_axes(DVec3::new(step[3], step[4], step[5]));
         for (k, c) in basis.columns.iter().enumerate() {
             let before = trial.x[k];
             trial.x[k] = (before + work.full_step[6 + k]).clamp(c.lo, c.hi);

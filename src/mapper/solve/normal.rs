@@ -6,11 +6,11 @@
 //! and the other weights. On a typical frame that is ~13 of ~57 unknowns, which cut the
 //! accumulation (the solver's hot loop, ~60% of a frame) several-fold.
 
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DVec2, DVec3};
 
 use super::basis::LinearBasis;
 use super::cholesky::solve_in_place;
-use super::gauss_newton::{Estimate, Projector};
+use super::gauss_newton::{Estimate, Projector, Slope};
 
 /// Marks a variable outside the step's active list.
 const PINNED: usize = usize::MAX;
@@ -26,8 +26,10 @@ pub struct Workspace {
     slot: Vec<usize>,
     /// `H` over `active`, row-major.
     hessian: Vec<f64>,
-    /// Per landmark, the (∂u, ∂v) rows of the six pose unknowns.
-    pose_rows: Vec<[[f64; 2]; 6]>,
+    /// Per landmark, the ∂u and ∂v rows over the six pose unknowns.
+    pose_rows: Vec<[[f64; 6]; 2]>,
+    /// Per active weight slot (from 6), its `H` entries against the six pose unknowns.
+    pose_cross: Vec<[f64; 6]>,
     /// Per landmark, the derivatives of its (u, v) wrt its model-space anchor.
     model_rows: Vec<[DVec3; 2]>,
     /// One landmark's (slot, row) pairs for the outer product.
@@ -63,32 +65,32 @@ pub(super) fn accumulate(
     let n = 6 + basis.columns.len();
     work.gradient.clear();
     work.gradient.resize(n, 0.0);
-    work.pose_rows.resize(68, [[0.0; 2]; 6]);
+    work.pose_rows.resize(68, [[0.0; 6]; 2]);
     work.model_rows.resize(68, [DVec3::ZERO; 2]);
-    let rotation = DMat3::from_quat(est.rotation);
-    let unrotate = rotation.transpose();
+    let view = projector.view(basis, est);
+    let model_from_camera = view.camera_from_model.transpose();
     let anchors = basis.anchors(&est.x);
     let mut pose_gradient = [0.0; 6];
     for (i, &w) in weights.iter().enumerate() {
         if w == 0.0 {
             continue;
         }
-        let offset = rotation * (anchors[i] - basis.pivot);
-        let (uv, [du, dv]) = projector.project_with_jacobian(basis.pivot + offset + est.translation);
+        let o = view.camera_from_model * (anchors[i] - basis.pivot);
+        let (uv, Slope { across, du_dz, dv_dz }) = projector.project_camera(o + view.origin);
         let r = uv - observed[i];
-        // ∂X/∂δ for X = p + exp([δ]×)·offset + t at δ = 0 is −[offset]×, so the rotation rows
-        // are du·(e_j × offset) = (offset × du)_j; the translation rows are du itself.
-        let (turn_u, turn_v) = (offset.cross(du), offset.cross(dv));
-        let pose = &mut work.pose_rows[i];
-        for j in 0..3 {
-            pose[j] = [turn_u[j], turn_v[j]];
-            pose[3 + j] = [du[j], dv[j]];
-        }
-        for (g, row) in pose_gradient.iter_mut().zip(pose.iter()) {
-            *g += w * (row[0] * r.x + row[1] * r.y);
+        // In camera axes, ∂c/∂δ for c = exp([δ]×)·o + origin + τ at δ = 0 is −[o]×, so a row's
+        // rotation entries are o × (∂u/∂c) and its translation entries ∂u/∂c itself (see `Slope`).
+        let rows = [
+            [o.y * du_dz, o.z * across - o.x * du_dz, -o.y * across, across, 0.0, du_dz],
+            [o.y * dv_dz + o.z * across, -o.x * dv_dz, -o.x * across, 0.0, -across, dv_dz],
+        ];
+        work.pose_rows[i] = rows;
+        for (g, (&ru, &rv)) in pose_gradient.iter_mut().zip(rows[0].iter().zip(&rows[1])) {
+            *g += w * (ru * r.x + rv * r.y);
         }
         // A column moves the anchor by d in model space, the image point by (a·d, b·d).
-        let (a, b) = (unrotate * du, unrotate * dv);
+        let a = model_from_camera.x_axis * across + model_from_camera.z_axis * du_dz;
+        let b = model_from_camera.z_axis * dv_dz - model_from_camera.y_axis * across;
         work.model_rows[i] = [a, b];
         let pull = w * (a * r.x + b * r.y);
         for &(k, d) in &basis.support[i] {
@@ -121,17 +123,20 @@ pub(super) fn accumulate(
     let m = work.active.len();
     work.hessian.clear();
     work.hessian.resize(m * m, 0.0);
-    // The pose block is dense and touched by every landmark: summed in a local array rather than
-    // strided through `hessian` (it is 21 of a landmark's ~28 pair products).
+    // The pose block (dense, touched by every landmark) and the pose × weight block are summed in
+    // local rows of six, which vectorise, rather than strided through `hessian`.
     let mut pose_block = [[0.0; 6]; 6];
+    work.pose_cross.clear();
+    work.pose_cross.resize(m - 6, [0.0; 6]);
     for (i, &w) in weights.iter().enumerate() {
         if w == 0.0 {
             continue;
         }
-        let pose = &work.pose_rows[i];
-        for (j, (block_row, pj)) in pose_block.iter_mut().zip(pose).enumerate() {
-            for (entry, pl) in block_row.iter_mut().zip(pose).skip(j) {
-                *entry += w * (pj[0] * pl[0] + pj[1] * pl[1]);
+        let [u, v] = work.pose_rows[i];
+        for (block_row, (&uj, &vj)) in pose_block.iter_mut().zip(u.iter().zip(&v)) {
+            let (wu, wv) = (w * uj, w * vj);
+            for (entry, (&ul, &vl)) in block_row.iter_mut().zip(u.iter().zip(&v)) {
+                *entry += wu * ul + wv * vl;
             }
         }
         let [a, b] = work.model_rows[i];
@@ -144,16 +149,22 @@ pub(super) fn accumulate(
         }
         // Slots ascend along a landmark's support, so every product lands in the upper triangle.
         for (e, &(sa, ja)) in work.landmark_rows.iter().enumerate() {
-            for (j, row) in pose.iter().enumerate() {
-                work.hessian[j * m + sa] += w * (row[0] * ja[0] + row[1] * ja[1]);
+            let (wa, wb) = (w * ja[0], w * ja[1]);
+            for (entry, (&uj, &vj)) in work.pose_cross[sa - 6].iter_mut().zip(u.iter().zip(&v)) {
+                *entry += wa * uj + wb * vj;
             }
             for &(sb, jb) in &work.landmark_rows[e..] {
-                work.hessian[sa * m + sb] += w * (ja[0] * jb[0] + ja[1] * jb[1]);
+                work.hessian[sa * m + sb] += wa * jb[0] + wb * jb[1];
             }
         }
     }
     for (j, block_row) in pose_block.iter().enumerate() {
-        work.hessian[j * m + j..j * m + 6].copy_from_slice(&block_row[j..]);
+        work.hessian[j * m..j * m + 6].copy_from_slice(block_row);
+    }
+    for (s, cross) in work.pose_cross.iter().enumerate() {
+        for (j, &entry) in cross.iter().enumerate() {
+            work.hessian[j * m + 6 + s] = entry;
+        }
     }
     for a in 0..m {
         for b in 0..a {

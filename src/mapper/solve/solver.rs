@@ -89,6 +89,9 @@ pub struct Solve {
     basis: LinearBasis,
     /// The basis's neutral anchors alone: the rigid face a cold start aligns first.
     rigid: LinearBasis,
+    /// `landmark_weights` on the landmarks no expression moves, zero elsewhere: what the rigid
+    /// alignment fits.
+    rigid_weights: [f64; 68],
     shapes: Vec<Blendshape>,
     calibrated: Estimate,
     /// The last frame's time (seconds) and estimate.
@@ -116,6 +119,7 @@ impl Solve {
         let (basis, shapes) = expression_basis(&model, &Identity::NEUTRAL, &settings);
         let calibrated = Estimate::initial(&basis);
         let rigid = rigid_face(&basis);
+        let rigid_weights = rigid_landmark_weights(&basis, &landmark_weights);
         Self {
             model,
             projector: Projector::new(camera),
@@ -123,6 +127,7 @@ impl Solve {
             landmark_weights,
             basis,
             rigid,
+            rigid_weights,
             shapes,
             calibrated,
             previous: None,
@@ -177,6 +182,7 @@ impl Solve {
             Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
         let (basis, shapes) = expression_basis(&self.model, &identity, &self.settings);
         self.rigid = rigid_face(&basis);
+        self.rigid_weights = rigid_landmark_weights(&basis, &self.landmark_weights);
         self.basis = basis;
         self.shapes = shapes;
         self.calibrated = Estimate {
@@ -222,7 +228,9 @@ impl Solve {
     /// The calibrated estimate with its pose re-fitted rigidly (neutral expression) to `landmarks`:
     /// Gauss–Newton from the calibrated pose otherwise spends its first steps letting the weights
     /// absorb a head turn (up to 20° in the bench), then undoing it. Two pose-only steps (6×6
-    /// systems, no weight columns) took a cold frame from 4.8 full steps to 3.3.
+    /// systems, no weight columns) took a cold frame from 4.8 full steps to 3.3. They fit only the
+    /// landmarks no expression moves (see [`rigid_landmark_weights`]): a fifth of the work per
+    /// step, and an open mouth no longer tilts the start.
     fn cold_start(&mut self, landmarks: &Landmarks) -> Estimate {
         let observed = landmarks.points().map(|p| p.as_dvec2());
         let mut pose = Estimate {
@@ -234,7 +242,7 @@ impl Solve {
             &self.rigid,
             &self.projector,
             &observed,
-            &self.landmark_weights,
+            &self.rigid_weights,
             &mut pose,
             Iterations { max_steps: self.settings.rigid_steps, tolerance: self.settings.tolerance },
             &mut self.work,
@@ -302,6 +310,28 @@ fn rigid_face(basis: &LinearBasis) -> LinearBasis {
     LinearBasis::new(basis.neutral, Vec::new(), basis.pivot)
 }
 
+/// No expression moves a rigid landmark by more than this per unit weight, metres.
+const RIGID_MOTION_M: f64 = 5e-4;
+
+/// `weights` on the landmarks the basis's columns barely move (on the bundled avatar the top of
+/// the jaw line, the nose bridge, the outer eye corners: 12 of 68), zero on the rest; all of
+/// `weights` when fewer than four such landmarks carry weight, too few to pin a pose.
+fn rigid_landmark_weights(basis: &LinearBasis, weights: &[f64; 68]) -> [f64; 68] {
+    let rigid: [f64; 68] = std::array::from_fn(|i| {
+        let still = basis.support[i].iter().all(|(_, d)| d.length() <= RIGID_MOTION_M);
+        if still {
+            weights[i]
+        } else {
+            0.0
+        }
+    });
+    if rigid.iter().filter(|&&w| w > 0.0).count() < 4 {
+        *weights
+    } else {
+        rigid
+    }
+}
+
 fn to_head_pose(est: &Estimate) -> HeadPose {
     let (yaw, pitch, roll) = est.rotation.to_euler(EulerRot::YXZ);
     HeadPose {
@@ -347,4 +377,154 @@ fn expression_basis(
         shapes.push(shape);
     }
     (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::face::{FaceParams, Generator};
+
+    fn bundled() -> Generator {
+        let avatar =
+            crate::avatar::load(std::path::Path::new("avatars/yanimoji-head.glb")).expect("bundled avatar");
+        Generator::from_avatar(&avatar).expect("anchors")
+    }
+
+    fn calibrated(generator: &Generator, identity: Identity, settings: SolveSettings) -> Solve {
+        let lead_in: Vec<_> = (0..10)
+            .map(|k| {
+                generator
+                    .generate(&FaceParams { identity, sample: k, ..FaceParams::default() })
+                    .unwrap()
+                    .landmarks
+            })
+            .collect();
+        let mut solve = Solve::new(generator.model().clone(), generator.camera(), settings);
+        solve.calibrate(&lead_in);
+        solve
+    }
+
+    fn face(generator: &Generator, identity: Identity, weights: Weights, pose: HeadPose) -> Landmarks {
+        generator
+            .generate(&FaceParams { weights, pose, identity, ..FaceParams::default() })
+            .unwrap()
+            .landmarks
+    }
+
+    /// The cost's minimum near `start`: Gauss–Newton run to a tight tolerance.
+    fn optimum(solve: &Solve, landmarks: &Landmarks, start: Estimate) -> Estimate {
+        let mut reference = solve.clone();
+        reference.settings.tolerance = 1e-10;
+        reference.solve_from(landmarks, start, 200).1
+    }
+
+    /// The largest weight difference and the rotation between two estimates, degrees.
+    fn distance(a: &Estimate, b: &Estimate) -> (f64, f64) {
+        let weights = a.x.iter().zip(&b.x).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        (weights, a.rotation.angle_between(b.rotation).to_degrees())
+    }
+
+    fn angle_deg(est: &Estimate, pose: &HeadPose) -> f64 {
+        est.rotation.angle_between(pose.rotation().as_dquat()).to_degrees()
+    }
+
+    #[test]
+    fn the_rigid_alignment_fits_only_landmarks_no_expression_moves() {
+        let generator = bundled();
+        let solve = calibrated(&generator, Identity::random(2, 0), SolveSettings::default());
+        let fitted: Vec<usize> = (0..68).filter(|&i| solve.rigid_weights[i] > 0.0).collect();
+        assert!(fitted.len() >= 6, "{fitted:?}");
+        for i in 27..=30 {
+            assert!(fitted.contains(&i), "nose bridge {i} missing from {fitted:?}");
+        }
+        assert!(fitted.iter().all(|i| !(48..68).contains(i)), "mouth points in {fitted:?}");
+    }
+
+    #[test]
+    fn a_cold_frame_starts_near_the_pose_despite_an_open_mouth_and_converges_to_the_optimum() {
+        let generator = bundled();
+        let identity = Identity::random(2, 0);
+        let mut solve = calibrated(&generator, identity, SolveSettings::default());
+        let mut weights = Weights::NEUTRAL;
+        weights[Blendshape::JawOpen] = 0.8;
+        weights[Blendshape::MouthSmileL] = 0.5;
+        let pose = HeadPose::from_degrees(22.0, -12.0, 4.0);
+        let landmarks = face(&generator, identity, weights, pose);
+        let start = solve.cold_start(&landmarks);
+        let from_calibration = angle_deg(&solve.calibrated, &pose);
+        assert!(
+            angle_deg(&start, &pose) < 0.1 * from_calibration,
+            "{} vs {from_calibration}",
+            angle_deg(&start, &pose)
+        );
+        let (output, estimate) =
+            solve.clone().solve_from(&landmarks, start.clone(), solve.settings.cold_steps);
+        assert_eq!(solve.solve_single(&landmarks), output);
+        let (weights_off, degrees_off) = distance(&estimate, &optimum(&solve, &landmarks, start));
+        assert!(weights_off < 2e-3 && degrees_off < 2e-3, "{weights_off} {degrees_off}°");
+        // The optimum itself is near the truth: the lasso and ridge shrink a weight by a few
+        // hundredths, and the pose makes up for some of it.
+        for shape in Blendshape::ALL {
+            assert!(
+                (output.weights[shape] - weights[shape]).abs() < 0.05,
+                "{shape:?}: {}",
+                output.weights[shape]
+            );
+        }
+        assert!(angle_deg(&estimate, &pose) < 0.3, "{:?}", output.pose);
+    }
+
+    #[test]
+    fn warm_frames_start_from_the_constant_velocity_prediction_and_converge_better_for_it() {
+        let generator = bundled();
+        let identity = Identity::random(2, 0);
+        let mut solve = calibrated(&generator, identity, SolveSettings::default());
+        // The head turns 3° and the jaw opens 0.1 per frame.
+        let frame = |k: u32| {
+            let mut weights = Weights::NEUTRAL;
+            weights[Blendshape::JawOpen] = 0.2 + 0.1 * k as f32;
+            let pose = HeadPose::from_degrees(3.0 * k as f32, -1.5 * k as f32, 0.5 * k as f32);
+            (weights, pose, face(&generator, identity, weights, pose))
+        };
+        for k in 0..3 {
+            solve.map(f64::from(k) / 30.0, &frame(k).2);
+        }
+        let (weights, pose, landmarks) = frame(3);
+        let (t_s, previous) = solve.previous.clone().unwrap();
+        let start = solve.clone().predict(0.1, t_s, previous.clone());
+        assert!(angle_deg(&start, &pose) < 0.1 * angle_deg(&previous, &pose), "{start:?}");
+        // One Gauss–Newton step from each start: the prediction's lands closer to the optimum.
+        let optimum = optimum(&solve, &landmarks, start.clone());
+        let one_step = |from: Estimate| distance(&solve.clone().solve_from(&landmarks, from, 1).1, &optimum);
+        let (weights_predicted, degrees_predicted) = one_step(start);
+        let (weights_previous, degrees_previous) = one_step(previous);
+        assert!(weights_predicted < 0.5 * weights_previous, "{weights_predicted} vs {weights_previous}");
+        assert!(degrees_predicted < 0.5 * degrees_previous, "{degrees_predicted}° vs {degrees_previous}°");
+        // And `map` takes the predicted start to the optimum.
+        let mapped = solve.map(0.1, &landmarks);
+        assert!((mapped.weights[Blendshape::JawOpen] - weights[Blendshape::JawOpen]).abs() < 0.02);
+        let (weights_off, degrees_off) = distance(&solve.previous.clone().unwrap().1, &optimum);
+        assert!(weights_off < 2e-3 && degrees_off < 2e-3, "{weights_off} {degrees_off}°");
+    }
+
+    #[test]
+    fn the_prediction_extrapolates_pose_and_weights_and_clamps_weights_to_their_bounds() {
+        let generator = bundled();
+        let mut solve = calibrated(&generator, Identity::NEUTRAL, SolveSettings::default());
+        let jaw = solve.shapes.iter().position(|&s| s == Blendshape::JawOpen).unwrap();
+        let estimate = |yaw_deg: f64, x_jaw: f64| {
+            let mut est = solve.calibrated.clone();
+            est.rotation = DQuat::from_rotation_y(yaw_deg.to_radians()) * est.rotation;
+            est.translation.x += yaw_deg * 1e-3;
+            est.x[jaw] = x_jaw;
+            est
+        };
+        let (first, second, expected) = (estimate(0.0, 0.6), estimate(2.0, 0.9), estimate(4.0, 1.0));
+        solve.earlier = Some((0.0, first));
+        let start = solve.predict(2.0, 1.0, second.clone());
+        assert!(start.rotation.angle_between(expected.rotation) < 1e-9);
+        assert!((start.translation - expected.translation).length() < 1e-12);
+        assert_eq!(start.x[jaw], 1.0, "0.9 + 0.3 clamps to the upper bound");
+        assert_eq!(solve.earlier, Some((1.0, second)));
+    }
 }
