@@ -1,7 +1,8 @@
 //! Bounded Gauss–Newton on the reprojection error: head rotation, translation and the linear
 //! basis's variables (weights in [0, 1], identity unbounded) fitted to 68 image points.
 //!
-//! Residuals are in pixels. The pose is updated on the left (`R ← exp([δ]×) R`), the variables by
+//! Residuals are in pixels. The pose is updated on the left (`R ← exp([δ]×) R`, `t ← t + τ`, with
+//! `δ` and `τ` solved for in camera axes, where the projection's derivative is sparse), the variables by
 //! a projected step with an active set (a variable at a bound whose gradient pushes outward is
 //! held there for that step), and every step is accepted only if it lowers the cost (otherwise
 //! the damping grows, Levenberg–Marquardt style).
@@ -9,16 +10,36 @@
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::basis::LinearBasis;
-use super::cholesky::solve_in_place;
+pub use super::normal::Workspace;
+use super::normal::{accumulate, bounded_step};
 use crate::camera::Camera;
 
 /// The camera in double precision.
 #[derive(Clone, Copy, Debug)]
 pub struct Projector {
     camera_from_world: DMat3,
+    /// Turns a step solved in camera axes into world axes.
+    world_from_camera: DMat3,
     camera_offset: DVec3,
     focal_px: f64,
     principal_px: DVec2,
+}
+
+/// An estimate's pose seen from the camera: anchor `a` sits at
+/// `camera_from_model · (a − pivot) + origin` in camera space.
+pub(super) struct View {
+    pub camera_from_model: DMat3,
+    pub origin: DVec3,
+}
+
+/// The derivative of a projected point wrt its camera-space position. A pinhole's `u` moves only
+/// with `c.x` and `c.z`, and `v` only with `c.y` and `c.z`: `∂u/∂c = (across, 0, du_dz)` and
+/// `∂v/∂c = (0, −across, dv_dz)`, so the hot loops skip the zeros.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Slope {
+    pub across: f64,
+    pub du_dz: f64,
+    pub dv_dz: f64,
 }
 
 impl Projector {
@@ -26,35 +47,42 @@ impl Projector {
     #[must_use]
     pub fn new(camera: &Camera) -> Self {
         let inverse = camera.world_from_camera.inverse();
+        let dmat =
+            |m: glam::Mat3A| DMat3::from_cols(m.x_axis.as_dvec3(), m.y_axis.as_dvec3(), m.z_axis.as_dvec3());
         Self {
-            camera_from_world: DMat3::from_cols(
-                inverse.matrix3.x_axis.as_dvec3(),
-                inverse.matrix3.y_axis.as_dvec3(),
-                inverse.matrix3.z_axis.as_dvec3(),
-            ),
+            camera_from_world: dmat(inverse.matrix3),
+            world_from_camera: dmat(camera.world_from_camera.matrix3),
             camera_offset: inverse.translation.as_dvec3(),
             focal_px: f64::from(camera.focal_px),
             principal_px: camera.principal_px.as_dvec2(),
         }
     }
 
-    /// Projects a world point; also returns the 2×3 derivative rows (∂u/∂X, ∂v/∂X).
-    fn project_with_jacobian(&self, world: DVec3) -> (DVec2, [DVec3; 2]) {
-        let c = self.camera_from_world * world + self.camera_offset;
+    /// Where `est` puts `basis`'s anchors relative to the camera.
+    pub(super) fn view(&self, basis: &LinearBasis, est: &Estimate) -> View {
+        View {
+            camera_from_model: self.camera_from_world * DMat3::from_quat(est.rotation),
+            origin: self.camera_from_world * (basis.pivot + est.translation) + self.camera_offset,
+        }
+    }
+
+    /// Projects a camera-space point; also returns the projection's derivative there.
+    pub(super) fn project_camera(&self, c: DVec3) -> (DVec2, Slope) {
         let depth = (-c.z).max(1e-6);
-        let f = self.focal_px;
-        let uv = DVec2::new(self.principal_px.x + f * c.x / depth, self.principal_px.y - f * c.y / depth);
-        let du_dc = DVec3::new(f / depth, 0.0, f * c.x / (depth * depth));
-        let dv_dc = DVec3::new(0.0, -f / depth, -f * c.y / (depth * depth));
-        // (∂/∂X) = (∂/∂C) · camera_from_world
-        let m = self.camera_from_world.transpose();
-        (uv, [m * du_dc, m * dv_dc])
+        let across = self.focal_px / depth;
+        let uv = DVec2::new(self.principal_px.x + across * c.x, self.principal_px.y - across * c.y);
+        (uv, Slope { across, du_dz: across * c.x / depth, dv_dz: -across * c.y / depth })
     }
 
     /// Projects a world point.
     #[must_use]
     pub fn project(&self, world: DVec3) -> DVec2 {
-        self.project_with_jacobian(world).0
+        self.project_camera(self.camera_from_world * world + self.camera_offset).0
+    }
+
+    /// A direction (a rotation vector or a translation) in camera axes, in world axes.
+    pub(super) fn in_world_axes(&self, camera: DVec3) -> DVec3 {
+        self.world_from_camera * camera
     }
 }
 
@@ -90,19 +118,6 @@ pub struct Iterations {
     pub tolerance: f64,
 }
 
-/// Reused buffers, so a frame allocates nothing.
-#[derive(Clone, Debug, Default)]
-pub struct Workspace {
-    hessian: Vec<f64>,
-    gradient: Vec<f64>,
-    reduced: Vec<f64>,
-    step: Vec<f64>,
-    free: Vec<usize>,
-    held: Vec<bool>,
-    full_step: Vec<f64>,
-    trial: Vec<f64>,
-}
-
 /// Squared reprojection error plus the ridge terms.
 fn cost(
     basis: &LinearBasis,
@@ -112,11 +127,14 @@ fn cost(
     est: &Estimate,
 ) -> f64 {
     let anchors = basis.anchors(&est.x);
-    let rotation = DMat3::from_quat(est.rotation);
+    let view = projector.view(basis, est);
     let mut total = 0.0;
     for i in 0..68 {
-        let world = basis.pivot + rotation * (anchors[i] - basis.pivot) + est.translation;
-        total += weights[i] * (projector.project(world) - observed[i]).length_squared();
+        if weights[i] == 0.0 {
+            continue;
+        }
+        let camera = view.camera_from_model * (anchors[i] - basis.pivot) + view.origin;
+        total += weights[i] * (projector.project_camera(camera).0 - observed[i]).length_squared();
     }
     for (c, &x) in basis.columns.iter().zip(&est.x) {
         total += c.ridge * (x - c.prior).powi(2) + c.l1 * (x - c.prior).abs();
@@ -134,9 +152,6 @@ pub fn fit(
     iterations: Iterations,
     work: &mut Workspace,
 ) -> f64 {
-    let n = 6 + basis.columns.len();
-    work.hessian.resize(n * n, 0.0);
-    work.gradient.resize(n, 0.0);
     let mut damping = 1e-4;
     let mut current = cost(basis, projector, observed, weights, est);
     // The normal equations only change when a step is accepted; a rejected step just re-solves
@@ -159,8 +174,9 @@ pub fn fit(
         trial.x.clear();
         trial.x.extend_from_slice(&est.x);
         let mut largest = 0.0_f64;
-        let delta_rotation = DVec3::new(work.full_step[0], work.full_step[1], work.full_step[2]);
-        trial.translation += DVec3::new(work.full_step[3], work.full_step[4], work.full_step[5]);
+        let step = &work.full_step;
+        let delta_rotation = projector.in_world_axes(DVec3::new(step[0], step[1], step[2]));
+        trial.translation += projector.in_world_axes(DVec3::new(step[3], step[4], step[5]));
         for (k, c) in basis.columns.iter().enumerate() {
             let before = trial.x[k];
             trial.x[k] = (before + work.full_step[6 + k]).clamp(c.lo, c.hi);
@@ -182,8 +198,10 @@ pub fn fit(
             }
         } else {
             work.trial = trial.x;
-            // A step that cannot lower the cost even by rounding error means convergence.
-            if trial_cost - current <= 1e-9 * current.max(1e-12) {
+            // A step that cannot lower the cost even by rounding error means convergence, and so
+            // does a rejected step below the tolerance: more damping only shrinks it further (the
+            // old rule ran on with damping up to 1e4 and cost ~4 wasted steps of a cold frame's 9).
+            if largest < iterations.tolerance || trial_cost - current <= 1e-9 * current.max(1e-12) {
                 break;
             }
             // Multiplicative damping only bites near 1: jump there rather than creep up.
@@ -194,122 +212,4 @@ pub fn fit(
         }
     }
     current
-}
-
-/// The damped Gauss–Newton step within the bounds, into `work.full_step`: an active-set solve of
-/// the box-constrained quadratic model. Variables at a bound whose gradient pushes outward are
-/// held; a free variable whose step would cross a bound is moved onto it and held, and the rest
-/// re-solved with that move folded into the right-hand side (a few rounds at most). Returns false
-/// when the system is not positive definite.
-fn bounded_step(basis: &LinearBasis, est: &Estimate, damping: f64, work: &mut Workspace) -> bool {
-    let n = 6 + basis.columns.len();
-    work.full_step.clear();
-    work.full_step.resize(n, 0.0);
-    work.held.clear();
-    work.held.resize(n, false);
-    for (k, c) in basis.columns.iter().enumerate() {
-        let (x, g) = (est.x[k], work.gradient[6 + k]);
-        let pinned = (x <= c.lo && g > 0.0) || (x >= c.hi && g < 0.0);
-        work.held[6 + k] = pinned || work.hessian[(6 + k) * n + 6 + k] <= 0.0;
-    }
-    for _round in 0..8 {
-        work.free.clear();
-        work.free.extend((0..n).filter(|&i| !work.held[i]));
-        let m = work.free.len();
-        work.reduced.resize(m * m, 0.0);
-        work.step.resize(m, 0.0);
-        for (a, &i) in work.free.iter().enumerate() {
-            for (b, &j) in work.free.iter().enumerate() {
-                work.reduced[a * m + b] = work.hessian[i * n + j];
-            }
-            work.reduced[a * m + a] = work.reduced[a * m + a] * (1.0 + damping) + 1e-9;
-            // −(g + H·Δ_held): held variables may have been moved onto a bound this step.
-            let mut rhs = -work.gradient[i];
-            for j in 0..n {
-                if work.held[j] && work.full_step[j] != 0.0 {
-                    rhs -= work.hessian[i * n + j] * work.full_step[j];
-                }
-            }
-            work.step[a] = rhs;
-        }
-        if !solve_in_place(&mut work.reduced, &mut work.step, m) {
-            return false;
-        }
-        let mut crossed = false;
-        for (a, &i) in work.free.iter().enumerate() {
-            work.full_step[i] = work.step[a];
-            if i >= 6 {
-                let c = &basis.columns[i - 6];
-                let target = est.x[i - 6] + work.step[a];
-                if target < c.lo || target > c.hi {
-                    work.full_step[i] = target.clamp(c.lo, c.hi) - est.x[i - 6];
-                    work.held[i] = true;
-                    crossed = true;
-                }
-            }
-        }
-        if !crossed {
-            break;
-        }
-    }
-    true
-}
-
-/// The normal equations `H = JᵀWJ + ridge`, `g = JᵀW r + ridge·(x − prior)` at `est`.
-fn accumulate(
-    basis: &LinearBasis,
-    projector: &Projector,
-    observed: &[DVec2; 68],
-    weights: &[f64; 68],
-    est: &Estimate,
-    work: &mut Workspace,
-) {
-    let n = 6 + basis.columns.len();
-    work.hessian.iter_mut().for_each(|v| *v = 0.0);
-    work.gradient.iter_mut().for_each(|v| *v = 0.0);
-    let rotation = DMat3::from_quat(est.rotation);
-    let anchors = basis.anchors(&est.x);
-    // Column index and the two derivative rows (u, v) of each unknown touching landmark i.
-    let mut cols: Vec<(usize, [f64; 2])> = Vec::with_capacity(64);
-    for i in 0..68 {
-        if weights[i] == 0.0 {
-            continue;
-        }
-        let offset = rotation * (anchors[i] - basis.pivot);
-        let world = basis.pivot + offset + est.translation;
-        let (uv, [du, dv]) = projector.project_with_jacobian(world);
-        let r = uv - observed[i];
-        cols.clear();
-        // ∂X/∂δ for X = p + exp([δ]×)·offset + t at δ = 0 is −[offset]×: column j is e_j × offset.
-        for j in 0..3 {
-            let mut e = DVec3::ZERO;
-            e[j] = 1.0;
-            let dx = e.cross(offset);
-            cols.push((j, [du.dot(dx), dv.dot(dx)]));
-        }
-        for j in 0..3 {
-            cols.push((3 + j, [du[j], dv[j]]));
-        }
-        for &(k, d) in &basis.support[i] {
-            let dx = rotation * d;
-            cols.push((6 + k, [du.dot(dx), dv.dot(dx)]));
-        }
-        let w = weights[i];
-        for (a, &(ia, ja)) in cols.iter().enumerate() {
-            work.gradient[ia] += w * (ja[0] * r.x + ja[1] * r.y);
-            for &(ib, jb) in &cols[a..] {
-                let h = w * (ja[0] * jb[0] + ja[1] * jb[1]);
-                work.hessian[ia * n + ib] += h;
-                if ia != ib {
-                    work.hessian[ib * n + ia] += h;
-                }
-            }
-        }
-    }
-    for (k, c) in basis.columns.iter().enumerate() {
-        work.hessian[(6 + k) * n + 6 + k] += c.ridge;
-        // The lasso only acts where x ≥ prior (see `Column::l1`), so its gradient is constant; at
-        // x = prior it decides, with the data, whether the active set pins the variable there.
-        work.gradient[6 + k] += c.ridge * (est.x[k] - c.prior) + c.l1;
-    }
 }
