@@ -84,6 +84,43 @@ fn pseudo_angle(axis: Vec2, v: Vec2) -> f32 {
     }
 }
 
+/// The pixel of camera-space point `(x, y, z)` in front of the camera (`z < 0`).
+fn pixel_of(camera: &Camera, x: f32, y: f32, z: f32) -> Vec2 {
+    let inv = -1.0 / z;
+    Vec2::new(
+        camera.principal_px.x + camera.focal_px * x * inv,
+        camera.principal_px.y - camera.focal_px * y * inv,
+    )
+}
+
+/// Each point's pixel (NaN behind the camera) and depth in front of it: scalar arithmetic, the
+/// same as `Affine3A::transform_point3a` then [`Camera`]'s projection term by term (so the same
+/// bits), in a loop over plain arrays that the compiler runs four vertices at a time (one vertex
+/// per `Vec3A` transform, pushed onto three vectors, was a quarter of the sample).
+fn project_all(
+    points: &[Vec3],
+    camera_from_model: &Affine3A,
+    camera: &Camera,
+    pixels: &mut Vec<Vec2>,
+    depths: &mut Vec<f32>,
+) {
+    let [x_axis, y_axis, z_axis] = [
+        camera_from_model.matrix3.x_axis,
+        camera_from_model.matrix3.y_axis,
+        camera_from_model.matrix3.z_axis,
+    ];
+    let t = camera_from_model.translation;
+    pixels.resize(points.len(), Vec2::ZERO);
+    depths.resize(points.len(), 0.0);
+    for ((p, pixel), depth) in points.iter().zip(pixels.iter_mut()).zip(depths.iter_mut()) {
+        let qx = x_axis.x * p.x + y_axis.x * p.y + z_axis.x * p.z + t.x;
+        let qy = x_axis.y * p.x + y_axis.y * p.y + z_axis.y * p.z + t.y;
+        let qz = x_axis.z * p.x + y_axis.z * p.y + z_axis.z * p.z + t.z;
+        *pixel = if qz < 0.0 { pixel_of(camera, qx, qy, qz) } else { Vec2::NAN };
+        *depth = -qz;
+    }
+}
+
 impl FacePatch {
     /// Triangles of the patch in jaw point `j`'s sector.
     pub(crate) fn len_of(&self, j: usize) -> usize {
@@ -105,19 +142,12 @@ impl FacePatch {
         let mut points = *anchors_px.first_chunk::<17>().expect("68 ≥ 17");
         let mut chosen = [None; 17];
         let camera_from_model = *camera_from_world * *world_from_model;
-        let to_px = |q: Vec3A| {
-            let inv = -1.0 / q.z;
-            Vec2::new(
-                camera.principal_px.x + camera.focal_px * q.x * inv,
-                camera.principal_px.y - camera.focal_px * q.y * inv,
-            )
-        };
         let warped = |p: Vec3| warp.map_or(p, |w| w.apply(p));
         let centre = camera_from_model.transform_point3a(Vec3A::from(warped(self.centre)));
         if centre.z >= 0.0 || self.triangles.is_empty() {
             return (points, chosen);
         }
-        let c = to_px(centre);
+        let c = pixel_of(camera, centre.x, centre.y, centre.z);
         let rays: [Vec2; 17] = std::array::from_fn(|j| (anchors_px[j] - c).normalize_or_zero());
         let axis = if rays[8] == Vec2::ZERO { Vec2::Y } else { rays[8] };
         // Rays sorted by angle about c, so the rays through a triangle are a run of this order.
@@ -127,20 +157,18 @@ impl FacePatch {
         SCRATCH.with_borrow_mut(|scratch| {
             let Scratch { positions, pixels, depths, bins, cuts, order: by_distance } = scratch;
             self.morph_into(weights, positions);
-            pixels.clear();
-            depths.clear();
-            for &p in positions.iter() {
-                let q = camera_from_model.transform_point3a(Vec3A::from(warped(p)));
-                pixels.push(if q.z < 0.0 { to_px(q) } else { Vec2::NAN });
-                depths.push(-q.z);
+            if let Some(w) = warp {
+                w.apply_all(positions);
             }
+            project_all(positions, &camera_from_model, camera, pixels, depths);
             // Each vertex's place among the sorted rays: a triangle whose corners share a place lies
             // between two neighbouring rays and crosses none (the cheap test most triangles stop at).
             bins.clear();
             bins.extend(pixels.iter().map(|&p| {
                 let angle = pseudo_angle(axis, p - c);
-                // A branch-free count, not bisection: the whole sample went from 92 to 50 µs.
-                sorted_angles.iter().map(|&a| u8::from(a < angle)).sum::<u8>()
+                // A branch-free count, not bisection: the whole sample went from 92 to 50 µs. The
+                // sum in u32 keeps the compiler's 4-wide compares in their lanes (u8 packed each).
+                sorted_angles.iter().map(|&a| u32::from(a < angle)).sum::<u32>() as u8
             }));
             for ray_cuts in cuts.iter_mut() {
                 ray_cuts.clear();

@@ -60,7 +60,15 @@ pub(crate) struct FacePatch {
     /// Triangles in each jaw point's sector (the angles nearer its anchor than its neighbours').
     pub(crate) per_sector: [u32; 17],
     slot_of: [u16; Blendshape::COUNT],
-    deltas: Vec<Vec<Vec3>>,
+    deltas: Vec<SparseDelta>,
+}
+
+/// One blendshape's displacement of the patch, only where it moves a vertex: most shapes move a
+/// few hundred of its thousands of vertices, and adding a zero leaves a position as it was.
+#[derive(Clone, Debug)]
+struct SparseDelta {
+    vertices: Vec<u32>,
+    offsets: Vec<Vec3>,
 }
 
 /// `atan2` of `p − c` in the xy plane.
@@ -167,10 +175,13 @@ impl FacePatch {
             }
         }
         for (shape, dp, _) in &mesh.deltas {
-            let d: Vec<Vec3> = patch.vertex.iter().map(|&v| dp[v as usize]).collect();
-            if d.iter().any(|x| *x != Vec3::ZERO) {
+            let (vertices, offsets): (Vec<u32>, Vec<Vec3>) = (0..patch.vertex.len() as u32)
+                .map(|i| (i, dp[patch.vertex[i as usize] as usize]))
+                .filter(|(_, d)| *d != Vec3::ZERO)
+                .unzip();
+            if !vertices.is_empty() {
                 patch.slot_of[shape.index()] = patch.deltas.len() as u16;
-                patch.deltas.push(d);
+                patch.deltas.push(SparseDelta { vertices, offsets });
             }
         }
         patch
@@ -183,8 +194,9 @@ impl FacePatch {
         for (shape, w) in weights.nonzero() {
             let slot = self.slot_of[shape.index()];
             if slot != NO_SLOT {
-                for (p, d) in out.iter_mut().zip(&self.deltas[slot as usize]) {
-                    *p += *d * w;
+                let delta = &self.deltas[slot as usize];
+                for (&v, d) in delta.vertices.iter().zip(&delta.offsets) {
+                    out[v as usize] += *d * w;
                 }
             }
         }
