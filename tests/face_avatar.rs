@@ -2,27 +2,15 @@
 //! blendshape moves (against the loader's observability table), pose signs, and agreement with
 //! the geometry the renderer draws.
 
-use std::path::Path;
-use std::sync::OnceLock;
+mod bundled_support;
 
 use glam::{Vec2, Vec3};
 use yanimoji::avatar::observability::{observability, ObservabilityClass};
-use yanimoji::avatar::{Avatar, MorphWeights};
-use yanimoji::face::{Contour, FaceParams, Generator, Identity, Preset};
+use yanimoji::avatar::MorphWeights;
+use yanimoji::face::{Contour, FaceParams, Identity, Preset};
 use yanimoji::{Blendshape, HeadPose, Landmarks, Weights};
 
-fn avatar() -> &'static Avatar {
-    static AVATAR: OnceLock<Avatar> = OnceLock::new();
-    AVATAR.get_or_init(|| {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("avatars/yanimoji-head.glb");
-        yanimoji::avatar::load(&path).expect("the bundled avatar loads")
-    })
-}
-
-fn generator() -> &'static Generator {
-    static GENERATOR: OnceLock<Generator> = OnceLock::new();
-    GENERATOR.get_or_init(|| Generator::from_avatar(avatar()).expect("the bundled avatar has anchors"))
-}
+use bundled_support::{avatar, generator};
 
 fn sample(weights: Weights, pose: HeadPose) -> Landmarks {
     generator().generate(&FaceParams { weights, pose, ..FaceParams::default() }).unwrap().landmarks

@@ -4,29 +4,17 @@
 //! the outline, and the jaw line winds once round the face centre without folding; frontal points
 //! stay on the anchors; results are deterministic and glide with the pose.
 
-use std::path::Path;
-use std::sync::OnceLock;
+mod bundled_support;
 
 use glam::{Vec2, Vec3};
-use yanimoji::avatar::{Avatar, MorphWeights};
+use yanimoji::avatar::MorphWeights;
 use yanimoji::camera::Camera;
 use yanimoji::face::sequence::HeadBounds;
-use yanimoji::face::{rng, Contour, FaceParams, Generator, Identity, Preset};
+use yanimoji::face::{rng, Contour, FaceParams, Identity, Preset};
 use yanimoji::render::{traverse::Ray, Scene};
 use yanimoji::{HeadPose, Landmarks};
 
-fn avatar() -> &'static Avatar {
-    static AVATAR: OnceLock<Avatar> = OnceLock::new();
-    AVATAR.get_or_init(|| {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("avatars/yanimoji-head.glb");
-        yanimoji::avatar::load(&path).expect("the bundled avatar loads")
-    })
-}
-
-fn generator() -> &'static Generator {
-    static GENERATOR: OnceLock<Generator> = OnceLock::new();
-    GENERATOR.get_or_init(|| Generator::from_avatar(avatar()).expect("the bundled avatar has anchors"))
-}
+use bundled_support::{avatar, generator};
 
 /// A depth step this large (metres) along a ray is an occlusion: the face ends there and what lies
 /// beyond (ear, neck, back of the head) is behind it. The face surface itself never steps this far

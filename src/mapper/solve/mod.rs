@@ -3,6 +3,7 @@
 
 pub mod basis;
 mod cholesky;
+mod face_basis;
 pub mod gauss_newton;
 mod normal;
 mod solver;

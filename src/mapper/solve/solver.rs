@@ -1,13 +1,14 @@
 //! The `Solve` mapper: calibrates identity and pose on the neutral lead-in, then fits every frame's
 //! pose and bounded weights to its landmarks, warm-started from the last two frames.
 
-use glam::{DQuat, DVec2, DVec3, EulerRot, Vec3};
+use glam::{DQuat, DVec2, EulerRot};
 
-use super::basis::{Column, LinearBasis};
+use super::basis::LinearBasis;
+use super::face_basis::{expression_basis, identity_basis, rigid_face, rigid_landmark_weights};
 use super::gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
 use crate::blendshape::{Blendshape, Weights};
 use crate::camera::Camera;
-use crate::face::identity::{Identity, SIGMA};
+use crate::face::identity::Identity;
 use crate::face::FaceModel;
 use crate::landmarks::Landmarks;
 use crate::mapper::{Mapper, MapperOutput};
@@ -52,22 +53,6 @@ impl Default for SolveSettings {
     }
 }
 
-/// The weaker member of each confusable pair of `faces.md` §3 (both sides where sided).
-const CONFUSABLE_WEAKER: [Blendshape; 12] = [
-    Blendshape::CheekSquintL,
-    Blendshape::CheekSquintR,
-    Blendshape::MouthDimpleL,
-    Blendshape::MouthDimpleR,
-    Blendshape::LipsPucker,
-    Blendshape::SneerL,
-    Blendshape::SneerR,
-    Blendshape::EyeUpL,
-    Blendshape::EyeUpR,
-    Blendshape::MouthLeft,
-    Blendshape::MouthRight,
-    Blendshape::Puff,
-];
-
 /// What calibration found.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveCalibration {
@@ -100,10 +85,6 @@ pub struct Solve {
     earlier: Option<(f64, Estimate)>,
     work: Workspace,
     calibration: Option<SolveCalibration>,
-}
-
-fn dvec(v: Vec3) -> DVec3 {
-    v.as_dvec3()
 }
 
 impl Solve {
@@ -153,21 +134,7 @@ impl Solve {
                 *m += p.as_dvec2() / count;
             }
         }
-        let frame = self.model.frame();
-        let neutral = self.model.neutral_anchors().map(dvec);
-        let sigma = SIGMA.to_array();
-        // The identity warp is linear in its seven parameters, so each is an exact column.
-        let columns: Vec<Column> = (0..7)
-            .map(|j| {
-                let mut unit = [0.0_f32; 7];
-                unit[j] = 1.0;
-                let warp = Identity::from_array(unit).warp(frame);
-                let deltas = self.model.neutral_anchors().map(|p| dvec(warp.displacement(p)));
-                let s = f64::from(sigma[j]);
-                Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0, l1: 0.0 }
-            })
-            .collect();
-        let identity_basis = LinearBasis::new(neutral, columns, dvec(self.model.head_pivot()));
+        let identity_basis = identity_basis(&self.model);
         let mut est = Estimate::initial(&identity_basis);
         let cost = fit(
             &identity_basis,
@@ -306,32 +273,6 @@ impl Solve {
     }
 }
 
-fn rigid_face(basis: &LinearBasis) -> LinearBasis {
-    LinearBasis::new(basis.neutral, Vec::new(), basis.pivot)
-}
-
-/// No expression moves a rigid landmark by more than this per unit weight, metres.
-const RIGID_MOTION_M: f64 = 5e-4;
-
-/// `weights` on the landmarks the basis's columns barely move (on the bundled avatar the top of
-/// the jaw line, the nose bridge, the outer eye corners: 12 of 68), zero on the rest; all of
-/// `weights` when fewer than four such landmarks carry weight, too few to pin a pose.
-fn rigid_landmark_weights(basis: &LinearBasis, weights: &[f64; 68]) -> [f64; 68] {
-    let rigid: [f64; 68] = std::array::from_fn(|i| {
-        let still = basis.support[i].iter().all(|(_, d)| d.length() <= RIGID_MOTION_M);
-        if still {
-            weights[i]
-        } else {
-            0.0
-        }
-    });
-    if rigid.iter().filter(|&&w| w > 0.0).count() < 4 {
-        *weights
-    } else {
-        rigid
-    }
-}
-
 fn to_head_pose(est: &Estimate) -> HeadPose {
     let (yaw, pitch, roll) = est.rotation.to_euler(EulerRot::YXZ);
     HeadPose {
@@ -340,43 +281,6 @@ fn to_head_pose(est: &Estimate) -> HeadPose {
         roll: roll.to_degrees() as f32,
         translation: est.translation.as_vec3(),
     }
-}
-
-/// The identity-warped landmark basis of every blendshape that moves a landmark: warped neutral
-/// anchors, and deltas carried through the warp's Jacobian at each neutral anchor (exact to first
-/// order in the delta; the warps bend on the scale of centimetres).
-fn expression_basis(
-    model: &FaceModel,
-    identity: &Identity,
-    settings: &SolveSettings,
-) -> (LinearBasis, Vec<Blendshape>) {
-    let warp = identity.warp(model.frame());
-    let neutral_model = model.neutral_anchors();
-    let jacobians: Vec<_> = neutral_model.iter().map(|&p| warp.jacobian(p)).collect();
-    let neutral = neutral_model.map(|p| dvec(warp.apply(p)));
-    let mut columns = Vec::new();
-    let mut shapes = Vec::new();
-    for shape in Blendshape::ALL {
-        let raw = &model.anchor_deltas[shape.index()];
-        if raw.iter().all(|d| d.length() < 1e-6) {
-            continue;
-        }
-        let mut deltas = [DVec3::ZERO; 68];
-        for (i, d) in deltas.iter_mut().enumerate() {
-            *d = dvec(jacobians[i] * raw[i]);
-        }
-        let extra = if CONFUSABLE_WEAKER.contains(&shape) { settings.confusable_ridge_px2 } else { 0.0 };
-        columns.push(Column {
-            deltas,
-            lo: 0.0,
-            hi: 1.0,
-            ridge: settings.ridge_px2 + extra,
-            prior: 0.0,
-            l1: settings.lasso_px2,
-        });
-        shapes.push(shape);
-    }
-    (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
 }
 
 #[cfg(test)]
