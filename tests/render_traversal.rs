@@ -129,6 +129,18 @@ fn packets_answer_exactly_as_single_rays() {
         })
         .collect();
     check_packets(&scene, &shadow, "shadow");
+    // Parallel rays (one direction, as an orthographic camera or a sun): packets of them are
+    // bounded as one beam, for closest hits too; some start inside the sphere, some have tmin > 0.
+    let parallel: Vec<Ray> = camera_rays(Vec3A::new(0.02, 0.03, 0.6), 64)
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let origin =
+                Vec3A::new(r.direction.x * 0.4, r.direction.y * 0.4, if i % 7 == 0 { 0.05 } else { 0.6 });
+            Ray::new(origin, Vec3A::new(0.1, -0.05, -1.0), if i % 5 == 0 { 0.3 } else { 0.0 }, f32::INFINITY)
+        })
+        .collect();
+    assert!(check_packets(&scene, &parallel, "parallel") > 1_000, "most parallel rays hit");
     // Incoherent rays, some from inside, with tmin > 0 on some, and a count that leaves a tail.
     let scattered: Vec<Ray> = (0..5_003u64)
         .map(|i| {

@@ -2,13 +2,15 @@
 //! rays of neighbouring points towards one light) walks the BVH once. Each node's two boxes are
 //! tested against every ray of the packet with 4-wide operations (rays across the lanes), and a
 //! leaf tests only the rays that entered it, each with the single-ray four-triangle groups.
+//! A packet of one direction (shadow rays towards a directional light) is first bounded as one
+//! beam: where the bounds show that all its rays enter a box, or none does, no ray is tested.
 //!
-//! The answers are exactly those of tracing the rays one at a time (`traverse`): per ray, every
-//! box test is the same arithmetic, boxes are tested conservatively, and the closest hit is the
-//! least `(t, slot)`, which no visiting order changes. So the renderer may group rays any way it
+//! The answers are exactly those of tracing the rays one at a time (`traverse`): boxes are
+//! tested conservatively (a ray may enter a box it misses, never miss one it enters), and the
+//! closest hit is the least `(t, slot)`, which no visiting order changes. So the renderer may group rays any way it
 //! likes (tiles, threads) without changing a byte.
 
-use glam::Vec4;
+use glam::{Mat4, Vec3A, Vec4, Vec4Swizzles};
 
 use super::stack::Stack;
 use super::traverse::{ChildRef, FlatNode, Hit, Ray, TriangleGroup, SLAB_FAR_SCALE, SLAB_NEAR_SCALE};
@@ -24,33 +26,220 @@ struct Lanes<const K: usize> {
     tmin: [Vec4; K],
     /// Per axis whether the direction is negative, when all rays agree.
     signs: Option<[bool; 3]>,
+    /// The packet as one beam, when every ray has the same direction.
+    beam: Option<Beam>,
+}
+
+/// Rays of one direction (shadow rays towards a directional light) bounded together: the range
+/// of their `origin·inv` per axis and of their `tmin`. From these, interval arithmetic bounds
+/// every ray's slab distances at once, so a node whose children all rays enter (the boxes around
+/// the rays' own surface) or all rays miss needs no per-ray test.
+///
+/// The bounds hold for the per-ray values exactly as computed: with the product `plane·inv`
+/// shared, `plane·inv − s` is monotonic in `s` under rounding, as are max, min and the scaling.
+/// So "all enter" and "all miss" are what each ray's own test would say.
+struct Beam {
+    inv: [Vec4; 3],
+    /// Per axis the greatest `s = origin·inv` of the rays (splat): subtracted from `plane·inv`
+    /// it gives the least slab distance ...
+    s_greatest: [Vec4; 3],
+    /// ... and the least `s` the greatest.
+    s_least: [Vec4; 3],
+    tmin_least: f32,
+    tmin_greatest: f32,
+    negative: [bool; 3],
+}
+
+/// Which rays of a packet enter a child box, as far as the beam bounds tell.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    All,
+    None,
+    Test,
+}
+
+impl Beam {
+    fn new(rays: &[Ray]) -> Option<Self> {
+        let first = rays[0];
+        if rays.iter().any(|r| r.inv_direction != first.inv_direction) {
+            return None;
+        }
+        let (mut lo, mut hi) = (first.origin_scaled, first.origin_scaled);
+        let (mut tmin_least, mut tmin_greatest) = (first.tmin, first.tmin);
+        for r in rays {
+            lo = lo.min(r.origin_scaled);
+            hi = hi.max(r.origin_scaled);
+            tmin_least = tmin_least.min(r.tmin);
+            tmin_greatest = tmin_greatest.max(r.tmin);
+        }
+        if !(lo.is_finite() && hi.is_finite() && tmin_least.is_finite()) {
+            return None;
+        }
+        let inv = first.inv_direction;
+        Some(Self {
+            inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            s_greatest: [Vec4::splat(hi.x), Vec4::splat(hi.y), Vec4::splat(hi.z)],
+            s_least: [Vec4::splat(lo.x), Vec4::splat(lo.y), Vec4::splat(lo.z)],
+            tmin_least,
+            tmin_greatest,
+            negative: first.negative,
+        })
+    }
+
+    /// Per child of `node`: whether all rays enter it, none does, or it takes a per-ray test.
+    /// `tmax_least`/`tmax_greatest` bound the rays' current `tmax`. Also a lower bound on the
+    /// rays' entry distance per child.
+    #[inline(always)]
+    fn classify(
+        &self,
+        node: &FlatNode,
+        tmax_least: f32,
+        tmax_greatest: f32,
+    ) -> ([(Verdict, f32); 2], [Vec4; 3]) {
+        let planes = |v: Vec4, negative: bool| if negative { v.zwxy() } else { v };
+        let p = [
+            planes(node.x, self.negative[0]) * self.inv[0],
+            planes(node.y, self.negative[1]) * self.inv[1],
+            planes(node.z, self.negative[2]) * self.inv[2],
+        ];
+        let least: [Vec4; 3] = std::array::from_fn(|a| p[a] - self.s_greatest[a]);
+        let greatest: [Vec4; 3] = std::array::from_fn(|a| p[a] - self.s_least[a]);
+        // Lanes 0, 1: near distances of the two children; lanes 2, 3: far distances.
+        let near_least =
+            (least[0].max(least[1]).max(least[2]) * SLAB_NEAR_SCALE).max(Vec4::splat(self.tmin_least));
+        let near_greatest = (greatest[0].max(greatest[1]).max(greatest[2]) * SLAB_NEAR_SCALE)
+            .max(Vec4::splat(self.tmin_greatest));
+        let far_least = (least[0].min(least[1]).min(least[2]) * SLAB_FAR_SCALE).min(Vec4::splat(tmax_least));
+        let far_greatest =
+            (greatest[0].min(greatest[1]).min(greatest[2]) * SLAB_FAR_SCALE).min(Vec4::splat(tmax_greatest));
+        let verdicts = [0, 1].map(|c| {
+            let verdict = if near_least[c] > far_greatest[c + 2] {
+                Verdict::None
+            } else if near_greatest[c] <= far_least[c + 2] {
+                Verdict::All
+            } else {
+                Verdict::Test
+            };
+            (verdict, near_least[c])
+        });
+        (verdicts, p)
+    }
 }
 
 impl<const K: usize> Lanes<K> {
     fn new(rays: &[Ray]) -> Self {
-        fn lane<const K: usize>(rays: &[Ray], f: impl Fn(&Ray) -> f32) -> [Vec4; K] {
-            std::array::from_fn(|k| Vec4::from_array(std::array::from_fn(|i| f(&rays[LANES * k + i]))))
+        let (mut inv, mut scaled, mut tmin) = ([[Vec4::ZERO; K]; 3], [[Vec4::ZERO; K]; 3], [Vec4::ZERO; K]);
+        for (k, four) in rays.chunks_exact(LANES).enumerate() {
+            // A 4×4 transpose turns four rays' vectors into x, y and z rows.
+            let rows = |v: [Vec3A; 4]| {
+                let m =
+                    Mat4::from_cols(v[0].extend(0.0), v[1].extend(0.0), v[2].extend(0.0), v[3].extend(0.0))
+                        .transpose();
+                [m.x_axis, m.y_axis, m.z_axis]
+            };
+            let inv_rows = rows(std::array::from_fn(|i| four[i].inv_direction));
+            let scaled_rows = rows(std::array::from_fn(|i| four[i].origin_scaled));
+            for axis in 0..3 {
+                inv[axis][k] = inv_rows[axis];
+                scaled[axis][k] = scaled_rows[axis];
+            }
+            tmin[k] = Vec4::new(four[0].tmin, four[1].tmin, four[2].tmin, four[3].tmin);
         }
         Self {
-            inv: [
-                lane(rays, |r| r.inv_direction.x),
-                lane(rays, |r| r.inv_direction.y),
-                lane(rays, |r| r.inv_direction.z),
-            ],
-            scaled: [
-                lane(rays, |r| r.origin_scaled.x),
-                lane(rays, |r| r.origin_scaled.y),
-                lane(rays, |r| r.origin_scaled.z),
-            ],
-            tmin: lane(rays, |r| r.tmin),
+            inv,
+            scaled,
+            tmin,
             signs: rays.iter().all(|r| r.negative == rays[0].negative).then_some(rays[0].negative),
+            beam: Beam::new(rays),
         }
     }
 
-    /// Which rays (bits, limited to `mask`) enter each child of `node` before their `tmax`, and
-    /// (with `with_nearest`) the nearest entry distance among them per child.
+    /// Which rays (bits, limited to `mask`) enter each child of `node` before their `tmax`
+    /// (bounded over the packet by `tmax_bounds`), and (with `with_nearest`) a lower bound on
+    /// their entry distance per child. A ray may be counted in that does not enter (the answers
+    /// come from the triangle tests), but none that does is left out.
     #[inline(always)]
-    fn enter(&self, node: &FlatNode, tmax: &[Vec4; K], mask: u32, with_nearest: bool) -> [(u32, f32); 2] {
+    fn enter(
+        &self,
+        node: &FlatNode,
+        tmax: &[Vec4; K],
+        tmax_bounds: (f32, f32),
+        mask: u32,
+        with_nearest: bool,
+    ) -> [(u32, f32); 2] {
+        match &self.beam {
+            Some(beam) => self.enter_beam(beam, node, tmax, tmax_bounds, mask, with_nearest),
+            None => self.enter_rays(node, tmax, mask, with_nearest),
+        }
+    }
+
+    /// [`Lanes::enter`] for a beam: children the bounds decide take no per-ray test, the others
+    /// reuse the shared `plane·inv` products.
+    #[inline(always)]
+    fn enter_beam(
+        &self,
+        beam: &Beam,
+        node: &FlatNode,
+        tmax: &[Vec4; K],
+        tmax_bounds: (f32, f32),
+        mask: u32,
+        with_nearest: bool,
+    ) -> [(u32, f32); 2] {
+        let (verdicts, p) = beam.classify(node, tmax_bounds.0, tmax_bounds.1);
+        let mut out = [(0, f32::INFINITY); 2];
+        for (c, (verdict, near_bound)) in verdicts.into_iter().enumerate() {
+            out[c] = match verdict {
+                Verdict::All => (mask, near_bound),
+                Verdict::None => (0, f32::INFINITY),
+                Verdict::Test => self.enter_child_of_beam(&p, c, tmax, mask, with_nearest),
+            };
+        }
+        out
+    }
+
+    /// The per-ray test of child `c` for a beam, from the shared `plane·inv` products `p`
+    /// ([`Beam::classify`]): the same values as [`Lanes::enter_rays`] computes.
+    #[inline(always)]
+    fn enter_child_of_beam(
+        &self,
+        p: &[Vec4; 3],
+        c: usize,
+        tmax: &[Vec4; K],
+        mask: u32,
+        with_nearest: bool,
+    ) -> (u32, f32) {
+        let splat = |lane: usize| [0, 1, 2].map(|axis| Vec4::splat(p[axis][lane]));
+        let (near_plane, far_plane) = (splat(c), splat(c + 2));
+        let (mut bits, mut nearest) = (0, Vec4::INFINITY);
+        // `k` indexes several parallel lane arrays.
+        #[allow(clippy::needless_range_loop)]
+        for k in 0..K {
+            if (mask >> (LANES * k)) & 0xF == 0 {
+                continue;
+            }
+            let t = |plane: &[Vec4; 3], axis: usize| plane[axis] - self.scaled[axis][k];
+            let near = t(&near_plane, 0).max(t(&near_plane, 1)).max(t(&near_plane, 2));
+            let far = t(&far_plane, 0).min(t(&far_plane, 1)).min(t(&far_plane, 2));
+            let near = (near * SLAB_NEAR_SCALE).max(self.tmin[k]);
+            let far = (far * SLAB_FAR_SCALE).min(tmax[k]);
+            let inside = near.cmple(far);
+            bits |= inside.bitmask() << (LANES * k);
+            if with_nearest {
+                nearest = nearest.min(Vec4::select(inside, near, Vec4::INFINITY));
+            }
+        }
+        (bits & mask, if with_nearest { nearest.min_element() } else { 0.0 })
+    }
+
+    /// [`Lanes::enter`] ray by ray, 4 lanes at a time.
+    #[inline(always)]
+    fn enter_rays(
+        &self,
+        node: &FlatNode,
+        tmax: &[Vec4; K],
+        mask: u32,
+        with_nearest: bool,
+    ) -> [(u32, f32); 2] {
         // Per child and axis, the lower and upper planes, splat across the lanes.
         let plane = |coord: Vec4, i: usize| Vec4::splat(coord[i]);
         let lo = [0, 1].map(|c| [plane(node.x, c), plane(node.y, c), plane(node.z, c)]);
@@ -139,6 +328,16 @@ pub(super) fn better(hit: &Hit, best: &Option<Hit>) -> bool {
     best.is_none_or(|b| hit.t < b.t || (hit.t == b.t && hit.slot < b.slot))
 }
 
+/// Whether any triangle of `leaf` blocks `ray` within its range.
+#[inline(always)]
+fn leaf_occludes(leaf: &[TriangleGroup], ray: &Ray) -> bool {
+    match ray.kz {
+        0 => leaf.iter().any(|group| group.occludes::<0>(ray, ray.tmax)),
+        1 => leaf.iter().any(|group| group.occludes::<1>(ray, ray.tmax)),
+        _ => leaf.iter().any(|group| group.occludes::<2>(ray, ray.tmax)),
+    }
+}
+
 #[inline(always)]
 fn group_hit(group: &TriangleGroup, ray: &Ray, limit: f32) -> Option<Hit> {
     match ray.kz {
@@ -148,23 +347,34 @@ fn group_hit(group: &TriangleGroup, ray: &Ray, limit: f32) -> Option<Hit> {
     }
 }
 
-/// Walks the BVH with the packet. `ANY`: stop each ray at its first hit (shadow rays).
+/// Walks the BVH with the packet, writing each ray's closest hit to `hits`; or with `ANY` (shadow
+/// rays), stopping each ray at its first hit and leaving `hits` alone. Returns the rays still
+/// unblocked (bits), which for `ANY` are the rays that see through.
 fn traverse<const K: usize, const ANY: bool>(
     nodes: &[FlatNode],
     groups: &[TriangleGroup],
     rays: &[Ray],
     hits: &mut [Option<Hit>],
-) {
+) -> u32 {
     let count = LANES * K;
-    debug_assert!(rays.len() == count && hits.len() == count);
-    hits.fill(None);
+    let all: u32 = if count == 32 { u32::MAX } else { (1 << count) - 1 };
+    debug_assert!(rays.len() == count && (ANY || hits.len() == count));
+    if !ANY {
+        hits.fill(None);
+    }
     if nodes.is_empty() {
-        return;
+        return all;
     }
     let lanes = Lanes::<K>::new(rays);
     let mut tmax: [Vec4; K] =
         std::array::from_fn(|k| Vec4::from_array(std::array::from_fn(|i| rays[LANES * k + i].tmax)));
-    let mut live: u32 = if count == 32 { u32::MAX } else { (1 << count) - 1 };
+    let bounds_of = |tmax: &[Vec4; K]| {
+        tmax.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), t| {
+            (lo.min(t.min_element()), hi.max(t.max_element()))
+        })
+    };
+    let mut tmax_bounds = bounds_of(&tmax);
+    let mut live = all;
     let mut stack: Stack<Entry, STACK_SIZE> =
         Stack::new(Entry { child: ChildRef::inner(0), mask: 0, t_near: 0.0 });
     let mut current = Entry { child: ChildRef::inner(0), mask: live, t_near: 0.0 };
@@ -173,7 +383,7 @@ fn traverse<const K: usize, const ANY: bool>(
         if leaf_size == 0 {
             let node = &nodes[current.child.index() as usize];
             let mask = current.mask & live;
-            let [(m0, t0), (m1, t1)] = lanes.enter(node, &tmax, mask, !ANY);
+            let [(m0, t0), (m1, t1)] = lanes.enter(node, &tmax, tmax_bounds, mask, !ANY);
             let [c0, c1] = node.children;
             match (m0 != 0, m1 != 0) {
                 (true, true) => {
@@ -200,6 +410,15 @@ fn traverse<const K: usize, const ANY: bool>(
             let first = current.child.index() as usize;
             let leaf = &groups[first..first + leaf_size as usize];
             let mut mask = current.mask & live;
+            if ANY {
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if leaf_occludes(leaf, &rays[i]) {
+                        live &= !(1 << i);
+                    }
+                }
+            }
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -215,26 +434,22 @@ fn traverse<const K: usize, const ANY: bool>(
                             hits[i] = Some(hit);
                             limit = limit_after(hit.t);
                         }
-                        if ANY {
-                            break;
-                        }
                     }
                 }
                 if let Some(h) = hits[i] {
-                    if ANY {
-                        live &= !(1 << i);
-                    } else {
-                        tmax[k][lane] = h.t;
-                    }
+                    tmax[k][lane] = h.t;
                 }
             }
             if live == 0 {
-                return;
+                return 0;
+            }
+            if !ANY {
+                tmax_bounds = bounds_of(&tmax);
             }
         }
-        let furthest = tmax.iter().fold(f32::NEG_INFINITY, |m, t| m.max(t.max_element()));
+        let furthest = tmax_bounds.1;
         loop {
-            let Some(e) = stack.pop() else { return };
+            let Some(e) = stack.pop() else { return live };
             if e.mask & live != 0 && e.t_near <= furthest {
                 current = e;
                 break;
@@ -263,13 +478,12 @@ pub fn closest_hits(nodes: &[FlatNode], groups: &[TriangleGroup], rays: &[Ray], 
 /// Whether each ray is blocked within its range, traced in packets like [`closest_hits`].
 pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], rays: &[Ray], blocked: &mut [bool]) {
     assert_eq!(rays.len(), blocked.len(), "one answer per ray");
-    let mut hits = [None; PACKET];
     let mut chunks = rays.chunks_exact(PACKET);
     let mut outs = blocked.chunks_exact_mut(PACKET);
     for (r, b) in chunks.by_ref().zip(outs.by_ref()) {
-        traverse::<4, true>(nodes, groups, r, &mut hits);
-        for (b, h) in b.iter_mut().zip(&hits) {
-            *b = h.is_some();
+        let unblocked = traverse::<4, true>(nodes, groups, r, &mut []);
+        for (i, b) in b.iter_mut().enumerate() {
+            *b = unblocked & (1 << i) == 0;
         }
     }
     for (r, b) in chunks.remainder().iter().zip(outs.into_remainder()) {

@@ -8,6 +8,8 @@
 //! collapse of the same tree was tried and was 25 % slower (the child sort cost more than the
 //! halved node visits saved), as was a branch-free near/far selection (−15 %).
 
+use std::ops::ControlFlow;
+
 use glam::{Vec3A, Vec4, Vec4Swizzles};
 
 use super::packet::{better, limit_after};
@@ -242,21 +244,20 @@ fn slab2(node: &FlatNode, ray: &Ray, tmax: f32) -> (f32, f32) {
     (t0, t1)
 }
 
-/// The closest hit (least `(t, slot)`), or `None`. `ANY` stops at the first hit (shadow rays).
+/// Walks the tree with `ray`, near child first, handing each leaf it enters to `visit_leaf`
+/// with the current `tmax` (which the visitor lowers as it finds hits); a `Break` ends the walk.
 #[inline(always)]
-fn traverse<const KZ: usize, const ANY: bool>(
+fn traverse(
     nodes: &[FlatNode],
     groups: &[TriangleGroup],
     ray: &Ray,
-) -> Option<Hit> {
+    mut visit_leaf: impl FnMut(&[TriangleGroup], &mut f32) -> ControlFlow<()>,
+) -> ControlFlow<()> {
     if nodes.is_empty() {
-        return None;
+        return ControlFlow::Continue(());
     }
     let mut stack: Stack<Entry, STACK_SIZE> = Stack::new(Entry { child: ChildRef(0), t_near: 0.0 });
-    let mut best: Option<Hit> = None;
     let mut tmax = ray.tmax;
-    // Triangle hits must stay below this: just above the best `t`, so ties go to the lower slot.
-    let mut limit = ray.tmax;
     let mut current = ChildRef::inner(0);
     loop {
         let count = current.count();
@@ -282,22 +283,11 @@ fn traverse<const KZ: usize, const ANY: bool>(
                 (false, false) => {}
             }
         } else {
-            let first = current.index();
-            for group in &groups[first as usize..(first + count) as usize] {
-                if let Some(hit) = group.intersect::<KZ>(ray, limit) {
-                    if ANY {
-                        return Some(hit);
-                    }
-                    if better(&hit, &best) {
-                        best = Some(hit);
-                        tmax = hit.t;
-                        limit = limit_after(hit.t);
-                    }
-                }
-            }
+            let first = current.index() as usize;
+            visit_leaf(&groups[first..first + count as usize], &mut tmax)?;
         }
         loop {
-            let Some(e) = stack.pop() else { return best };
+            let Some(e) = stack.pop() else { return ControlFlow::Continue(()) };
             if e.t_near <= tmax {
                 current = e.child;
                 break;
@@ -306,13 +296,47 @@ fn traverse<const KZ: usize, const ANY: bool>(
     }
 }
 
+/// The closest hit (least `(t, slot)`) for a ray whose dominant axis is `KZ`.
+#[inline(always)]
+fn closest<const KZ: usize>(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> Option<Hit> {
+    let mut best: Option<Hit> = None;
+    // Triangle hits must stay below this: just above the best `t`, so ties go to the lower slot.
+    let mut limit = ray.tmax;
+    let _ = traverse(nodes, groups, ray, |leaf, tmax| {
+        for group in leaf {
+            if let Some(hit) = group.intersect::<KZ>(ray, limit) {
+                if better(&hit, &best) {
+                    best = Some(hit);
+                    *tmax = hit.t;
+                    limit = limit_after(hit.t);
+                }
+            }
+        }
+        ControlFlow::Continue(())
+    });
+    best
+}
+
+/// Whether anything blocks a ray whose dominant axis is `KZ`, stopping at the first hit.
+#[inline(always)]
+fn blocked<const KZ: usize>(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> bool {
+    traverse(nodes, groups, ray, |leaf, _| {
+        if leaf.iter().any(|group| group.occludes::<KZ>(ray, ray.tmax)) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .is_break()
+}
+
 /// The closest hit of `ray`.
 #[must_use]
 pub fn closest_hit(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> Option<Hit> {
     match ray.kz {
-        0 => traverse::<0, false>(nodes, groups, ray),
-        1 => traverse::<1, false>(nodes, groups, ray),
-        _ => traverse::<2, false>(nodes, groups, ray),
+        0 => closest::<0>(nodes, groups, ray),
+        1 => closest::<1>(nodes, groups, ray),
+        _ => closest::<2>(nodes, groups, ray),
     }
 }
 
@@ -320,9 +344,8 @@ pub fn closest_hit(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> O
 #[must_use]
 pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], ray: &Ray) -> bool {
     match ray.kz {
-        0 => traverse::<0, true>(nodes, groups, ray),
-        1 => traverse::<1, true>(nodes, groups, ray),
-        _ => traverse::<2, true>(nodes, groups, ray),
+        0 => blocked::<0>(nodes, groups, ray),
+        1 => blocked::<1>(nodes, groups, ray),
+        _ => blocked::<2>(nodes, groups, ray),
     }
-    .is_some()
 }

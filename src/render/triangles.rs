@@ -69,6 +69,19 @@ pub fn intersect_any_axis(tri: &TrianglePositions, ray: &Ray, tmax: f32) -> Opti
     }
 }
 
+/// [`TriangleGroup::edges`]: per lane the edge functions, the vertices' sheared depths, and
+/// whether the ray passes inside the edges or exactly through one.
+struct Edges {
+    u: Vec4,
+    v: Vec4,
+    w: Vec4,
+    az: Vec4,
+    bz: Vec4,
+    cz: Vec4,
+    exact_zero: BVec4A,
+    inside: BVec4A,
+}
+
 /// Up to four triangles in structure-of-arrays form: `v[vertex][axis]` holds that coordinate
 /// for the four lanes. Short groups repeat their first triangle (same slot, same hit).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,10 +138,10 @@ impl TriangleGroup {
         }))
     }
 
-    /// The closest hit among the four with `tmin < t < tmax` (the lowest lane on a tie).
+    /// The edge functions of the four triangles for `ray` (Woop et al.'s `U`, `V`, `W`) and the
+    /// sheared depths of their vertices.
     #[inline(always)]
-    #[must_use]
-    pub fn intersect<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> Option<Hit> {
+    fn edges<const KZ: usize>(&self, ray: &Ray) -> Edges {
         let o = ray.origin;
         let s = ray.shear;
         let (sx, sy) = (Vec4::splat(s.x), Vec4::splat(s.y));
@@ -151,7 +164,43 @@ impl TriangleGroup {
         let exact_zero = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
         let negative = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
         let positive = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
-        let inside = !(negative & positive);
+        Edges { u, v, w, az, bz, cz, exact_zero, inside: !(negative & positive) }
+    }
+
+    /// Whether any of the four is hit with `tmin < t < tmax`: `intersect(..).is_some()`, without
+    /// finding which.
+    #[inline(always)]
+    #[must_use]
+    pub fn occludes<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> bool {
+        let Edges { u, v, w, az, bz, cz, exact_zero, inside } = self.edges::<KZ>(ray);
+        if !(inside | exact_zero).any() {
+            return false;
+        }
+        let zero = Vec4::ZERO;
+        let det = u + v + w;
+        // The same operations as `intersect`, so the same `t`.
+        let t = (u * az + v * bz + w * cz) * Vec4::splat(ray.shear.z) * (Vec4::ONE / det);
+        let accept = inside
+            & det.cmpne(zero)
+            & t.cmpgt(Vec4::splat(ray.tmin))
+            & t.cmplt(Vec4::splat(tmax))
+            & !exact_zero;
+        if accept.any() {
+            return true;
+        }
+        let mask = exact_zero.bitmask();
+        (0..4).any(|lane| {
+            mask & (1 << lane) != 0 && intersect_triangle::<KZ>(&self.lane(lane), ray, tmax).is_some()
+        })
+    }
+
+    /// The closest hit among the four with `tmin < t < tmax` (the lowest lane on a tie).
+    #[inline(always)]
+    #[must_use]
+    pub fn intersect<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> Option<Hit> {
+        let Edges { u, v, w, az, bz, cz, exact_zero, inside } = self.edges::<KZ>(ray);
+        let s = ray.shear;
+        let zero = Vec4::ZERO;
         // Most tests miss every edge: skip the division (the answer is the same).
         if !(inside | exact_zero).any() {
             return None;
