@@ -475,13 +475,19 @@ pub fn closest_hits(nodes: &[FlatNode], groups: &[TriangleGroup], rays: &[Ray], 
     }
 }
 
-/// Whether each ray is blocked within its range, traced in packets like [`closest_hits`].
+/// Rays per shadow packet. Wider than [`PACKET`]: a beam's bounds cost the same for any width;
+/// on the bundled avatar's shadow rays 32 measured 3 % faster than 16 on one thread (best of 40
+/// passes, five interleaved runs).
+pub const SHADOW_PACKET: usize = LANES * 8;
+
+/// Whether each ray is blocked within its range, traced in packets of [`SHADOW_PACKET`]
+/// consecutive rays (a shorter tail one by one), with the same answers as ray by ray.
 pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], rays: &[Ray], blocked: &mut [bool]) {
     assert_eq!(rays.len(), blocked.len(), "one answer per ray");
-    let mut chunks = rays.chunks_exact(PACKET);
-    let mut outs = blocked.chunks_exact_mut(PACKET);
+    let mut chunks = rays.chunks_exact(SHADOW_PACKET);
+    let mut outs = blocked.chunks_exact_mut(SHADOW_PACKET);
     for (r, b) in chunks.by_ref().zip(outs.by_ref()) {
-        let unblocked = traverse::<4, true>(nodes, groups, r, &mut []);
+        let unblocked = traverse::<{ SHADOW_PACKET / LANES }, true>(nodes, groups, r, &mut []);
         for (i, b) in b.iter_mut().enumerate() {
             *b = unblocked & (1 << i) == 0;
         }
