@@ -133,3 +133,45 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
     assert_eq!(files_in(&dir), ["broken.glb", "quad.glb"], "no output and no temporary file left");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_bundled_avatar_renders_from_any_directory() {
+    // From the repository root the default avatar is the committed file; anywhere else the
+    // program's own copy of it, which must give the same image.
+    let dir = render_support::temp_dir("cli-bundled");
+    let (here, elsewhere) = (dir.join("root.png"), dir.join("elsewhere.png"));
+    let run = |cwd: &Path, out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_yanimoji"))
+            .args([
+                "render",
+                "--size",
+                "48x48",
+                "--spp",
+                "1",
+                "--preset",
+                "smile",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .current_dir(cwd)
+            .env("RAYON_NUM_THREADS", "2")
+            .output()
+            .unwrap()
+    };
+    let out = run(Path::new(env!("CARGO_MANIFEST_DIR")), &here);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run(&dir, &elsewhere);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(&here).unwrap(), std::fs::read(&elsewhere).unwrap());
+    // Any other missing path is still an error.
+    let out = yanimoji(&[
+        "render",
+        "--avatar",
+        "avatars/missing.glb",
+        "--out",
+        dir.join("x.png").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("avatars/missing.glb"));
+    assert!(!dir.join("x.png").exists());
+}

@@ -20,6 +20,14 @@ use glam::{Affine3A, Vec2, Vec3, Vec4};
 
 use crate::blendshape::{Blendshape, Weights};
 
+/// Where the bundled avatar lives, relative to the repository root: every command's default
+/// `--avatar`. The program carries a copy of it, which [`load`] reads when this path is asked for
+/// and no such file exists (a run from another directory, an installed binary).
+pub const BUNDLED_PATH: &str = "avatars/yanimoji-head.glb";
+
+/// The bundled avatar's bytes as committed when the program was built.
+pub(crate) const BUNDLED_GLB: &[u8] = include_bytes!("../../avatars/yanimoji-head.glb");
+
 /// Why a glTF file could not be loaded as an avatar. Every message names the file.
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {problem}")]
@@ -62,7 +70,8 @@ pub struct MeshInstance {
     pub vertices: usize,
 }
 
-/// Loads a `.gltf` (external or data-URI buffers) or `.glb` file.
+/// Loads a `.gltf` (external or data-URI buffers) or `.glb` file; [`BUNDLED_PATH`] falls back to
+/// the program's own copy when no such file exists.
 ///
 /// # Errors
 /// A file that cannot be read, is not valid glTF 2.0, or that yanimoji cannot morph (see

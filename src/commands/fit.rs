@@ -25,7 +25,7 @@ pub struct FitArgs {
     #[arg(long, default_value_t = FitSpec::default().seed)]
     pub seed: u64,
     /// The avatar the samples are generated from.
-    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
     /// Write the unfitted geometric starting point (`Profile::default`) instead, for before/after
     /// comparisons; nothing is generated.

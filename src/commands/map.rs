@@ -72,7 +72,7 @@ pub struct MapArgs {
     #[arg(long)]
     pub save_calibration: Option<PathBuf>,
     /// The avatar whose landmark basis `--mapper solve` fits.
-    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
     /// Frame rate of a .pts folder (timestamps are index / fps).
     #[arg(long, default_value_t = 30.0)]

@@ -26,8 +26,9 @@ use yanimoji::{HeadPose, Weights};
 /// Flags of `yanimoji render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The glTF 2.0 avatar (.glb or .gltf).
-    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    /// The glTF 2.0 avatar (.glb or .gltf). The default, the bundled avatar, is read from the
+    /// working directory when it is there, else from the copy the program carries.
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
     /// Morph weights `NAME=V,...` (seed or ARKit names), or `INDEX=V` for any model's targets.
     #[arg(long, conflicts_with = "weights_file")]

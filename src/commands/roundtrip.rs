@@ -76,7 +76,7 @@ pub struct RoundtripArgs {
     #[arg(long)]
     pub lasso_px2: Option<f64>,
     /// The avatar.
-    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
 }
 

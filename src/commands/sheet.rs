@@ -25,7 +25,7 @@ use super::Outcome;
 #[derive(Debug, Args)]
 pub struct SheetArgs {
     /// The avatar.
-    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
     /// The PNG to write.
     #[arg(long, default_value = "sheet.png")]

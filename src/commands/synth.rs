@@ -64,7 +64,7 @@ pub struct SynthArgs {
     #[arg(long)]
     plot: Option<PathBuf>,
     /// The avatar whose geometry makes the landmarks.
-    #[arg(long, default_value = "avatars/yanimoji-head.glb")]
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     avatar: PathBuf,
 }
 

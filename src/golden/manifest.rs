@@ -102,7 +102,7 @@ fn default_kind() -> CaseKind {
     CaseKind::Render
 }
 fn default_avatar() -> PathBuf {
-    PathBuf::from("avatars/yanimoji-head.glb")
+    PathBuf::from(crate::avatar::BUNDLED_PATH)
 }
 fn default_size() -> [u32; 2] {
     [128, 128]

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use gltf::Document;
 
+use crate::avatar::{BUNDLED_GLB, BUNDLED_PATH};
+
 /// A parsed, validated document and the bytes of each of its buffers (index = buffer index).
 pub(super) struct Source {
     pub document: Document,
@@ -15,7 +17,13 @@ pub(super) struct Source {
 
 /// Reads and validates `path`; buffers are loaded and checked against their `byteLength`.
 pub(super) fn open(path: &Path) -> Result<Source, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read the file: {e}"))?;
+    let bytes = match std::fs::read(path) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && path == Path::new(BUNDLED_PATH) => {
+            BUNDLED_GLB.to_vec()
+        }
+        Err(e) => return Err(format!("cannot read the file: {e}")),
+    };
     let (json, bin) = if bytes.starts_with(b"glTF") { split_glb(&bytes)? } else { (&bytes[..], None) };
     let document = parse(json)?;
     let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
