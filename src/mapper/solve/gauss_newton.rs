@@ -119,7 +119,7 @@ pub struct Iterations {
 }
 
 /// Squared reprojection error plus the ridge terms.
-fn cost(
+pub(super) fn cost(
     basis: &LinearBasis,
     projector: &Projector,
     observed: &[DVec2; 68],

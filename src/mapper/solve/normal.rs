@@ -52,6 +52,16 @@ pub struct Workspace {
     pub(super) trial: Vec<f64>,
 }
 
+#[cfg(test)]
+impl Workspace {
+    /// `H` at variables `a` and `b` (numbered as in `gradient`), neither pinned.
+    pub(super) fn hessian_at(&self, a: usize, b: usize) -> f64 {
+        let (sa, sb) = (self.slot[a], self.slot[b]);
+        assert!(sa != PINNED && sb != PINNED, "variables {a}, {b} must be active");
+        self.hessian[sa * self.active.len() + sb]
+    }
+}
+
 /// Builds the gradient over every variable, decides which columns are pinned at a bound, and
 /// builds `H = JᵀWJ + ridge` over the rest: the normal equations at `est`.
 pub(super) fn accumulate(
