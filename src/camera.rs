@@ -47,7 +47,8 @@ impl Camera {
         }
     }
 
-    /// A camera from intrinsics (focal length and principal point in pixels) and a pose.
+    /// A camera from intrinsics (focal length and principal point in pixels) and a rigid pose
+    /// (rotation and translation: the projection and the solver assume no scale).
     #[must_use]
     pub fn from_intrinsics(
         focal_px: f32,
@@ -59,7 +60,7 @@ impl Camera {
         Self { width_px, height_px, focal_px, principal_px, world_from_camera }
     }
 
-    /// A camera with pose `world_from_camera` (looking down its local −Z, as glTF cameras do),
+    /// A camera with rigid pose `world_from_camera` (looking down its local −Z, as glTF cameras do),
     /// vertical field of view `vertical_fov_deg` and the principal point at the image centre.
     #[must_use]
     pub fn from_vertical_fov(

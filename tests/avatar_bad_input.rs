@@ -207,6 +207,11 @@ fn camera_without_its_projection() {
         g.root_node(json!({"camera": 0}));
     });
     expect_error(&gltf.write_glb(&dir, "camera.glb"), "camera 0: its type's projection object is missing");
+    let gltf = triangle(|g, _| {
+        g.push("cameras", json!({"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.01}}));
+        g.root_node(json!({"camera": 0, "scale": [1.0, 1.0, 0.0]}));
+    });
+    expect_error(&gltf.write_glb(&dir, "flat-camera.glb"), "camera 0: its node's transform is singular");
 }
 
 #[test]

@@ -339,3 +339,30 @@ fn colours_uvs_materials_textures_and_cameras() {
     assert!((camera.vertical_fov_deg - 0.5f32.to_degrees()).abs() < 1e-4);
     assert_eq!(camera.world_from_camera.translation.to_array(), [0.0, 0.0, 2.0]);
 }
+
+#[test]
+fn cameras_under_scaled_nodes_get_rigid_poses() {
+    // A camera node under a parent scaled by 100 (as in Khronos samples), itself scaled unevenly
+    // and turned 90° about Y: the pose keeps its position and viewing axis, loses the scale.
+    let dir = temp_dir("scaled-camera");
+    let mut gltf = GltfBuilder::new();
+    let position = gltf.vec3s(&TRIANGLE);
+    let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}}]}));
+    gltf.root_node(json!({"mesh": mesh}));
+    gltf.push("cameras", json!({"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.01}}));
+    let half = std::f32::consts::FRAC_1_SQRT_2;
+    let camera_node = gltf.push(
+        "nodes",
+        json!({"camera": 0, "translation": [0.02, 0.0, 0.0], "rotation": [0.0, half, 0.0, half], "scale": [1.0, 3.0, 0.5]}),
+    );
+    gltf.root_node(json!({"children": [camera_node], "scale": [100.0, 100.0, 100.0]}));
+    let avatar = avatar::load(&gltf.write_glb(&dir, "scaled-camera.glb")).unwrap();
+    let pose = avatar.cameras()[0].world_from_camera;
+    let (scale, _, translation) = pose.to_scale_rotation_translation();
+    assert!((scale - Vec3::ONE).abs().max_element() < 1e-5, "scale {scale}");
+    assert!((translation - Vec3::new(2.0, 0.0, 0.0)).length() < 1e-4, "position {translation}");
+    // Turned 90° about Y, the camera's local −Z looks along world −X.
+    let forward = pose.transform_vector3(-Vec3::Z);
+    assert!((forward - Vec3::NEG_X).length() < 1e-5, "forward {forward}");
+    assert!((pose.transform_vector3(Vec3::Y) - Vec3::Y).length() < 1e-5);
+}

@@ -190,7 +190,8 @@ impl From<Weights> for MorphWeights {
 pub struct SceneCamera {
     /// The camera's (or its node's) name.
     pub name: String,
-    /// Camera-to-world transform of its node (looking down local −Z).
+    /// Camera-to-world transform of its node (looking down local −Z), made rigid: the node's
+    /// scale is dropped (it does not change what a pinhole camera sees).
     pub world_from_camera: Affine3A,
     /// Vertical field of view in degrees (perspective cameras only are kept).
     pub vertical_fov_deg: f32,

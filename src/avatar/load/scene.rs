@@ -76,9 +76,11 @@ pub(super) fn traverse(document: &gltf::Document) -> Result<SceneContents<'_>, S
                     .name()
                     .or(node.name())
                     .map_or_else(|| format!("camera {}", camera.index()), str::to_owned);
+                let world_from_camera = rigid(world)
+                    .ok_or_else(|| format!("camera {}: its node's transform is singular", camera.index()))?;
                 contents.cameras.push(SceneCamera {
                     name,
-                    world_from_camera: world,
+                    world_from_camera,
                     vertical_fov_deg: yfov.to_degrees(),
                 });
             }
@@ -90,4 +92,19 @@ pub(super) fn traverse(document: &gltf::Document) -> Result<SceneContents<'_>, S
         stack.extend(children.into_iter().rev().map(|c| (c, world)));
     }
     Ok(contents)
+}
+
+/// A camera node's world transform without its scale: the same position, the same viewing axis
+/// (local −Z) and the up axis made orthogonal to it. A camera sees the same through any scale of
+/// its node (glTF samples scale whole scenes by 100), but projection and the solver assume a
+/// rigid pose. `None` for a singular transform.
+fn rigid(world: Affine3A) -> Option<Affine3A> {
+    let m = world.matrix3;
+    let back = m.z_axis.try_normalize()?;
+    let right = m.y_axis.cross(back).try_normalize()?;
+    let up = back.cross(right);
+    Some(Affine3A::from_mat3_translation(
+        glam::Mat3::from_cols(right.into(), up.into(), back.into()),
+        world.translation.into(),
+    ))
 }
