@@ -3,6 +3,7 @@
 //!
 //! [`Camera`]: crate::camera::Camera
 
+mod beam;
 pub mod brdf;
 pub mod film;
 pub mod framing;
