@@ -72,24 +72,11 @@ impl<const K: usize> Lanes<K> {
         mask: u32,
         with_nearest: bool,
     ) -> [(u32, f32); 2] {
-        match &self.beam {
-            Some(beam) => self.enter_beam(beam, node, tmax, tmax_bounds, mask, with_nearest),
-            None => self.enter_rays(node, tmax, mask, with_nearest),
-        }
-    }
-
-    /// [`Lanes::enter`] for a beam: children the bounds decide take no per-ray test, the others
-    /// reuse the shared `plane·inv` products.
-    #[inline(always)]
-    fn enter_beam(
-        &self,
-        beam: &Beam,
-        node: &FlatNode,
-        tmax: &[Vec4; K],
-        tmax_bounds: (f32, f32),
-        mask: u32,
-        with_nearest: bool,
-    ) -> [(u32, f32); 2] {
+        let Some(beam) = &self.beam else {
+            return self.enter_rays(node, tmax, mask, with_nearest);
+        };
+        // Children the beam's bounds decide take no per-ray test; the others reuse its shared
+        // `plane·inv` products.
         let (verdicts, p) = beam.classify(node, tmax_bounds.0, tmax_bounds.1);
         let mut out = [(0, f32::INFINITY); 2];
         for (c, (verdict, near_bound)) in verdicts.into_iter().enumerate() {
