@@ -15,6 +15,7 @@ use glam::{Mat4, Vec3A, Vec4};
 use super::beam::{Beam, Verdict};
 use super::stack::Stack;
 use super::traverse::{ChildRef, FlatNode, Hit, Ray, TriangleGroup, SLAB_FAR_SCALE, SLAB_NEAR_SCALE};
+use super::triangles::LaneShear;
 
 /// Rays per 4-wide lane group; a packet holds `4 * K` rays.
 const LANES: usize = 4;
@@ -230,6 +231,29 @@ fn leaf_occludes(leaf: &[TriangleGroup], ray: &Ray) -> bool {
     }
 }
 
+/// Which rays of `mask` (bits) some triangle of `leaf` blocks, for rays of one direction (a
+/// beam) with dominant axis `KZ`: group by group, each group tested against every ray still open.
+#[inline(always)]
+fn leaf_blocks<const KZ: usize>(leaf: &[TriangleGroup], rays: &[Ray], mut mask: u32) -> u32 {
+    let mut blocked = 0;
+    let shear = LaneShear::of(&rays[0]);
+    for group in leaf {
+        let mut open = mask;
+        while open != 0 {
+            let i = open.trailing_zeros() as usize;
+            open &= open - 1;
+            if group.occludes_sheared::<KZ>(&rays[i], &shear, rays[i].tmax) {
+                blocked |= 1 << i;
+            }
+        }
+        mask &= !blocked;
+        if mask == 0 {
+            break;
+        }
+    }
+    blocked
+}
+
 #[inline(always)]
 fn group_hit(group: &TriangleGroup, ray: &Ray, limit: f32) -> Option<Hit> {
     match ray.kz {
@@ -303,13 +327,23 @@ fn traverse<const K: usize, const ANY: bool>(
             let leaf = &groups[first..first + leaf_size as usize];
             let mut mask = current.mask & live;
             if ANY {
-                while mask != 0 {
-                    let i = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if leaf_occludes(leaf, &rays[i]) {
-                        live &= !(1 << i);
+                live &= !match (lanes.beam.is_some(), rays[0].kz) {
+                    (true, 0) => leaf_blocks::<0>(leaf, rays, mask),
+                    (true, 1) => leaf_blocks::<1>(leaf, rays, mask),
+                    (true, _) => leaf_blocks::<2>(leaf, rays, mask),
+                    (false, _) => {
+                        let mut blocked = 0;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            if leaf_occludes(leaf, &rays[i]) {
+                                blocked |= 1 << i;
+                            }
+                        }
+                        blocked
                     }
-                }
+                };
+                mask = 0;
             }
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;

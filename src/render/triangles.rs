@@ -69,6 +69,24 @@ pub fn intersect_any_axis(tri: &TrianglePositions, ray: &Ray, tmax: f32) -> Opti
     }
 }
 
+/// A ray's shear constants (Woop's Sx, Sy, Sz) splat across four lanes: the same for every ray
+/// of one direction, so a beam splats them once.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LaneShear {
+    x: Vec4,
+    y: Vec4,
+    z: Vec4,
+}
+
+impl LaneShear {
+    /// `ray`'s constants.
+    #[inline(always)]
+    pub(crate) fn of(ray: &Ray) -> Self {
+        let s = ray.shear;
+        Self { x: Vec4::splat(s.x), y: Vec4::splat(s.y), z: Vec4::splat(s.z) }
+    }
+}
+
 /// [`TriangleGroup::edges`]: per lane the edge functions, the vertices' sheared depths, and
 /// whether the ray passes inside the edges or exactly through one.
 struct Edges {
@@ -141,10 +159,9 @@ impl TriangleGroup {
     /// The edge functions of the four triangles for `ray` (Woop et al.'s `U`, `V`, `W`) and the
     /// sheared depths of their vertices.
     #[inline(always)]
-    fn edges<const KZ: usize>(&self, ray: &Ray) -> Edges {
+    fn edges<const KZ: usize>(&self, ray: &Ray, shear: &LaneShear) -> Edges {
         let o = ray.origin;
-        let s = ray.shear;
-        let (sx, sy) = (Vec4::splat(s.x), Vec4::splat(s.y));
+        let (sx, sy) = (shear.x, shear.y);
         let shear_xy = |p: &[Vec4; 3]| -> (Vec4, Vec4, Vec4) {
             let (x, y, z) = (p[0] - Vec4::splat(o.x), p[1] - Vec4::splat(o.y), p[2] - Vec4::splat(o.z));
             let (px, py, pz) = match KZ {
@@ -172,14 +189,22 @@ impl TriangleGroup {
     #[inline(always)]
     #[must_use]
     pub fn occludes<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> bool {
-        let Edges { u, v, w, az, bz, cz, exact_zero, inside } = self.edges::<KZ>(ray);
+        self.occludes_sheared::<KZ>(ray, &LaneShear::of(ray), tmax)
+    }
+
+    /// [`TriangleGroup::occludes`] with the ray's shear constants already splat (`shear` must be
+    /// `LaneShear::of(ray)`, or of a ray with the same direction).
+    #[inline(always)]
+    #[must_use]
+    pub(crate) fn occludes_sheared<const KZ: usize>(&self, ray: &Ray, shear: &LaneShear, tmax: f32) -> bool {
+        let Edges { u, v, w, az, bz, cz, exact_zero, inside } = self.edges::<KZ>(ray, shear);
         if !(inside | exact_zero).any() {
             return false;
         }
         let zero = Vec4::ZERO;
         let det = u + v + w;
         // The same operations as `intersect`, so the same `t`.
-        let t = (u * az + v * bz + w * cz) * Vec4::splat(ray.shear.z) * (Vec4::ONE / det);
+        let t = (u * az + v * bz + w * cz) * shear.z * (Vec4::ONE / det);
         let accept = inside
             & det.cmpne(zero)
             & t.cmpgt(Vec4::splat(ray.tmin))
@@ -198,7 +223,7 @@ impl TriangleGroup {
     #[inline(always)]
     #[must_use]
     pub fn intersect<const KZ: usize>(&self, ray: &Ray, tmax: f32) -> Option<Hit> {
-        let Edges { u, v, w, az, bz, cz, exact_zero, inside } = self.edges::<KZ>(ray);
+        let Edges { u, v, w, az, bz, cz, exact_zero, inside } = self.edges::<KZ>(ray, &LaneShear::of(ray));
         let s = ray.shear;
         let zero = Vec4::ZERO;
         // Most tests miss every edge: skip the division (the answer is the same).
