@@ -45,6 +45,17 @@ fn renders_png_exr_and_sharded_sequences() {
     let rgba = image::open(&transparent).unwrap().to_rgba8();
     assert_eq!(rgba.get_pixel(0, 0)[3], 0, "corner is background");
     assert_eq!(rgba.get_pixel(8, 8)[3], 255, "centre is the quad");
+    // `--weights-file` takes target indices as `--weights` does.
+    let (by_flag, by_file) = (dir.join("index-flag.png"), dir.join("index-file.png"));
+    let out = render(glb, "--size 16x16 --spp 1 --weights 0=0.7", &by_flag);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let weights_file = dir.join("w.json");
+    std::fs::write(&weights_file, r#"{"0": 0.7}"#).unwrap();
+    let options = format!("--size 16x16 --spp 1 --weights-file {}", weights_file.display());
+    let out = render(glb, &options, &by_file);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(&by_flag).unwrap(), std::fs::read(&by_file).unwrap());
+    std::fs::remove_file(&weights_file).unwrap();
     let exr = dir.join("a.exr");
     let out = render(glb, "--size 16x12 --spp 1 --exr-float --light-dir 0,0,1 --light-irradiance 2", &exr);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -103,7 +114,12 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
         (vec!["--weights", "NotAShape=1"], "NotAShape"),
         (vec!["--weights", "JawOpen=abc"], "JawOpen"),
         (vec!["--light-dir", "0,0"], "three numbers"),
+        (vec!["--background", "-1,0,0"], "cannot be negative"),
         (vec!["--shard", "3/2", "--sequence", "x.jsonl"], "--shard"),
+        // Weights the quad (no morph targets) cannot show.
+        (vec!["--weights", "0=1"], "has no morph target 0"),
+        (vec!["--weights", "JawOpen=1"], "has no morph target for JawOpen"),
+        (vec!["--preset", "smile"], "has no morph target for"),
     ];
     for (extra, expected) in cases {
         let mut args = vec!["render", "--avatar", glb, "--out", png];
@@ -117,6 +133,7 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
         (vec!["--avatar", broken.to_str().unwrap(), "--out", png], "broken.glb"),
         (vec!["--avatar", "no/such/avatar.glb", "--out", png], "avatar.glb"),
         (vec!["--avatar", glb, "--out", "/nonexistent-dir-yanimoji/out.png"], "does not exist"),
+        (vec!["--avatar", glb, "--out", dir.to_str().unwrap()], "is a directory"),
     ];
     for (extra, expected) in other {
         let mut args = vec!["render", "--size", "8x8", "--spp", "1"];
@@ -126,6 +143,20 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
         assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
         assert!(stderr.contains(expected), "{extra:?}: {stderr}");
     }
+    let sequence = dir.join("typo.jsonl");
+    std::fs::write(&sequence, "{\"wieghts\":{\"JawOpen\":1}}\n").unwrap();
+    let out = yanimoji(&[
+        "render",
+        "--avatar",
+        glb,
+        "--sequence",
+        sequence.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("typo.jsonl:1: the line has no `weights`"));
+    std::fs::remove_file(&sequence).unwrap();
     let wrong_ext = dir.join("out.jpg");
     let out = render(glb, "--size 8x8", &wrong_ext);
     assert_eq!(out.status.code(), Some(2));

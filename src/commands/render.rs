@@ -12,7 +12,8 @@ use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::render_input::{
-    check_directory, output_format, parse_shard, parse_size, parse_vec3, parse_weights, read_sequence, Format,
+    check_directory, check_weights_fit, missing_blendshapes, output_format, parse_shard, parse_size,
+    parse_vec3, parse_weights, read_sequence, weights_from_json, Format,
 };
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
@@ -21,7 +22,7 @@ use yanimoji::face::presets::Preset;
 use yanimoji::output::exr::{self, ExrPrecision};
 use yanimoji::output::png::{self, Tonemap};
 use yanimoji::render::{framing, DirectionalLight, Environment, Film, Integrator, Scene, Settings};
-use yanimoji::{HeadPose, Weights};
+use yanimoji::{Blendshape, HeadPose};
 
 /// Flags of `yanimoji render`.
 #[derive(Debug, Args)]
@@ -87,10 +88,10 @@ pub struct RenderArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub light_dir: Option<String>,
     /// Irradiance of --light-dir's light in W/m² (a Lambertian ρ facing it shows ρ·E/π).
-    #[arg(long, default_value_t = 3.0, requires = "light_dir")]
+    #[arg(long, default_value_t = 3.0, requires = "light_dir", allow_negative_numbers = true)]
     pub light_irradiance: f32,
     /// Constant background (and environment) radiance r,g,b, linear; default a gradient sky.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub background: Option<String>,
     /// Background pixels transparent (alpha 0); PNGs get an alpha channel.
     #[arg(long)]
@@ -107,7 +108,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub sequence: Option<PathBuf>,
     /// With --sequence: render only frames whose index ≡ K (mod N), given as K/N.
-    #[arg(long, requires = "sequence")]
+    #[arg(long, requires = "sequence", allow_hyphen_values = true)]
     pub shard: Option<String>,
     /// Output file (.png or .exr), or a directory with --sequence.
     #[arg(long)]
@@ -250,6 +251,23 @@ fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
 
 /// Renders with a progress bar on stderr that appears only on a terminal and only once the
 /// render has taken a second.
+/// A sequence made for another avatar may move blendshapes this one lacks: said once, then
+/// rendered without them.
+fn warn_of_missing_targets(avatar: &Avatar, frames: &[(MorphWeights, HeadPose)]) {
+    let mut missing: Vec<Blendshape> =
+        frames.iter().flat_map(|(weights, _)| missing_blendshapes(avatar, &weights.blendshapes)).collect();
+    missing.sort_by_key(|shape| *shape as usize);
+    missing.dedup();
+    if !missing.is_empty() {
+        let names: Vec<String> = missing.iter().map(ToString::to_string).collect();
+        eprintln!(
+            "warning: --sequence: {} has no morph targets for {} (their weights are left out)",
+            avatar.source().display(),
+            names.join(", ")
+        );
+    }
+}
+
 fn render_with_progress(scene: &Scene, job: &Job, label: &str) -> anyhow::Result<Film> {
     let bar = ProgressBar::hidden();
     let interactive = std::io::stderr().is_terminal();
@@ -283,6 +301,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         Format::Png
     } else {
         check_directory(args.out.parent().unwrap_or(Path::new(".")), "--out")?;
+        ensure!(
+            !args.out.is_dir(),
+            "--out {}: is a directory (give a .png or .exr file)",
+            args.out.display()
+        );
         output_format(&args.out)?
     };
     let weights = match (&args.weights, &args.weights_file) {
@@ -292,9 +315,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
                 .with_context(|| format!("--weights-file {}", file.display()))?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;
-            Weights::from_json_value(&value)
-                .with_context(|| format!("--weights-file {}", file.display()))?
-                .into()
+            weights_from_json(&value).with_context(|| format!("--weights-file {}", file.display()))?
         }
         (None, None) => match &args.preset {
             Some(name) => name.parse::<Preset>().context("--preset")?.weights().into(),
@@ -303,6 +324,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     };
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
+    if frames.is_none() {
+        let flag = match (&args.weights, &args.weights_file) {
+            (Some(_), _) => "--weights",
+            (None, Some(_)) => "--weights-file",
+            (None, None) => "--preset",
+        };
+        check_weights_fit(&avatar, &weights, flag)?;
+    }
+    if let Some(frames) = &frames {
+        warn_of_missing_targets(&avatar, frames);
+    }
     let neutral = avatar.morph(&MorphWeights::default());
     let camera = camera_for(&args, &avatar, &neutral, size)?;
     let pivot = avatar

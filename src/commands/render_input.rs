@@ -6,8 +6,8 @@ use std::path::Path;
 use anyhow::{bail, ensure, Context};
 use glam::Vec3;
 
-use yanimoji::avatar::MorphWeights;
-use yanimoji::{HeadPose, Weights};
+use yanimoji::avatar::{Avatar, MorphWeights};
+use yanimoji::{Blendshape, HeadPose, Weights};
 
 /// Largest accepted image edge, pixels.
 const MAX_EDGE_PX: u32 = 16_384;
@@ -78,6 +78,73 @@ pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
     Ok(MorphWeights { blendshapes, by_index })
 }
 
+/// `--weights-file`'s JSON object: blendshape names (seed or ARKit) and, for any model's
+/// targets, bare indices (`{"0": 1.0}`), as `--weights` takes them.
+pub(super) fn weights_from_json(value: &serde_json::Value) -> anyhow::Result<MorphWeights> {
+    let mut named = serde_json::Map::new();
+    let mut by_index = Vec::new();
+    if let Some(object) = value.as_object() {
+        for (key, weight) in object {
+            match key.trim().parse::<usize>() {
+                Ok(index) => {
+                    let weight = weight
+                        .as_f64()
+                        .map(|w| w as f32)
+                        .filter(|w| w.is_finite())
+                        .with_context(|| format!("target {index}: the weight is not a finite number"))?;
+                    by_index.push((index, weight));
+                }
+                Err(_) => {
+                    named.insert(key.clone(), weight.clone());
+                }
+            }
+        }
+    }
+    let blendshapes = if value.is_object() {
+        Weights::from_json_value(&named.into())?
+    } else {
+        Weights::from_json_value(value)?
+    };
+    Ok(MorphWeights { blendshapes, by_index })
+}
+
+/// The blendshapes `weights` moves (non-zero) that no morph target of `avatar` maps to.
+pub(super) fn missing_blendshapes(avatar: &Avatar, weights: &Weights) -> Vec<Blendshape> {
+    weights
+        .nonzero()
+        .map(|(shape, _)| shape)
+        .filter(|&shape| !avatar.morph_targets().iter().any(|t| t.blendshape == Some(shape)))
+        .collect()
+}
+
+/// Refuses weights the avatar cannot show: a non-zero blendshape weight with no target mapped to
+/// it, or a target index no mesh has. `what` names the flag.
+pub(super) fn check_weights_fit(avatar: &Avatar, weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
+    let targets = avatar.morph_targets();
+    let names = || {
+        let names: Vec<String> = targets.iter().map(|t| format!("{} {}", t.index, t.name)).collect();
+        if names.is_empty() {
+            "it has no morph targets".to_owned()
+        } else {
+            format!("its targets: {}", names.join(", "))
+        }
+    };
+    if let Some(&(index, _)) = weights.by_index.iter().find(|(i, _)| !targets.iter().any(|t| t.index == *i)) {
+        bail!("{what}: {} has no morph target {index} ({})", avatar.source().display(), names());
+    }
+    let missing: Vec<String> =
+        missing_blendshapes(avatar, &weights.blendshapes).iter().map(ToString::to_string).collect();
+    if !missing.is_empty() {
+        bail!(
+            "{what}: {} has no morph target for {} ({})",
+            avatar.source().display(),
+            missing.join(", "),
+            names()
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn output_format(path: &Path) -> anyhow::Result<Format> {
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("png") => Ok(Format::Png),
@@ -88,6 +155,7 @@ pub(super) fn output_format(path: &Path) -> anyhow::Result<Format> {
 
 pub(super) fn check_directory(dir: &Path, what: &str) -> anyhow::Result<()> {
     let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    ensure!(!dir.exists() || dir.is_dir(), "{what}: {} is not a directory", dir.display());
     ensure!(dir.is_dir(), "{what}: directory {} does not exist", dir.display());
     Ok(())
 }
@@ -109,6 +177,11 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<(MorphWeights, He
     for (line_no, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let at = || format!("{}:{}", path.display(), line_no + 1);
         let frame: SequenceFrame = serde_json::from_str(line).with_context(at)?;
+        ensure!(
+            frame.weights.is_some() || frame.truth.is_some() || frame.pose.is_some(),
+            "{}: the line has no `weights`, `truth` or `pose`",
+            at()
+        );
         let weights = match frame.weights.as_ref().or(frame.truth.as_ref()) {
             Some(value) => Weights::from_json_value(value).with_context(at)?,
             None => Weights::NEUTRAL,
