@@ -115,6 +115,7 @@ fn bad_input_exits_2_with_a_message_and_no_file() {
         (vec!["--weights", "JawOpen=abc"], "JawOpen"),
         (vec!["--light-dir", "0,0"], "three numbers"),
         (vec!["--background", "-1,0,0"], "cannot be negative"),
+        (vec!["--sequence", "x.jsonl", "--yaw", "10"], "cannot be used with"),
         (vec!["--shard", "3/2", "--sequence", "x.jsonl"], "--shard"),
         // Weights the quad (no morph targets) cannot show.
         (vec!["--weights", "0=1"], "has no morph target 0"),

@@ -34,7 +34,7 @@ pub struct RenderArgs {
     /// Morph weights `NAME=V,...` (seed or ARKit names), or `INDEX=V` for any model's targets.
     #[arg(long, conflicts_with = "weights_file")]
     pub weights: Option<String>,
-    /// Morph weights from a JSON object of names to numbers.
+    /// Morph weights from a JSON object of names (or target indices) to numbers.
     #[arg(long, conflicts_with = "preset")]
     pub weights_file: Option<PathBuf>,
     /// A named expression (neutral, smile, surprise, anger, sadness, disgust, fear, wink_left,
@@ -104,8 +104,8 @@ pub struct RenderArgs {
     #[arg(long)]
     pub exr_float: bool,
     /// Render one frame per line of a JSON Lines file (`weights` or `truth`, and `pose`) into
-    /// --out DIR/ as frame_00000.png, ...
-    #[arg(long)]
+    /// --out DIR/ as frame_00000.png, ... (each frame's weights and pose come from its line).
+    #[arg(long, conflicts_with_all = ["weights", "weights_file", "preset", "yaw", "pitch", "roll"])]
     pub sequence: Option<PathBuf>,
     /// With --sequence: render only frames whose index ≡ K (mod N), given as K/N.
     #[arg(long, requires = "sequence", allow_hyphen_values = true)]
