@@ -1,14 +1,15 @@
 //! Coherent rays traced together: a packet of `4·K` rays (neighbouring camera rays, or shadow
 //! rays of neighbouring points towards one light) walks the BVH once. Each node's two boxes are
 //! tested against every ray of the packet with 4-wide operations (rays across the lanes), and a
-//! leaf tests only the rays that entered it, each with the single-ray four-triangle groups.
-//! A packet of one direction (shadow rays towards a directional light) is first bounded as one
-//! beam: where the bounds show that all its rays enter a box, or none does, no ray is tested.
+//! leaf tests only the rays that entered it, with the single-ray four-triangle groups.
+//! A packet of one direction (shadow rays towards a directional light) is also bounded as one
+//! beam (`beam`): where the bounds show that all its rays enter a box, or none does, no ray is
+//! tested, and its leaves are tested group by group across the rays.
 //!
 //! The answers are exactly those of tracing the rays one at a time (`traverse`): boxes are
 //! tested conservatively (a ray may enter a box it misses, never miss one it enters), and the
-//! closest hit is the least `(t, slot)`, which no visiting order changes. So the renderer may group rays any way it
-//! likes (tiles, threads) without changing a byte.
+//! closest hit is the least `(t, slot)`, which no visiting order changes. So the renderer may
+//! group rays any way it likes (tiles, threads) without changing a byte.
 
 use glam::{Mat4, Vec3A, Vec4};
 
@@ -221,14 +222,24 @@ pub(super) fn better(hit: &Hit, best: &Option<Hit>) -> bool {
     best.is_none_or(|b| hit.t < b.t || (hit.t == b.t && hit.slot < b.slot))
 }
 
-/// Whether any triangle of `leaf` blocks `ray` within its range.
+/// Which rays of `mask` (bits) some triangle of `leaf` blocks, ray by ray through the groups.
 #[inline(always)]
-fn leaf_occludes(leaf: &[TriangleGroup], ray: &Ray) -> bool {
-    match ray.kz {
-        0 => leaf.iter().any(|group| group.occludes::<0>(ray, ray.tmax)),
-        1 => leaf.iter().any(|group| group.occludes::<1>(ray, ray.tmax)),
-        _ => leaf.iter().any(|group| group.occludes::<2>(ray, ray.tmax)),
+fn leaf_blocks_ray_by_ray(leaf: &[TriangleGroup], rays: &[Ray], mut mask: u32) -> u32 {
+    let mut blocked = 0;
+    while mask != 0 {
+        let i = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        let ray = &rays[i];
+        let occludes = match ray.kz {
+            0 => leaf.iter().any(|group| group.occludes::<0>(ray, ray.tmax)),
+            1 => leaf.iter().any(|group| group.occludes::<1>(ray, ray.tmax)),
+            _ => leaf.iter().any(|group| group.occludes::<2>(ray, ray.tmax)),
+        };
+        if occludes {
+            blocked |= 1 << i;
+        }
     }
+    blocked
 }
 
 /// Which rays of `mask` (bits) some triangle of `leaf` blocks, for rays of one direction (a
@@ -331,20 +342,11 @@ fn traverse<const K: usize, const ANY: bool>(
                     (true, 0) => leaf_blocks::<0>(leaf, rays, mask),
                     (true, 1) => leaf_blocks::<1>(leaf, rays, mask),
                     (true, _) => leaf_blocks::<2>(leaf, rays, mask),
-                    (false, _) => {
-                        let mut blocked = 0;
-                        while mask != 0 {
-                            let i = mask.trailing_zeros() as usize;
-                            mask &= mask - 1;
-                            if leaf_occludes(leaf, &rays[i]) {
-                                blocked |= 1 << i;
-                            }
-                        }
-                        blocked
-                    }
+                    (false, _) => leaf_blocks_ray_by_ray(leaf, rays, mask),
                 };
                 mask = 0;
             }
+            // Closest hits, ray by ray (`mask` is empty for shadow rays).
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
