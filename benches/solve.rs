@@ -9,7 +9,7 @@ use yanimoji::pose::HeadPose;
 
 fn bench(c: &mut Criterion) {
     let avatar =
-        yanimoji::avatar::load(std::path::Path::new("avatars/yanimoji-head.glb")).expect("bundled avatar");
+        yanimoji::avatar::load(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH)).expect("bundled avatar");
     let generator = Generator::from_avatar(&avatar).expect("anchors");
     let identity = Identity::random(3, 0);
     let lead_in: Vec<_> = (0..30)

@@ -249,8 +249,6 @@ fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
     Ok(settings)
 }
 
-/// Renders with a progress bar on stderr that appears only on a terminal and only once the
-/// render has taken a second.
 /// A sequence made for another avatar may move blendshapes this one lacks: said once, then
 /// rendered without them.
 fn warn_of_missing_targets(avatar: &Avatar, frames: &[(MorphWeights, HeadPose)]) {
@@ -268,6 +266,8 @@ fn warn_of_missing_targets(avatar: &Avatar, frames: &[(MorphWeights, HeadPose)])
     }
 }
 
+/// Renders with a progress bar on stderr that appears only on a terminal and only once the
+/// render has taken a second.
 fn render_with_progress(scene: &Scene, job: &Job, label: &str) -> anyhow::Result<Film> {
     let bar = ProgressBar::hidden();
     let interactive = std::io::stderr().is_terminal();
@@ -308,32 +308,29 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         );
         output_format(&args.out)?
     };
-    let weights = match (&args.weights, &args.weights_file) {
-        (Some(list), _) => parse_weights(list)?,
+    // The weights, and the flag they came from (for messages).
+    let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
+        (Some(list), _) => (parse_weights(list)?, "--weights"),
         (None, Some(file)) => {
             let text = std::fs::read_to_string(file)
                 .with_context(|| format!("--weights-file {}", file.display()))?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;
-            weights_from_json(&value).with_context(|| format!("--weights-file {}", file.display()))?
+            (
+                weights_from_json(&value).with_context(|| format!("--weights-file {}", file.display()))?,
+                "--weights-file",
+            )
         }
         (None, None) => match &args.preset {
-            Some(name) => name.parse::<Preset>().context("--preset")?.weights().into(),
-            None => MorphWeights::default(),
+            Some(name) => (name.parse::<Preset>().context("--preset")?.weights().into(), "--preset"),
+            None => (MorphWeights::default(), "--preset"),
         },
     };
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
-    if frames.is_none() {
-        let flag = match (&args.weights, &args.weights_file) {
-            (Some(_), _) => "--weights",
-            (None, Some(_)) => "--weights-file",
-            (None, None) => "--preset",
-        };
-        check_weights_fit(&avatar, &weights, flag)?;
-    }
-    if let Some(frames) = &frames {
-        warn_of_missing_targets(&avatar, frames);
+    match &frames {
+        Some(frames) => warn_of_missing_targets(&avatar, frames),
+        None => check_weights_fit(&avatar, &weights, weights_flag)?,
     }
     let neutral = avatar.morph(&MorphWeights::default());
     let camera = camera_for(&args, &avatar, &neutral, size)?;

@@ -81,31 +81,26 @@ pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
 /// `--weights-file`'s JSON object: blendshape names (seed or ARKit) and, for any model's
 /// targets, bare indices (`{"0": 1.0}`), as `--weights` takes them.
 pub(super) fn weights_from_json(value: &serde_json::Value) -> anyhow::Result<MorphWeights> {
+    // Anything but an object gets the blendshape parser's own message.
+    let Some(object) = value.as_object() else { return Ok(Weights::from_json_value(value)?.into()) };
     let mut named = serde_json::Map::new();
     let mut by_index = Vec::new();
-    if let Some(object) = value.as_object() {
-        for (key, weight) in object {
-            match key.trim().parse::<usize>() {
-                Ok(index) => {
-                    let weight = weight
-                        .as_f64()
-                        .map(|w| w as f32)
-                        .filter(|w| w.is_finite())
-                        .with_context(|| format!("target {index}: the weight is not a finite number"))?;
-                    by_index.push((index, weight));
-                }
-                Err(_) => {
-                    named.insert(key.clone(), weight.clone());
-                }
+    for (key, weight) in object {
+        match key.trim().parse::<usize>() {
+            Ok(index) => {
+                let weight = weight
+                    .as_f64()
+                    .map(|w| w as f32)
+                    .filter(|w| w.is_finite())
+                    .with_context(|| format!("target {index}: the weight is not a finite number"))?;
+                by_index.push((index, weight));
+            }
+            Err(_) => {
+                named.insert(key.clone(), weight.clone());
             }
         }
     }
-    let blendshapes = if value.is_object() {
-        Weights::from_json_value(&named.into())?
-    } else {
-        Weights::from_json_value(value)?
-    };
-    Ok(MorphWeights { blendshapes, by_index })
+    Ok(MorphWeights { blendshapes: Weights::from_json_value(&named.into())?, by_index })
 }
 
 /// The blendshapes `weights` moves (non-zero) that no morph target of `avatar` maps to.

@@ -290,7 +290,7 @@ mod tests {
 
     fn bundled() -> Generator {
         let avatar =
-            crate::avatar::load(std::path::Path::new("avatars/yanimoji-head.glb")).expect("bundled avatar");
+            crate::avatar::load(std::path::Path::new(crate::avatar::BUNDLED_PATH)).expect("bundled avatar");
         Generator::from_avatar(&avatar).expect("anchors")
     }
 
