@@ -26,6 +26,7 @@ pub mod avatar;
 pub mod blendshape;
 pub mod camera;
 pub mod compare;
+pub mod detect;
 pub mod face;
 pub mod golden;
 pub mod landmarks;

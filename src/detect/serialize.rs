@@ -1,0 +1,249 @@
+//! A bounds-checked reader for dlib's binary serialisation (`dlib/serialize.h`): compact
+//! integers, floats as (mantissa, exponent) pairs, strings, vector lengths and matrices.
+//!
+//! Every read checks what is left of the input, so a damaged or truncated file is an error naming
+//! the byte offset, never a panic or an allocation larger than the file.
+
+use std::fmt;
+
+/// What went wrong while reading, and where.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct FormatError {
+    /// Byte offset of the value that could not be read.
+    pub offset: usize,
+    /// What was expected there.
+    pub problem: String,
+}
+
+impl fmt::Display for FormatError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at byte {}: {}", self.offset, self.problem)
+    }
+}
+
+/// Reads dlib-serialised values from a byte slice, front to back.
+pub(crate) struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, pos: 0 }
+    }
+
+    /// Byte offset of the next value.
+    pub(crate) fn position(&self) -> usize {
+        self.pos
+    }
+
+    /// Bytes not yet read.
+    pub(crate) fn remaining(&self) -> usize {
+        self.bytes.len() - self.pos
+    }
+
+    pub(crate) fn error(&self, offset: usize, problem: impl Into<String>) -> FormatError {
+        FormatError { offset, problem: problem.into() }
+    }
+
+    fn byte(&mut self) -> Result<u8, FormatError> {
+        let b = *self.bytes.get(self.pos).ok_or_else(|| self.error(self.pos, "unexpected end of file"))?;
+        self.pos += 1;
+        Ok(b)
+    }
+
+    /// dlib's compact integer: a control byte (bit 7 = negative, low 4 bits = byte count 1–8),
+    /// then that many bytes, least significant first. Returns (negative, magnitude).
+    fn compact(&mut self, signed: bool) -> Result<(bool, u64), FormatError> {
+        let start = self.pos;
+        let control = self.byte()?;
+        let negative = control & 0x80 != 0;
+        // Unsigned values keep the sign bit in the size, as dlib's `size &= 0x8F` does, so a
+        // negative unsigned value is an oversize error there and here.
+        let size = if signed { control & 0x0F } else { control & 0x8F };
+        if size == 0 || size > 8 || control & 0x70 != 0 {
+            return Err(self.error(start, format!("not a dlib integer (control byte {control:#04x})")));
+        }
+        let size = usize::from(size);
+        if self.remaining() < size {
+            return Err(self.error(start, "unexpected end of file inside an integer"));
+        }
+        let mut magnitude = 0u64;
+        for (i, &b) in self.bytes[self.pos..self.pos + size].iter().enumerate() {
+            magnitude |= u64::from(b) << (8 * i);
+        }
+        self.pos += size;
+        Ok((negative, magnitude))
+    }
+
+    /// An unsigned integer (`unsigned long`, `uint64`).
+    pub(crate) fn u64(&mut self) -> Result<u64, FormatError> {
+        Ok(self.compact(false)?.1)
+    }
+
+    /// A signed integer (`long`, `int`, `int64`, `int16`).
+    pub(crate) fn i64(&mut self) -> Result<i64, FormatError> {
+        let start = self.pos;
+        let (negative, magnitude) = self.compact(true)?;
+        let value = i64::try_from(magnitude).map_err(|_| self.error(start, "integer out of range"))?;
+        Ok(if negative { -value } else { value })
+    }
+
+    /// A signed integer that must fit `i32`.
+    pub(crate) fn i32(&mut self) -> Result<i32, FormatError> {
+        let start = self.pos;
+        let value = self.i64()?;
+        i32::try_from(value).map_err(|_| self.error(start, format!("integer {value} out of range")))
+    }
+
+    /// A length or count that must be at most `max` (callers pass what the rest of the file can
+    /// hold, so a corrupt length cannot cause a huge allocation).
+    pub(crate) fn len(&mut self, max: usize, what: &str) -> Result<usize, FormatError> {
+        let start = self.pos;
+        let value = self.u64()?;
+        usize::try_from(value)
+            .ok()
+            .filter(|&n| n <= max)
+            .ok_or_else(|| self.error(start, format!("{what} {value} is larger than the file allows")))
+    }
+
+    /// A floating-point value as dlib writes it: mantissa (int64) then exponent (int16), with
+    /// exponents 32000–32002 meaning +inf, -inf and NaN.
+    pub(crate) fn f64(&mut self) -> Result<f64, FormatError> {
+        let start = self.pos;
+        if self.bytes.get(self.pos).is_some_and(|b| b & 0x70 != 0) {
+            return Err(self.error(start, "floating-point value in dlib's old ASCII format"));
+        }
+        let mantissa = self.i64()?;
+        let exponent = self.i64()?;
+        Ok(match exponent {
+            32000 => f64::INFINITY,
+            32001 => f64::NEG_INFINITY,
+            32002 => f64::NAN,
+            e if (-32768..32000).contains(&e) => ldexp(mantissa as f64, e as i32),
+            _ => return Err(self.error(start, format!("floating-point exponent {exponent} out of range"))),
+        })
+    }
+
+    /// A `float`: dlib casts the mantissa to float, then scales by the exponent.
+    pub(crate) fn f32(&mut self) -> Result<f32, FormatError> {
+        let start = self.pos;
+        if self.bytes.get(self.pos).is_some_and(|b| b & 0x70 != 0) {
+            return Err(self.error(start, "floating-point value in dlib's old ASCII format"));
+        }
+        let mantissa = self.i64()?;
+        let exponent = self.i64()?;
+        Ok(match exponent {
+            32000 => f32::INFINITY,
+            32001 => f32::NEG_INFINITY,
+            32002 => f32::NAN,
+            e if (-32768..32000).contains(&e) => ldexp(f64::from(mantissa as f32), e as i32) as f32,
+            _ => return Err(self.error(start, format!("floating-point exponent {exponent} out of range"))),
+        })
+    }
+
+    /// A finite `float`; `what` names the value in the error.
+    pub(crate) fn finite_f32(&mut self, what: &str) -> Result<f32, FormatError> {
+        let start = self.pos;
+        let value = self.f32()?;
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(self.error(start, format!("{what} is {value}")))
+        }
+    }
+
+    /// A `bool`, which dlib writes as the character '0' or '1'.
+    pub(crate) fn bool(&mut self) -> Result<bool, FormatError> {
+        let start = self.pos;
+        match self.byte()? {
+            b'0' => Ok(false),
+            b'1' => Ok(true),
+            other => Err(self.error(start, format!("not a dlib bool (byte {other:#04x})"))),
+        }
+    }
+
+    /// A `std::string`: its length, then the bytes.
+    pub(crate) fn string(&mut self) -> Result<String, FormatError> {
+        let start = self.pos;
+        let n = self.len(self.remaining(), "string length")?;
+        let text = String::from_utf8_lossy(&self.bytes[self.pos..self.pos + n]).into_owned();
+        self.pos += n;
+        let _ = start;
+        Ok(text)
+    }
+
+    /// A `dlib::matrix<float>`: rows and columns (negative in the newer format), then the
+    /// elements row by row. Returns (rows, columns, elements).
+    pub(crate) fn matrix_f32(&mut self, what: &str) -> Result<(usize, usize, Vec<f32>), FormatError> {
+        let start = self.pos;
+        let rows = self.i64()?.unsigned_abs();
+        let cols = self.i64()?.unsigned_abs();
+        // Every element takes at least four bytes (two compact integers of two bytes each, or
+        // one byte each for a zero mantissa and exponent: at least two).
+        let count = rows
+            .checked_mul(cols)
+            .and_then(|n| usize::try_from(n).ok())
+            .filter(|&n| n <= self.remaining() / 2)
+            .ok_or_else(|| {
+                self.error(start, format!("{what}: a {rows}×{cols} matrix is larger than the file allows"))
+            })?;
+        let mut elements = Vec::with_capacity(count);
+        for _ in 0..count {
+            elements.push(self.finite_f32(what)?);
+        }
+        Ok((rows as usize, cols as usize, elements))
+    }
+}
+
+/// `std::ldexp` for finite results: `x · 2^e`, scaling in steps so no intermediate overflows.
+fn ldexp(mut x: f64, mut e: i32) -> f64 {
+    while e > 1000 {
+        x *= 2f64.powi(1000);
+        e -= 1000;
+    }
+    while e < -1000 {
+        x *= 2f64.powi(-1000);
+        e += 1000;
+    }
+    x * 2f64.powi(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compact_integers_round_trip_dlib_encoding() {
+        // 300 = 0x012C: control 2, bytes 2C 01; -5: control 0x81, byte 05.
+        let mut r = Reader::new(&[0x02, 0x2C, 0x01, 0x81, 0x05]);
+        assert_eq!(r.u64().unwrap(), 300);
+        assert_eq!(r.i64().unwrap(), -5);
+        assert_eq!(r.remaining(), 0);
+        assert!(r.u64().is_err());
+    }
+
+    #[test]
+    fn floats_are_mantissa_times_two_to_the_exponent() {
+        // 0.75 = 3 · 2^-2: mantissa 3 (01 03), exponent -2 (81 02).
+        let mut r = Reader::new(&[0x01, 0x03, 0x81, 0x02]);
+        assert_eq!(r.f32().unwrap(), 0.75);
+        // NaN exponent 32002 = 0x7D02.
+        let mut r = Reader::new(&[0x01, 0x00, 0x02, 0x02, 0x7D]);
+        assert!(r.f32().unwrap().is_nan());
+        let mut r = Reader::new(&[0x01, 0x00, 0x02, 0x02, 0x7D]);
+        assert!(r.finite_f32("x").is_err());
+    }
+
+    #[test]
+    fn damaged_input_is_an_error_not_a_panic() {
+        assert!(Reader::new(&[0x09, 0, 0, 0, 0, 0, 0, 0, 0, 0]).u64().is_err());
+        assert!(Reader::new(&[0x04, 0x01]).u64().is_err());
+        assert!(Reader::new(&[0x81, 0x01]).u64().is_err());
+        // A 2^40 × 2^40 matrix in a 12-byte file.
+        let mut r = Reader::new(&[0x86, 0, 0, 0, 0, 0, 1, 0x86, 0, 0, 0, 0, 0, 1]);
+        assert!(r.matrix_f32("m").is_err());
+        // A string longer than the file.
+        assert!(Reader::new(&[0x01, 0x20, b'a']).string().is_err());
+    }
+}
