@@ -13,12 +13,13 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::render_input::{
     check_directory, check_weights_fit, missing_blendshapes, output_format, parse_shard, parse_size,
-    parse_vec3, parse_weights, read_sequence, weights_from_json, Format,
+    parse_vec3, parse_weights, read_sequence, weights_from_json, Format, SequenceFrame,
 };
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
 use yanimoji::camera::Camera;
 use yanimoji::face::presets::Preset;
+use yanimoji::face::{Generator, Identity};
 use yanimoji::output::exr::{self, ExrPrecision};
 use yanimoji::output::png::{self, Tonemap};
 use yanimoji::render::{framing, DirectionalLight, Environment, Film, Integrator, Scene, Settings};
@@ -50,9 +51,10 @@ pub struct RenderArgs {
     /// Head roll in degrees (positive: counter-clockwise in the image).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub roll: f32,
-    /// Image size WIDTHxHEIGHT in pixels.
-    #[arg(long, default_value = "512x512")]
-    pub size: String,
+    /// Image size WIDTHxHEIGHT in pixels [default: 512x512, or with --sequence the size of the
+    /// lines' camera].
+    #[arg(long)]
+    pub size: Option<String>,
     /// Samples per pixel (stratified).
     #[arg(long, default_value_t = 16)]
     pub spp: u32,
@@ -103,8 +105,11 @@ pub struct RenderArgs {
     /// EXR colour and AOV channels as 32-bit floats instead of half.
     #[arg(long)]
     pub exr_float: bool,
-    /// Render one frame per line of a JSON Lines file (`weights` or `truth`, and `pose`) into
-    /// --out DIR/ as frame_00000.png, ... (each frame's weights and pose come from its line).
+    /// Render one frame per line of a JSON Lines file (`weights` or `truth`, `pose`, and when
+    /// present `identity` and `camera`, as `synth` writes them) into --out DIR/ as
+    /// frame_00000.png, ...: each frame's face, pose and camera come from its line, so a `synth`
+    /// sequence renders the very face its landmarks were taken from. --camera-pos/--gltf-camera
+    /// override the lines' cameras; --size rescales them.
     #[arg(long, conflicts_with_all = ["weights", "weights_file", "preset", "yaw", "pitch", "roll"])]
     pub sequence: Option<PathBuf>,
     /// With --sequence: render only frames whose index ≡ K (mod N), given as K/N.
@@ -141,11 +146,17 @@ struct Job {
     tonemap: Tonemap,
     precision: ExrPrecision,
     pivot: Vec3,
+    /// The face model, for identity warps and the generator's camera; only when a sequence
+    /// needs them.
+    generator: Option<Generator>,
 }
 
 impl Job {
-    fn posed(&self, weights: &MorphWeights, pose: HeadPose) -> avatar::PosedMesh {
-        let mesh = self.avatar.morph(weights);
+    fn posed(&self, weights: &MorphWeights, pose: HeadPose, identity: &Identity) -> avatar::PosedMesh {
+        let mut mesh = self.avatar.morph(weights);
+        if let (Some(generator), false) = (&self.generator, identity.is_neutral()) {
+            generator.identity_warp(identity).warp_mesh(&mut mesh);
+        }
         if pose == HeadPose::FRONTAL {
             mesh
         } else {
@@ -251,9 +262,9 @@ fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
 
 /// A sequence made for another avatar may move blendshapes this one lacks: said once, then
 /// rendered without them.
-fn warn_of_missing_targets(avatar: &Avatar, frames: &[(MorphWeights, HeadPose)]) {
+fn warn_of_missing_targets(avatar: &Avatar, frames: &[SequenceFrame]) {
     let mut missing: Vec<Blendshape> =
-        frames.iter().flat_map(|(weights, _)| missing_blendshapes(avatar, &weights.blendshapes)).collect();
+        frames.iter().flat_map(|f| missing_blendshapes(avatar, &f.weights.blendshapes)).collect();
     missing.sort_by_key(|shape| *shape as usize);
     missing.dedup();
     if !missing.is_empty() {
@@ -268,7 +279,7 @@ fn warn_of_missing_targets(avatar: &Avatar, frames: &[(MorphWeights, HeadPose)])
 
 /// Renders with a progress bar on stderr that appears only on a terminal and only once the
 /// render has taken a second.
-fn render_with_progress(scene: &Scene, job: &Job, label: &str) -> anyhow::Result<Film> {
+fn render_with_progress(scene: &Scene, job: &Job, camera: &Camera, label: &str) -> anyhow::Result<Film> {
     let bar = ProgressBar::hidden();
     let interactive = std::io::stderr().is_terminal();
     let shown = AtomicBool::new(false);
@@ -285,14 +296,15 @@ fn render_with_progress(scene: &Scene, job: &Job, label: &str) -> anyhow::Result
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let film = yanimoji::render::render(scene, &job.camera, &job.settings, &progress)?;
+    let film = yanimoji::render::render(scene, camera, &job.settings, &progress)?;
     bar.finish_and_clear();
     Ok(film)
 }
 
 /// Runs `yanimoji render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
-    let size = parse_size("--size", &args.size)?;
+    let size_flag = args.size.as_deref().map(|text| parse_size("--size", text)).transpose()?;
+    let size = size_flag.unwrap_or((512, 512));
     let settings = settings_for(&args)?;
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let sequence_out = args.sequence.is_some();
@@ -338,8 +350,21 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         .head_pivot()
         .or_else(|| neutral.bounds().map(|(lo, hi)| 0.5 * (lo + hi)))
         .unwrap_or(Vec3::ZERO);
+    let generator = match &frames {
+        Some(frames) if frames.iter().any(|f| !f.identity.is_neutral() || f.camera.is_some()) => {
+            Some(Generator::from_avatar(&avatar).with_context(|| {
+                format!(
+                    "--sequence: its lines carry an identity or camera, which need an avatar with landmark \
+                     anchors, and {} has none",
+                    avatar.source().display()
+                )
+            })?)
+        }
+        _ => None,
+    };
     let job = Job {
         camera,
+        generator,
         settings,
         tonemap: match args.tonemap {
             TonemapArg::None => Tonemap::None,
@@ -351,17 +376,30 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     };
     let Some(frames) = frames else {
         let pose = HeadPose::from_degrees(args.yaw, args.pitch, args.roll);
-        let posed = job.posed(&weights, pose);
+        let posed = job.posed(&weights, pose, &Identity::NEUTRAL);
         let scene =
             Scene::build(job.avatar.topology(), &posed, job.avatar.materials(), job.avatar.textures());
-        let film = render_with_progress(&scene, &job, "render")?;
+        let film = render_with_progress(&scene, &job, &job.camera, "render")?;
         job.write(&film, &args.out, format)?;
         return Ok(Outcome::Ok);
     };
     let (k, n) = shard.unwrap_or((0, 1));
     let mut scene: Option<Scene> = None;
-    for (index, (weights, pose)) in frames.iter().enumerate().filter(|(i, _)| i % n == k) {
-        let posed = job.posed(weights, *pose);
+    let camera_flags = args.camera_pos.is_some() || args.gltf_camera.is_some();
+    for (index, frame) in frames.iter().enumerate().filter(|(i, _)| i % n == k) {
+        let camera = match (&frame.camera, &job.generator, camera_flags) {
+            (Some(record), Some(generator), false) => {
+                let camera = record
+                    .to_camera(generator.camera().world_from_camera)
+                    .map_err(|problem| anyhow::anyhow!("--sequence: frame {index}: {problem}"))?;
+                match size_flag {
+                    Some((w, h)) => camera.with_size(w, h),
+                    None => camera,
+                }
+            }
+            _ => job.camera,
+        };
+        let posed = job.posed(&frame.weights, frame.pose, &frame.identity);
         // One BVH build, then a refit per frame (same topology; see benches/render.rs).
         match scene.as_mut() {
             Some(s) => s.update(&posed),
@@ -375,7 +413,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
             }
         }
         let scene = scene.as_ref().expect("built above");
-        let film = render_with_progress(scene, &job, &format!("frame {index}"))?;
+        let film = render_with_progress(scene, &job, &camera, &format!("frame {index}"))?;
         job.write(&film, &args.out.join(format!("frame_{index:05}.png")), format)?;
     }
     Ok(Outcome::Ok)

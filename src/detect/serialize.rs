@@ -6,9 +6,9 @@
 
 use std::fmt;
 
-/// What went wrong while reading, and where.
+/// What went wrong while reading a dlib model file, and where.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) struct FormatError {
+pub struct FormatError {
     /// Byte offset of the value that could not be read.
     pub offset: usize,
     /// What was expected there.
@@ -20,6 +20,8 @@ impl fmt::Display for FormatError {
         write!(f, "at byte {}: {}", self.offset, self.problem)
     }
 }
+
+impl std::error::Error for FormatError {}
 
 /// Reads dlib-serialised values from a byte slice, front to back.
 pub(crate) struct Reader<'a> {
@@ -177,8 +179,13 @@ impl<'a> Reader<'a> {
     /// elements row by row. Returns (rows, columns, elements).
     pub(crate) fn matrix_f32(&mut self, what: &str) -> Result<(usize, usize, Vec<f32>), FormatError> {
         let start = self.pos;
-        let rows = self.i64()?.unsigned_abs();
-        let cols = self.i64()?.unsigned_abs();
+        let (rows, cols) = (self.i64()?, self.i64()?);
+        // As dlib's matrix `deserialize`: the newer format negates both dimensions, so one
+        // negative dimension flips both signs and a mixed pair stays invalid.
+        let (rows, cols) = if rows < 0 || cols < 0 { (-rows, -cols) } else { (rows, cols) };
+        let (Ok(rows), Ok(cols)) = (u64::try_from(rows), u64::try_from(cols)) else {
+            return Err(self.error(start, format!("{what}: matrix dimensions {rows}×{cols}")));
+        };
         // Every element takes at least four bytes (two compact integers of two bytes each, or
         // one byte each for a zero mantissa and exponent: at least two).
         let count = rows
@@ -199,14 +206,21 @@ impl<'a> Reader<'a> {
 /// `std::ldexp` for finite results: `x · 2^e`, scaling in steps so no intermediate overflows.
 fn ldexp(mut x: f64, mut e: i32) -> f64 {
     while e > 1000 {
-        x *= 2f64.powi(1000);
+        x *= exact_power_of_two(1000);
         e -= 1000;
     }
     while e < -1000 {
-        x *= 2f64.powi(-1000);
+        x *= exact_power_of_two(-1000);
         e += 1000;
     }
-    x * 2f64.powi(e)
+    x * exact_power_of_two(e)
+}
+
+/// `2^e` for `-1022 ≤ e ≤ 1023`, built from its bits: `powi` gives the same value but
+/// through a library call that dominated model loading.
+fn exact_power_of_two(e: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&e));
+    f64::from_bits(((e + 1023) as u64) << 52)
 }
 
 #[cfg(test)]

@@ -15,7 +15,8 @@ pub use super::frame::FaceFrame;
 use super::rng::{stream, Draws};
 
 /// The shape parameters, fractions of the avatar's own measurements.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Identity {
     /// Whole-head width about the mid-plane (0.05 = 5 % wider).
     pub face_width: f32,

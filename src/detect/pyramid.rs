@@ -1,0 +1,285 @@
+//! The detector's image pyramids, as dlib computes them: bilinear resizing of RGB images,
+//! `pyramid_down<6>` (each level 5/6 the size of the one before), `pyramid_up` (the 2× upsampling
+//! behind Python's `upsample_num_times`), and the maps between their coordinate systems.
+//!
+//! Pixel values and sizes match dlib exactly, including its float rounding, because the fHOG
+//! features (and so the scores) are computed from them.
+
+use super::types::FaceBox;
+
+/// An interleaved 8-bit RGB image borrowed from its owner.
+#[derive(Clone, Copy)]
+pub(crate) struct RgbView<'a> {
+    pub width: usize,
+    pub height: usize,
+    /// `width × height × 3` bytes, row by row.
+    pub data: &'a [u8],
+}
+
+/// An interleaved 8-bit RGB image.
+#[derive(Clone, Default)]
+pub(crate) struct RgbBuf {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<u8>,
+}
+
+impl RgbBuf {
+    pub(crate) fn view(&self) -> RgbView<'_> {
+        RgbView { width: self.width, height: self.height, data: &self.data }
+    }
+}
+
+/// One output column of a bilinear resize: the two source columns and the float weights used by
+/// dlib's 4-wide SIMD loop, or (past it) the double-precision fraction of its scalar tail.
+#[derive(Clone, Copy)]
+struct Column {
+    left: usize,
+    right: usize,
+    /// Weight of the left column (SIMD part).
+    inv_frac: f32,
+    /// Weight of the right column (SIMD part).
+    frac: f32,
+    /// `Some(fraction)` for the columns dlib computes in `double` after its SIMD loop.
+    tail: Option<f64>,
+}
+
+/// The column plan of dlib's `resize_image` for RGB images with bilinear interpolation: output
+/// columns in groups of four while the group's last right neighbour is inside the image, with
+/// the sample positions stepped in `float`; the rest stepped in `double`.
+fn column_plan(in_w: usize, out_w: usize) -> Vec<Column> {
+    let x_scale = (in_w as f64 - 1.0) / (out_w.max(2) as f64 - 1.0);
+    let last = in_w - 1;
+    let mut plan = Vec::with_capacity(out_w);
+    let start = -4.0 * x_scale;
+    let mut lanes: [f32; 4] = std::array::from_fn(|k| (start + k as f64 * x_scale) as f32);
+    let step = (4.0 * x_scale) as f32;
+    'groups: while plan.len() + 4 <= out_w + 3 {
+        for lane in &mut lanes {
+            *lane += step;
+        }
+        // dlib converts with truncation (`simd4i(simd4f)`); the positions are never negative.
+        let lefts = lanes.map(|x| x as i64);
+        if lefts[3] + 1 >= in_w as i64 {
+            break 'groups;
+        }
+        for (k, &x) in lanes.iter().enumerate() {
+            let left = lefts[k].max(0) as usize;
+            let frac = x - left as f32;
+            plan.push(Column { left, right: left + 1, inv_frac: 1.0 - frac, frac, tail: None });
+        }
+    }
+    plan.truncate(out_w);
+    let mut x = -x_scale + plan.len() as f64 * x_scale;
+    while plan.len() < out_w {
+        x += x_scale;
+        let left = (x.floor().max(0.0) as usize).min(last);
+        let right = (left + 1).min(last);
+        plan.push(Column { left, right, inv_frac: 0.0, frac: 0.0, tail: Some(x - left as f64) });
+    }
+    plan
+}
+
+/// dlib's `resize_image(in, out, interpolate_bilinear())` for RGB images: every output pixel
+/// samples the input at `(c·(in_w-1)/(out_w-1), r·(in_h-1)/(out_h-1))`, and channel values are
+/// truncated, not rounded.
+pub(crate) fn resize_rgb(src: RgbView<'_>, out_w: usize, out_h: usize) -> RgbBuf {
+    let mut out = RgbBuf { width: out_w, height: out_h, data: vec![0; out_w * out_h * 3] };
+    if out_w == 0 || out_h == 0 || src.width == 0 || src.height == 0 {
+        return out;
+    }
+    let plan = column_plan(src.width, out_w);
+    let y_scale = (src.height as f64 - 1.0) / (out_h.max(2) as f64 - 1.0);
+    let last_row = src.height - 1;
+    let stride = src.width * 3;
+    let mut y = -y_scale;
+    for out_row in out.data.chunks_exact_mut(out_w * 3) {
+        y += y_scale;
+        let top = (y.floor().max(0.0) as usize).min(last_row);
+        let bottom = (top + 1).min(last_row);
+        let tb_frac = y - top as f64;
+        let top_px = &src.data[top * stride..][..stride];
+        let bottom_px = &src.data[bottom * stride..][..stride];
+        let (tb, inv_tb) = (tb_frac as f32, (1.0 - tb_frac) as f32);
+        for (column, px) in plan.iter().zip(out_row.chunks_exact_mut(3)) {
+            let (l, r) = (column.left * 3, column.right * 3);
+            match column.tail {
+                None => {
+                    let (tlf, trf) = (inv_tb * column.inv_frac, inv_tb * column.frac);
+                    let (blf, brf) = (tb * column.inv_frac, tb * column.frac);
+                    for ch in 0..3 {
+                        let value = tlf * f32::from(top_px[l + ch])
+                            + trf * f32::from(top_px[r + ch])
+                            + blf * f32::from(bottom_px[l + ch])
+                            + brf * f32::from(bottom_px[r + ch]);
+                        px[ch] = value as u8;
+                    }
+                }
+                Some(lr) => {
+                    for ch in 0..3 {
+                        let upper = (1.0 - lr) * f64::from(top_px[l + ch]) + lr * f64::from(top_px[r + ch]);
+                        let lower =
+                            (1.0 - lr) * f64::from(bottom_px[l + ch]) + lr * f64::from(bottom_px[r + ch]);
+                        px[ch] = ((1.0 - tb_frac) * upper + tb_frac * lower) as u8;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// One level down dlib's `pyramid_down<6>`: `⌊5·size/6⌋` in each direction, bilinear.
+pub(crate) fn pyramid_down6(src: RgbView<'_>) -> RgbBuf {
+    resize_rgb(src, src.width * 5 / 6, src.height * 5 / 6)
+}
+
+/// dlib's `pyramid_up(img, pyramid_down<2>)`: the output is as large as `pyramid_down<2>` maps
+/// the input's rectangle up to, `(2w + 2) × (2h + 1)` pixels, filled by bilinear resizing.
+pub(crate) fn pyramid_up2(src: RgbView<'_>) -> RgbBuf {
+    if src.width == 0 || src.height == 0 {
+        return RgbBuf::default();
+    }
+    let whole = FaceBox { left: 0, top: 0, right: src.width as i64 - 1, bottom: src.height as i64 - 1 };
+    let up = round_rect(map_rect(whole, point_up2));
+    resize_rgb(src, (up.right + 1) as usize, (up.bottom + 1) as usize)
+}
+
+/// The size of the image `pyramid_up2` makes from a `width × height` one (`None` if either
+/// dimension would overflow).
+pub(crate) fn pyramid_up2_size(width: usize, height: usize) -> Option<(usize, usize)> {
+    if width == 0 || height == 0 {
+        return Some((0, 0));
+    }
+    Some((width.checked_mul(2)?.checked_add(2)?, height.checked_mul(2)?.checked_add(1)?))
+}
+
+/// How many pyramid levels dlib's `create_fhog_pyramid` uses for an image: it shrinks the
+/// image rectangle with `pyramid_down<6>::rect_down` (rounding each time) and counts the levels
+/// until one is narrower or shorter than the minimum, that one included.
+pub(crate) fn level_count(width: usize, height: usize, min_width: u64, min_height: u64, max_levels: u64) -> usize {
+    let mut rect = FaceBox { left: 0, top: 0, right: width as i64 - 1, bottom: height as i64 - 1 };
+    let mut levels = 0u64;
+    loop {
+        rect = round_rect(map_rect(rect, point_down6));
+        levels += 1;
+        // dlib's `rectangle::width()` is unsigned: 0 for an empty rectangle.
+        let (w, h) = if rect.is_empty() { (0, 0) } else { (rect.width() as u64, rect.height() as u64) };
+        let (wide, tall) = (w >= min_width, h >= min_height);
+        if !(wide && tall && levels < max_levels) {
+            return levels as usize;
+        }
+    }
+}
+
+/// `pyramid_down<6>::point_down`: into the next smaller level.
+fn point_down6((x, y): (f64, f64)) -> (f64, f64) {
+    let ratio = 5.0 / 6.0;
+    ((x - 0.3) * ratio, (y - 0.3) * ratio)
+}
+
+/// `pyramid_down<6>::point_up`: into the next larger level.
+fn point_up6((x, y): (f64, f64)) -> (f64, f64) {
+    let ratio = 6.0 / 5.0;
+    (x * ratio + 0.3, y * ratio + 0.3)
+}
+
+/// `pyramid_down<2>::point_up`; note dlib's different x and y offsets.
+fn point_up2((x, y): (f64, f64)) -> (f64, f64) {
+    ((x + 1.25) * 2.0, (y + 0.75) * 2.0)
+}
+
+/// `pyramid_down<2>::point_down`.
+fn point_down2((x, y): (f64, f64)) -> (f64, f64) {
+    (x / 2.0 - 1.25, y / 2.0 - 0.75)
+}
+
+/// A rectangle with real corners (dlib's `drectangle`).
+#[derive(Clone, Copy)]
+struct DRect {
+    tl: (f64, f64),
+    br: (f64, f64),
+}
+
+fn map_rect(rect: FaceBox, map: impl Fn((f64, f64)) -> (f64, f64)) -> DRect {
+    DRect {
+        tl: map((rect.left as f64, rect.top as f64)),
+        br: map((rect.right as f64, rect.bottom as f64)),
+    }
+}
+
+fn map_levels(rect: FaceBox, levels: usize, map: fn((f64, f64)) -> (f64, f64)) -> FaceBox {
+    let mut d = map_rect(rect, |p| p);
+    for _ in 0..levels {
+        d = DRect { tl: map(d.tl), br: map(d.br) };
+    }
+    round_rect(d)
+}
+
+/// dlib's `drectangle → rectangle` conversion: each corner coordinate `lround`ed.
+fn round_rect(d: DRect) -> FaceBox {
+    let round = |v: f64| v.round() as i64;
+    FaceBox { left: round(d.tl.0), top: round(d.tl.1), right: round(d.br.0), bottom: round(d.br.1) }
+}
+
+/// `pyramid_down<6>::rect_up(rect, levels)`: from pyramid level `levels` to the image.
+pub(crate) fn rect_up6(rect: FaceBox, levels: usize) -> FaceBox {
+    map_levels(rect, levels, point_up6)
+}
+
+/// `pyramid_down<2>::rect_down(rect, levels)`: from an image upsampled `levels` times back to
+/// the original.
+pub(crate) fn rect_down2(rect: FaceBox, levels: usize) -> FaceBox {
+    map_levels(rect, levels, point_down2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp(width: usize, height: usize) -> RgbBuf {
+        let data = (0..width * height * 3).map(|i| (i * 7 % 251) as u8).collect();
+        RgbBuf { width, height, data }
+    }
+
+    #[test]
+    fn pyramid_sizes_follow_dlib() {
+        let img = ramp(640, 480);
+        let down = pyramid_down6(img.view());
+        assert_eq!((down.width, down.height), (533, 400));
+        let up = pyramid_up2(ramp(3, 2).view());
+        assert_eq!((up.width, up.height), (8, 5));
+        assert_eq!(pyramid_up2_size(3, 2), Some((8, 5)));
+        assert_eq!(level_count(640, 480, 64, 64, 1000), 12);
+        assert_eq!(level_count(0, 0, 64, 64, 1000), 1);
+    }
+
+    #[test]
+    fn resizing_to_the_same_size_copies() {
+        let img = ramp(37, 5);
+        let same = resize_rgb(img.view(), 37, 5);
+        assert_eq!(same.data, img.data);
+    }
+
+    #[test]
+    fn degenerate_resizes_do_not_panic() {
+        for (w, h) in [(1, 1), (1, 7), (9, 1), (2, 2)] {
+            let img = ramp(w, h);
+            for (ow, oh) in [(0, 0), (1, 1), (5, 3), (20, 1), (1, 20)] {
+                let out = resize_rgb(img.view(), ow, oh);
+                assert_eq!(out.data.len(), ow * oh * 3);
+            }
+            let _ = pyramid_up2(img.view());
+            let _ = pyramid_down6(img.view());
+        }
+    }
+
+    #[test]
+    fn rect_maps_round_trip_roughly() {
+        let r = FaceBox { left: 100, top: 50, right: 180, bottom: 130 };
+        let up = rect_up6(r, 2);
+        assert_eq!(up, FaceBox { left: 145, top: 73, right: 260, bottom: 188 });
+        let down = rect_down2(FaceBox { left: 203, top: 103, right: 363, bottom: 263 }, 1);
+        assert_eq!(down, FaceBox { left: 100, top: 51, right: 180, bottom: 131 });
+    }
+}
