@@ -23,6 +23,8 @@ pub enum Command {
     Avatar(commands::avatar::AvatarCommand),
     /// Ray-trace a morphed, posed avatar to PNG or EXR (one frame, or a sharded sequence).
     Render(Box<commands::render::RenderArgs>),
+    /// Find 68 landmarks on photographs or renders (dlib's face detector and shape predictor).
+    Detect(commands::detect::DetectArgs),
     /// Map landmarks to blendshape weights and head pose (the seed mapper).
     Map(commands::map::MapArgs),
     /// Synthetic 68-point landmark frames with exact ground truth (weights, pose, identity).

@@ -2,6 +2,7 @@
 
 pub mod avatar;
 pub mod avatar_info;
+pub mod detect;
 pub mod fit;
 pub mod golden;
 pub mod map;
@@ -27,6 +28,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Avatar(command) => avatar::run(command),
         Command::Render(args) => render::run(*args),
+        Command::Detect(args) => detect::run(args),
         Command::Map(args) => map::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Roundtrip(args) => roundtrip::run(args),

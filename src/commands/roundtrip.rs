@@ -8,11 +8,13 @@ use clap::{Args, ValueEnum};
 
 use yanimoji::avatar::{self, observability};
 use yanimoji::blendshape::Blendshape;
+use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::mapper::Profile;
 use yanimoji::output::atomic;
-use yanimoji::report::{self, MapperChoice, RoundTripSpec};
+use yanimoji::report::detected::DetectorRig;
+use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 
 use super::synth::{ContourChoice, IdentityChoice};
 use super::Outcome;
@@ -78,12 +80,32 @@ pub struct RoundtripArgs {
     /// The avatar.
     #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
+    /// Where the mapper's landmarks come from: the generator's points, or each frame rendered
+    /// (the generator's camera and identity) and run through dlib's detector and predictor.
+    #[arg(long, value_enum, default_value_t = LandmarkChoice::Anchors)]
+    pub landmarks: LandmarkChoice,
+    /// With `--landmarks detector`: dlib's 68-point model [default: $YANIMOJI_DLIB_MODEL, else
+    /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+/// `--landmarks`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LandmarkChoice {
+    /// The generator's points: the avatar's anchors, posed and projected.
+    Anchors,
+    /// Rendered pictures through the face detector and shape predictor.
+    Detector,
 }
 
 /// Runs `roundtrip`.
 pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     if args.count == 0 {
         bail!("--count must be at least 1");
+    }
+    if args.landmarks == LandmarkChoice::Detector && args.noise_px != 0.0 {
+        bail!("--noise-px with --landmarks detector: the detector's points carry their own error");
     }
     for (flag, v) in [
         ("--noise-px", args.noise_px),
@@ -134,7 +156,15 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         contour: args.contour.into(),
         ..RoundTripSpec::default()
     };
-    let result = report::run(&generator, &classes, &spec, &mapper)?;
+    let result = match args.landmarks {
+        LandmarkChoice::Anchors => report::run(&generator, &classes, &spec, &mapper)?,
+        LandmarkChoice::Detector => {
+            let model = detect::locate_model(args.model.as_deref())?;
+            let detector = LandmarkDetector::new(detect::load_predictor(&model)?, 1);
+            let rig = DetectorRig::new(&avatar, &generator, &detector);
+            report::run_from(&generator, &classes, &spec, &mapper, LandmarkSource::Detector(&rig))?
+        }
+    };
     print!("{}", report::table::text(&result));
     if let Some(path) = &args.json {
         let mut json = serde_json::to_vec_pretty(&result)?;

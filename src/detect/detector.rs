@@ -5,10 +5,10 @@
 //! `detector.run(img, upsample, 0.0)`.
 
 use super::fhog::{self, Fhog, PLANES};
-use super::filters::{self, FilterBank, Scratch};
-use super::pyramid::{self, RgbBuf, RgbView};
+use super::filters::{self, FilterBank, Scratch, Term};
+use super::pyramid::{self, Planar};
 use super::serialize::{FormatError, Reader};
-use super::svd::{self, SeparablePair};
+use super::svd;
 use super::types::{Detection, FaceBox};
 
 /// dlib's detector, serialised by `tools/export_dlib_detector.py` (Boost Software License).
@@ -86,7 +86,8 @@ impl FaceDetector {
                 let scanner = read_scanner(&mut r)?;
                 let overlap = read_overlap(&mut r)?;
                 let count = r.len(r.remaining() / 4, "number of detectors")?;
-                let weights = (0..count).map(|_| read_weights(&mut r, &scanner)).collect::<Result<Vec<_>, _>>()?;
+                let weights =
+                    (0..count).map(|_| read_weights(&mut r, &scanner)).collect::<Result<Vec<_>, _>>()?;
                 (scanner, overlap, weights)
             }
             v => return Err(r.error(start, format!("unsupported object_detector version {v}"))),
@@ -116,21 +117,25 @@ impl FaceDetector {
     /// [`detect`](Self::detect) with dlib's `adjust_threshold` added to every filter's
     /// threshold: negative values return weaker candidates too, positive ones fewer.
     #[must_use]
-    pub fn detect_with_threshold(&self, image: &image::RgbImage, upsample: u32, adjust: f64) -> Vec<Detection> {
-        let view = RgbView { width: image.width() as usize, height: image.height() as usize, data: image.as_raw() };
-        let mut size = (view.width, view.height);
+    pub fn detect_with_threshold(
+        &self,
+        image: &image::RgbImage,
+        upsample: u32,
+        adjust: f64,
+    ) -> Vec<Detection> {
+        let (width, height) = (image.width() as usize, image.height() as usize);
+        let mut size = (width, height);
         for _ in 0..upsample {
             match pyramid::pyramid_up2_size(size.0, size.1) {
                 Some(next) if next.0.saturating_mul(next.1) <= MAX_UPSAMPLED_PIXELS => size = next,
                 _ => return Vec::new(),
             }
         }
-        let mut upsampled: Option<RgbBuf> = None;
+        let mut img = Planar::from_interleaved(width, height, image.as_raw());
         for _ in 0..upsample {
-            let next = pyramid::pyramid_up2(upsampled.as_ref().map_or(view, RgbBuf::view));
-            upsampled = Some(next);
+            img = pyramid::pyramid_up2(&img);
         }
-        let mut found = self.run(upsampled.as_ref().map_or(view, RgbBuf::view), adjust);
+        let mut found = self.run(&img, adjust);
         for d in &mut found {
             d.face = pyramid::rect_down2(d.face, upsample as usize);
         }
@@ -139,9 +144,10 @@ impl FaceDetector {
 
     /// dlib's `object_detector::operator()`: every filter over every pyramid level, candidates
     /// sorted by score, then greedy non-maximum suppression across all filters.
-    fn run(&self, img: RgbView<'_>, adjust: f64) -> Vec<Detection> {
+    fn run(&self, img: &Planar, adjust: f64) -> Vec<Detection> {
         let s = &self.scanner;
-        let levels = pyramid::level_count(img.width, img.height, s.min_level_width, s.min_level_height, s.max_levels);
+        let levels =
+            pyramid::level_count(img.width, img.height, s.min_level_width, s.min_level_height, s.max_levels);
         let feats = self.feature_pyramid(img, levels);
         let mut candidates = Vec::new();
         let mut scratch = Scratch::default();
@@ -149,8 +155,16 @@ impl FaceDetector {
         for (index, filter) in self.filters.iter().enumerate() {
             let mut found = Vec::new();
             for (level, level_feats) in feats.iter().enumerate() {
-                if let Some(area) = filters::saliency(&filter.bank, level_feats, &mut saliency, &mut scratch) {
-                    self.scan(&saliency, level_feats.cols, area, level, filter.threshold + adjust, &mut found);
+                if let Some(area) = filters::saliency(&filter.bank, level_feats, &mut saliency, &mut scratch)
+                {
+                    self.scan(
+                        &saliency,
+                        level_feats.cols,
+                        area,
+                        level,
+                        filter.threshold + adjust,
+                        &mut found,
+                    );
                 }
             }
             // dlib sorts with std::sort (unstable); exact ties between scores are vanishingly
@@ -169,15 +183,15 @@ impl FaceDetector {
     }
 
     /// The fHOG of every pyramid level: the image, then each `pyramid_down<6>` of the last.
-    fn feature_pyramid(&self, img: RgbView<'_>, levels: usize) -> Vec<Fhog> {
+    fn feature_pyramid(&self, img: &Planar, levels: usize) -> Vec<Fhog> {
         let s = &self.scanner;
-        let extract = |view: RgbView<'_>| fhog::extract(view, s.cell_size, s.filter_rows, s.filter_cols);
+        let extract = |level: &Planar| fhog::extract(level, s.cell_size, s.filter_rows, s.filter_cols);
         let mut feats = Vec::with_capacity(levels);
         feats.push(extract(img));
-        let mut current: Option<RgbBuf> = None;
+        let mut current: Option<Planar> = None;
         for _ in 1..levels {
-            let next = pyramid::pyramid_down6(current.as_ref().map_or(img, RgbBuf::view));
-            feats.push(extract(next.view()));
+            let next = pyramid::pyramid_down6(current.as_ref().unwrap_or(img));
+            feats.push(extract(&next));
             current = Some(next);
         }
         feats
@@ -298,14 +312,28 @@ fn read_scanner(r: &mut Reader<'_>) -> Result<Scanner, FormatError> {
     let at = r.position();
     let filter_cols = filter_side(window_width, cell_size, padding);
     let filter_rows = filter_side(window_height, cell_size, padding);
-    if window_width == 0 || window_height == 0 || filter_cols > MAX_FILTER_SIDE || filter_rows > MAX_FILTER_SIDE {
+    if window_width == 0
+        || window_height == 0
+        || filter_cols > MAX_FILTER_SIDE
+        || filter_rows > MAX_FILTER_SIDE
+    {
         return Err(r.error(at, format!("detection window {window_width}×{window_height} not supported")));
     }
     let dims = r.i64()?;
     if dims != (filter_rows * filter_cols * PLANES) as i64 {
-        return Err(r.error(at, format!("{dims} dimensions, the settings imply {filter_rows}×{filter_cols}×31")));
+        return Err(
+            r.error(at, format!("{dims} dimensions, the settings imply {filter_rows}×{filter_cols}×31"))
+        );
     }
-    Ok(Scanner { cell_size, padding, filter_rows, filter_cols, max_levels, min_level_width, min_level_height })
+    Ok(Scanner {
+        cell_size,
+        padding,
+        filter_rows,
+        filter_cols,
+        max_levels,
+        min_level_width,
+        min_level_height,
+    })
 }
 
 /// An unsigned integer no larger than `max`.
@@ -369,23 +397,22 @@ fn read_weights(r: &mut Reader<'_>, s: &Scanner) -> Result<(usize, Vec<f64>), Fo
 fn build_filter(s: &Scanner, w: &[f64]) -> Option<Filter> {
     let (rows, cols) = (s.filter_rows, s.filter_cols);
     let size = rows * cols;
-    let mut terms: Vec<(usize, SeparablePair)> = Vec::new();
+    let mut pairs = Vec::new();
     let mut full = Vec::with_capacity(PLANES);
     for plane in 0..PLANES {
         let values = &w[plane * size..][..size];
         full.push(values.iter().map(|&v| v as f32).collect::<Vec<f32>>());
-        let pairs = svd::separable_pairs(&svd::matrix(rows, cols, values));
-        terms.extend(pairs.into_iter().map(|p| (plane, p)));
+        pairs.extend(svd::separable_pairs(&svd::matrix(rows, cols, values)).into_iter().map(|p| (plane, p)));
     }
     let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
-    if !full.iter().all(|f| finite(f)) || !terms.iter().all(|(_, p)| finite(&p.row) && finite(&p.col)) {
+    if !full.iter().all(|f| finite(f)) || !pairs.iter().all(|(_, p)| finite(&p.row) && finite(&p.col)) {
         return None;
     }
     // dlib runs the separable terms unless they would cost more than the full filters.
-    let bank = if terms.len() as f64 > (PLANES * rows.min(cols)) as f64 / 3.0 {
+    let bank = if pairs.len() as f64 > (PLANES * rows.min(cols)) as f64 / 3.0 {
         FilterBank::Full { rows, cols, filters: full }
     } else {
-        FilterBank::Separable { terms }
+        FilterBank::Separable { terms: pairs.iter().map(|(plane, p)| Term::new(*plane, p)).collect() }
     };
     Some(Filter { bank, threshold: w[size * PLANES] })
 }

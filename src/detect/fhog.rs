@@ -3,7 +3,7 @@
 //! channel, 18 orientation bins with bilinear voting into cells, block normalisation, and
 //! 18 signed + 9 unsigned + 4 texture features per cell, in planes padded for filtering.
 
-use super::pyramid::RgbView;
+use super::pyramid::Planar;
 
 /// Number of feature planes.
 pub(crate) const PLANES: usize = 31;
@@ -21,7 +21,7 @@ const DIRECTIONS: [(f32, f32); 9] = [
     (-0.9397, 0.3420),
 ];
 
-/// 31 feature planes of `rows × cols` cells each, plane-major. The cells of the image sit at
+/// 31 feature planes of `rows × cols` cells each, plane-major (then `SLACK` zeros). The cells of the image sit at
 /// an offset of `((filter_rows-1)/2, (filter_cols-1)/2)` inside a zero border, so a filter of
 /// that size can slide over every position (dlib's `filter_rows_padding`).
 #[derive(Clone, Default)]
@@ -31,10 +31,13 @@ pub(crate) struct Fhog {
     pub planes: Vec<f32>,
 }
 
+/// Zeros after the last plane, so filter kernels may read a few values past a row's end.
+pub(crate) const SLACK: usize = 16;
+
 impl Fhog {
-    /// One plane, row-major.
-    pub(crate) fn plane(&self, index: usize) -> &[f32] {
-        &self.planes[index * self.rows * self.cols..][..self.rows * self.cols]
+    /// Plane `index`, row-major, followed by at least `SLACK` more values (the next planes).
+    pub(crate) fn plane_with_slack(&self, index: usize) -> &[f32] {
+        &self.planes[index * self.rows * self.cols..]
     }
 }
 
@@ -44,15 +47,9 @@ struct Histograms {
     bins: Vec<[f32; 18]>,
 }
 
-impl Histograms {
-    fn add(&mut self, row: usize, col: usize, bin: usize, value: f32) {
-        self.bins[row * self.cols + col][bin] += value;
-    }
-}
-
 /// The fHOG of `img` with `cell_size`-pixel cells (dlib's `extract_fhog_features` into planar
 /// `array2d<float>`s). Images too small for one interior cell give empty planes.
-pub(crate) fn extract(img: RgbView<'_>, cell_size: usize, filter_rows: usize, filter_cols: usize) -> Fhog {
+pub(crate) fn extract(img: &Planar, cell_size: usize, filter_rows: usize, filter_cols: usize) -> Fhog {
     let cells_of = |n: usize| ((n as f32 / cell_size as f32) as f64 + 0.5) as usize;
     let (cells_nr, cells_nc) = (cells_of(img.height), cells_of(img.width));
     if cells_nr < 3 || cells_nc < 3 {
@@ -64,7 +61,7 @@ pub(crate) fn extract(img: RgbView<'_>, cell_size: usize, filter_rows: usize, fi
     let (hog_nr, hog_nc) = (cells_nr - 2, cells_nc - 2);
     let rows = hog_nr + filter_rows - 1;
     let cols = hog_nc + filter_cols - 1;
-    let mut out = Fhog { rows, cols, planes: vec![0.0; PLANES * rows * cols] };
+    let mut out = Fhog { rows, cols, planes: vec![0.0; PLANES * rows * cols + SLACK] };
     let (row_offset, col_offset) = ((filter_rows - 1) / 2, (filter_cols - 1) / 2);
     for y in 0..hog_nr {
         for x in 0..hog_nc {
@@ -78,95 +75,130 @@ pub(crate) fn extract(img: RgbView<'_>, cell_size: usize, filter_rows: usize, fi
     out
 }
 
-/// One pixel's gradient (x, y) and squared length, as integers.
-#[derive(Clone, Copy, Default)]
-struct Gradient {
-    dx: i32,
-    dy: i32,
-    len: i32,
-}
-
-/// The gradient of the channel with the largest squared gradient length. dlib's SIMD columns
-/// prefer the later channel on a tie, its scalar columns the earlier one.
-fn rgb_gradient(img: RgbView<'_>, y: usize, x: usize, later_wins_ties: bool) -> Gradient {
-    let stride = img.width * 3;
-    let at = |yy: usize, xx: usize, ch: usize| i32::from(img.data[yy * stride + xx * 3 + ch]);
-    let mut best = Gradient::default();
-    for ch in 0..3 {
-        let dx = at(y, x + 1, ch) - at(y, x - 1, ch);
-        let dy = at(y + 1, x, ch) - at(y - 1, x, ch);
-        let g = Gradient { dx, dy, len: dx * dx + dy * dy };
-        let wins = if later_wins_ties { g.len >= best.len } else { g.len > best.len };
-        if ch == 0 || wins {
-            best = g;
-        }
-    }
-    best
+/// Per-pixel gradient orientation bins and magnitudes of one image row.
+#[derive(Default)]
+struct RowGradients {
+    bins: Vec<u8>,
+    mags: Vec<f32>,
 }
 
 /// The nearest of 18 signed orientations (dlib's `best_o`): 0–8 along `DIRECTIONS`, 9–17
-/// against them; 0 for a zero gradient.
-fn orientation(dx: f32, dy: f32) -> usize {
+/// against them; 0 for a zero gradient. Written with selects so the row loop vectorises.
+#[inline(always)]
+fn orientation(dx: f32, dy: f32) -> u8 {
     let mut best_dot = 0.0f32;
-    let mut best = 0;
+    let mut best = 0u8;
     for (o, &(ux, uy)) in DIRECTIONS.iter().enumerate() {
         let dot = dx * ux + dy * uy;
-        if dot > best_dot {
-            best_dot = dot;
-            best = o;
-        } else if -dot > best_dot {
-            best_dot = -dot;
-            best = o + 9;
-        }
+        let along = dot > best_dot;
+        best_dot = if along { dot } else { best_dot };
+        best = if along { o as u8 } else { best };
+        let against = -dot > best_dot;
+        best_dot = if against { -dot } else { best_dot };
+        best = if against { o as u8 + 9 } else { best };
     }
     best
 }
 
-/// Every pixel's gradient magnitude voted into the four nearest cells' histograms, in the
-/// row-major pixel order dlib uses (float sums depend on the order).
-fn histograms(img: RgbView<'_>, cell_size: usize, cells_nr: usize, cells_nc: usize) -> Histograms {
-    let mut hist = Histograms { cols: cells_nc + 2, bins: vec![[0.0; 18]; (cells_nr + 2) * (cells_nc + 2)] };
-    let visible_nr = (cells_nr * cell_size).min(img.height) - 1;
-    let visible_nc = (cells_nc * cell_size).min(img.width) - 1;
-    // dlib handles columns 8 at a time while a whole group fits before `visible_nc`, then
-    // one at a time; the two paths round the votes differently.
-    let simd_end = 1 + (visible_nc - 1) / 8 * 8;
+/// Gradients of row `y` for columns `xs`: of the colour channel with the largest squared
+/// length. dlib's SIMD columns prefer the later channel on a tie, its scalar ones the earlier.
+fn row_gradients(
+    img: &Planar,
+    y: usize,
+    xs: std::ops::Range<usize>,
+    later_wins_ties: bool,
+    out: &mut RowGradients,
+) {
+    let w = img.width;
+    let n = xs.len();
+    let mut best = [vec![0i32; n], vec![0i32; n], vec![-1i32; n]];
+    for plane in &img.channels {
+        let (above, here, below) =
+            (&plane[(y - 1) * w..][..w], &plane[y * w..][..w], &plane[(y + 1) * w..][..w]);
+        let (left, right) = (&here[xs.start - 1..xs.end - 1], &here[xs.start + 1..xs.end + 1]);
+        let (up, down) = (&above[xs.clone()], &below[xs.clone()]);
+        let [bx, by, blen] = &mut best;
+        for i in 0..n {
+            let dx = i32::from(right[i]) - i32::from(left[i]);
+            let dy = i32::from(down[i]) - i32::from(up[i]);
+            let len = dx * dx + dy * dy;
+            let wins = if later_wins_ties { len >= blen[i] } else { len > blen[i] };
+            bx[i] = if wins { dx } else { bx[i] };
+            by[i] = if wins { dy } else { by[i] };
+            blen[i] = if wins { len } else { blen[i] };
+        }
+    }
+    let [bx, by, blen] = &best;
+    out.bins.extend(bx.iter().zip(by).map(|(&dx, &dy)| orientation(dx as f32, dy as f32)));
+    out.mags.extend(blen.iter().map(|&len| (len as f32).sqrt()));
+}
+
+/// Where a pixel column votes: the left cell column (in `hist`, which has a border) and the
+/// two weights, as dlib's SIMD loop (`fused`: weights times magnitude first) or its scalar
+/// tail (vertical times horizontal weight first) rounds them.
+#[derive(Clone, Copy)]
+struct ColumnVote {
+    col: usize,
+    left: f32,
+    right: f32,
+    fused: bool,
+}
+
+fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> Vec<ColumnVote> {
     let cell = cell_size as f32;
-    for y in 1..visible_nr {
-        let yp = ((y as f64 + 0.5) / f64::from(cell) - 0.5) as f32;
-        let iyp = yp.floor();
-        let vy0 = yp - iyp;
-        let vy1 = (1.0 - f64::from(vy0)) as f32;
-        // Row index of the upper cell in `hist`, which has a one-cell border.
-        let row = (iyp as i64 + 1) as usize;
-        for x in 1..visible_nc {
-            let simd = x < simd_end;
-            let g = rgb_gradient(img, y, x, simd);
-            let (dx, dy) = (g.dx as f32, g.dy as f32);
-            let v = (g.len as f32).sqrt();
-            let bin = orientation(dx, dy);
-            if simd {
+    (1..visible_nc)
+        .map(|x| {
+            if x < simd_end {
                 let xp = (x as f32 + 0.5) / cell + 0.5;
                 let ixp = xp as i32 as f32;
                 let vx0 = xp - ixp;
-                let vx1 = (1.0 - vx0) * v;
-                let vx0 = vx0 * v;
-                let col = ixp as usize;
-                hist.add(row, col, bin, vy1 * vx1);
-                hist.add(row + 1, col, bin, vy0 * vx1);
-                hist.add(row, col + 1, bin, vy1 * vx0);
-                hist.add(row + 1, col + 1, bin, vy0 * vx0);
+                ColumnVote { col: ixp as usize, left: 1.0 - vx0, right: vx0, fused: true }
             } else {
                 let xp = ((x as f64 + 0.5) / f64::from(cell) - 0.5) as f32;
                 let ixp = xp.floor();
                 let vx0 = xp - ixp;
                 let vx1 = (1.0 - f64::from(vx0)) as f32;
-                let col = (ixp as i64 + 1) as usize;
-                hist.add(row, col, bin, vy1 * vx1 * v);
-                hist.add(row + 1, col, bin, vy0 * vx1 * v);
-                hist.add(row, col + 1, bin, vy1 * vx0 * v);
-                hist.add(row + 1, col + 1, bin, vy0 * vx0 * v);
+                ColumnVote { col: (ixp as i64 + 1) as usize, left: vx1, right: vx0, fused: false }
             }
+        })
+        .collect()
+}
+
+/// Every pixel's gradient magnitude voted into the four nearest cells' histograms, in the
+/// row-major pixel order dlib uses (float sums depend on the order).
+fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) -> Histograms {
+    let mut hist = Histograms { cols: cells_nc + 2, bins: vec![[0.0; 18]; (cells_nr + 2) * (cells_nc + 2)] };
+    let visible_nr = (cells_nr * cell_size).min(img.height) - 1;
+    let visible_nc = (cells_nc * cell_size).min(img.width) - 1;
+    // dlib handles columns 8 at a time while a whole group fits before `visible_nc`, then
+    // one at a time; the two paths break ties and round the votes differently.
+    let simd_end = 1 + (visible_nc - 1) / 8 * 8;
+    let votes = column_votes(cell_size, visible_nc, simd_end);
+    let mut grads = RowGradients::default();
+    for y in 1..visible_nr {
+        let yp = ((y as f64 + 0.5) / cell_size as f64 - 0.5) as f32;
+        let iyp = yp.floor();
+        let vy0 = yp - iyp;
+        let vy1 = (1.0 - f64::from(vy0)) as f32;
+        // Row index of the upper cell in `hist`, which has a one-cell border.
+        let row = (iyp as i64 + 1) as usize;
+        grads.bins.clear();
+        grads.mags.clear();
+        row_gradients(img, y, 1..simd_end, true, &mut grads);
+        row_gradients(img, y, simd_end..visible_nc, false, &mut grads);
+        let (upper, lower) = hist.bins[row * hist.cols..].split_at_mut(hist.cols);
+        for ((vote, &bin), &v) in votes.iter().zip(&grads.bins).zip(&grads.mags) {
+            let bin = usize::from(bin);
+            let (v11, v01, v10, v00) = if vote.fused {
+                let (l, r) = (vote.left * v, vote.right * v);
+                (vy1 * l, vy0 * l, vy1 * r, vy0 * r)
+            } else {
+                (vy1 * vote.left * v, vy0 * vote.left * v, vy1 * vote.right * v, vy0 * vote.right * v)
+            };
+            upper[vote.col][bin] += v11;
+            lower[vote.col][bin] += v01;
+            upper[vote.col + 1][bin] += v10;
+            lower[vote.col + 1][bin] += v00;
         }
     }
     hist
@@ -261,8 +293,8 @@ mod tests {
     fn tiny_images_have_no_cells() {
         for (w, h) in [(0, 0), (1, 1), (19, 100), (100, 19), (3, 3)] {
             let data = vec![128u8; w * h * 3];
-            let f = extract(RgbView { width: w, height: h, data: &data }, 8, 10, 10);
-            assert_eq!((f.rows, f.cols, f.planes.len()), (0, 0, 0));
+            let f = extract(&Planar::from_interleaved(w, h, &data), 8, 10, 10);
+            assert_eq!((f.rows, f.cols), (0, 0));
         }
     }
 
@@ -270,10 +302,10 @@ mod tests {
     fn planes_are_padded_around_the_cells() {
         let (w, h) = (64, 48);
         let data: Vec<u8> = (0..w * h * 3).map(|i| ((i / 3) % w * 4) as u8).collect();
-        let f = extract(RgbView { width: w, height: h, data: &data }, 8, 10, 10);
+        let f = extract(&Planar::from_interleaved(w, h, &data), 8, 10, 10);
         // 8 × 6 cells, 6 × 4 interior, plus 9 of padding.
         assert_eq!((f.rows, f.cols), (13, 15));
-        let plane = f.plane(0);
+        let plane = &f.plane_with_slack(0)[..13 * 15];
         assert!(plane[..4 * 15].iter().all(|&v| v == 0.0));
         // A horizontal ramp has gradient along +x: orientation 0 is strongly present.
         assert!(plane[4 * 15 + 4] > 0.1);

@@ -15,7 +15,11 @@ impl GreyImage {
     /// Wraps an 8-bit grey image unchanged.
     #[must_use]
     pub fn from_luma(image: &image::GrayImage) -> Self {
-        Self { width: image.width() as usize, height: image.height() as usize, pixels: image.as_raw().clone() }
+        Self {
+            width: image.width() as usize,
+            height: image.height() as usize,
+            pixels: image.as_raw().clone(),
+        }
     }
 }
 

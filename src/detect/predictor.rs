@@ -41,7 +41,7 @@ struct Cascade {
 /// A feature pixel, placed relative to one landmark of the current shape.
 #[derive(Clone, Copy, Debug)]
 struct FeaturePixel {
-    anchor: usize,
+    anchor: u32,
     delta: [f32; 2],
 }
 
@@ -116,8 +116,9 @@ impl ShapePredictor {
         let m = self.similarity_to(shape);
         for (value, pixel) in values.iter_mut().zip(&self.features[cascade.features.clone()]) {
             let [dx, dy] = pixel.delta;
-            let x = m[0][0] * dx + m[0][1] * dy + shape[2 * pixel.anchor];
-            let y = m[1][0] * dx + m[1][1] * dy + shape[2 * pixel.anchor + 1];
+            let anchor = 2 * pixel.anchor as usize;
+            let x = m[0][0] * dx + m[0][1] * dy + shape[anchor];
+            let y = m[1][0] * dx + m[1][1] * dy + shape[anchor + 1];
             let (px, py) = to_image.apply(f64::from(x), f64::from(y));
             *value = f32::from(intensity_at(image, px, py));
         }
@@ -168,11 +169,19 @@ impl ShapePredictor {
 }
 
 /// Adds the leaves starting at `starts` to `shape`, in their order, as dlib's
-/// `current_shape += tree(...)` does tree by tree. Each value sees the same additions in the
-/// same order; going through the trees once per group of values instead keeps many leaves'
-/// memory loads in flight at once, which is what bounds the speed (the leaves do not fit in
-/// cache).
+/// `current_shape += tree(...)` does tree by tree. Each value still sees the same additions
+/// in the same order, but going through a few dozen trees once per group of values keeps
+/// many leaves' memory loads in flight at once: the leaves do not fit in cache, and waiting
+/// for them is most of the time a prediction takes.
 fn add_leaves(shape: &mut [f32], leaves: &[f32], starts: &[usize]) {
+    const TREES_AT_ONCE: usize = 32;
+    for group in starts.chunks(TREES_AT_ONCE) {
+        add_leaf_group(shape, leaves, group);
+    }
+}
+
+/// `add_leaves` for one group of trees, sixteen values at a time.
+fn add_leaf_group(shape: &mut [f32], leaves: &[f32], starts: &[usize]) {
     const LANES: usize = 16;
     let dims = shape.len();
     let mut offset = 0;
@@ -230,10 +239,7 @@ impl BoxTransform {
     fn new(face: FaceBox) -> Self {
         let corner = |v: i64| f64::from(v as f32);
         let (left, top) = (corner(face.left), corner(face.top));
-        Self {
-            scale: [corner(face.right) - left, corner(face.bottom) - top],
-            offset: [left, top],
-        }
+        Self { scale: [corner(face.right) - left, corner(face.bottom) - top], offset: [left, top] }
     }
 
     /// dlib's `m*p + b`, with the zero off-diagonal terms kept so NaN and infinity propagate
@@ -286,7 +292,7 @@ struct ModelParser<'r, 'b> {
     /// Per cascade: one more than the largest feature index its splits use (0 if none).
     features_needed: Vec<usize>,
     /// Per cascade: the anchor landmark of each feature pixel.
-    anchors: Vec<Vec<usize>>,
+    anchors: Vec<Vec<u32>>,
     /// The largest absolute value a shape coordinate can reach so far.
     shape_bound: f64,
 }
@@ -461,7 +467,8 @@ impl<'r, 'b> ModelParser<'r, 'b> {
         let parts = self.initial_shape.len() / 2;
         for cascade in 0..self.cascades.len() {
             let start = self.reader.position();
-            let count = self.reader.len(self.reader.remaining() / 2, "feature count")?;
+            // Each feature pixel takes at least 2 bytes here and 8 in the deltas.
+            let count = self.reader.len(self.reader.remaining() / 10, "feature count")?;
             if count < self.features_needed[cascade] {
                 let needed = self.features_needed[cascade];
                 return Err(self.reader.error(
@@ -473,7 +480,7 @@ impl<'r, 'b> ModelParser<'r, 'b> {
             for _ in 0..count {
                 let start = self.reader.position();
                 let anchor = self.reader.u64()?;
-                match usize::try_from(anchor).ok().filter(|&a| a < parts) {
+                match u32::try_from(anchor).ok().filter(|&a| (a as usize) < parts) {
                     Some(anchor) => anchors.push(anchor),
                     None => {
                         let problem = format!("feature anchor {anchor} is not one of the {parts} parts");
@@ -551,4 +558,414 @@ fn centred_points(shape: &[f32]) -> (Vec<[f64; 2]>, f64) {
         shape.chunks_exact(2).map(|p| [f64::from(p[0]) - mean[0], f64::from(p[1]) - mean[1]]).collect();
     let spread = centred.iter().map(|[x, y]| x * x + y * y).sum::<f64>() / count;
     (centred, spread)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Writes dlib's compact integer: a control byte (bit 7 negative, low bits byte count),
+    /// then the magnitude's bytes, least significant first.
+    fn put_int(out: &mut Vec<u8>, value: i64) {
+        let magnitude = value.unsigned_abs();
+        let bytes = (magnitude.max(1).ilog2() / 8 + 1) as usize;
+        out.push(bytes as u8 | if value < 0 { 0x80 } else { 0 });
+        out.extend_from_slice(&magnitude.to_le_bytes()[..bytes]);
+    }
+
+    /// Writes a float as dlib does: integer mantissa, then the power of two.
+    fn put_float(out: &mut Vec<u8>, value: f32) {
+        let bits = value.to_bits();
+        let (exponent, fraction) = (i64::from((bits >> 23) & 0xFF), i64::from(bits & 0x7F_FFFF));
+        let (mantissa, power) = match exponent {
+            0 => (fraction, -149),
+            0xFF if fraction != 0 => (0, 32002),
+            0xFF => (0, if value > 0.0 { 32000 } else { 32001 }),
+            _ => (fraction | 0x80_0000, exponent - 150),
+        };
+        put_int(out, if value < 0.0 { -mantissa } else { mantissa });
+        put_int(out, power);
+    }
+
+    fn put_column(out: &mut Vec<u8>, values: &[f32]) {
+        put_int(out, -(values.len() as i64));
+        put_int(out, -1);
+        for &v in values {
+            put_float(out, v);
+        }
+    }
+
+    #[derive(Clone)]
+    struct TestTree {
+        splits: Vec<(u64, u64, f32)>,
+        leaves: Vec<Vec<f32>>,
+    }
+
+    #[derive(Clone)]
+    struct TestCascade {
+        trees: Vec<TestTree>,
+        anchors: Vec<u64>,
+        deltas: Vec<[f32; 2]>,
+    }
+
+    #[derive(Clone)]
+    struct TestModel {
+        version: i64,
+        initial: Vec<f32>,
+        cascades: Vec<TestCascade>,
+    }
+
+    impl TestModel {
+        /// The layout of dlib's `serialize(shape_predictor)`.
+        fn to_bytes(&self) -> Vec<u8> {
+            let mut out = Vec::new();
+            put_int(&mut out, self.version);
+            put_column(&mut out, &self.initial);
+            put_int(&mut out, self.cascades.len() as i64);
+            for cascade in &self.cascades {
+                put_int(&mut out, cascade.trees.len() as i64);
+                for tree in &cascade.trees {
+                    put_int(&mut out, tree.splits.len() as i64);
+                    for &(first, second, threshold) in &tree.splits {
+                        put_int(&mut out, first as i64);
+                        put_int(&mut out, second as i64);
+                        put_float(&mut out, threshold);
+                    }
+                    put_int(&mut out, tree.leaves.len() as i64);
+                    for leaf in &tree.leaves {
+                        put_column(&mut out, leaf);
+                    }
+                }
+            }
+            put_int(&mut out, self.cascades.len() as i64);
+            for cascade in &self.cascades {
+                put_int(&mut out, cascade.anchors.len() as i64);
+                for &anchor in &cascade.anchors {
+                    put_int(&mut out, anchor as i64);
+                }
+            }
+            put_int(&mut out, self.cascades.len() as i64);
+            for cascade in &self.cascades {
+                put_int(&mut out, cascade.deltas.len() as i64);
+                for &[x, y] in &cascade.deltas {
+                    put_float(&mut out, x);
+                    put_float(&mut out, y);
+                }
+            }
+            out
+        }
+
+        fn load(&self) -> ShapePredictor {
+            ShapePredictor::from_bytes(&self.to_bytes()).expect("test model loads")
+        }
+    }
+
+    /// Two parts at (0.25, 0.25) and (0.75, 0.75); one cascade whose features sit on the
+    /// two parts, and one depth-1 tree: part 0 moves right when feature 0 is brighter than
+    /// feature 1 by more than 10, else down.
+    fn two_part_model() -> TestModel {
+        TestModel {
+            version: 1,
+            initial: vec![0.25, 0.25, 0.75, 0.75],
+            cascades: vec![TestCascade {
+                trees: vec![TestTree {
+                    splits: vec![(0, 1, 10.0)],
+                    leaves: vec![vec![0.1, 0.0, 0.0, 0.0], vec![0.0, 0.1, 0.0, 0.0]],
+                }],
+                anchors: vec![0, 1],
+                deltas: vec![[0.0, 0.0], [0.0, 0.0]],
+            }],
+        }
+    }
+
+    /// A larger model: three parts, two cascades, depth-2 trees, features off the parts.
+    fn richer_model() -> TestModel {
+        let leaf = |k: f32| (0..6).map(|i| 0.01 * k - 0.003 * i as f32).collect::<Vec<f32>>();
+        let tree = |t: f32| TestTree {
+            splits: vec![(0, 1, 3.5 * t), (2, 1, -1.0), (1, 2, 0.25)],
+            leaves: vec![leaf(1.0 + t), leaf(-2.0), leaf(0.5 * t), leaf(3.0)],
+        };
+        let cascade = |t: f32| TestCascade {
+            trees: vec![tree(t), tree(t + 1.0)],
+            anchors: vec![0, 2, 1],
+            deltas: vec![[0.05, -0.1], [-0.2, 0.0], [0.125, 0.3]],
+        };
+        TestModel {
+            version: 1,
+            initial: vec![0.2, 0.3, 0.8, 0.3, 0.5, 0.8],
+            cascades: vec![cascade(0.0), cascade(1.0)],
+        }
+    }
+
+    fn black(width: usize, height: usize) -> GreyImage {
+        GreyImage { width, height, pixels: vec![0; width * height] }
+    }
+
+    fn set(image: &mut GreyImage, x: usize, y: usize, value: u8) {
+        image.pixels[y * image.width + x] = value;
+    }
+
+    fn square(size: i64) -> FaceBox {
+        FaceBox { left: 0, top: 0, right: size, bottom: size }
+    }
+
+    fn assert_points(actual: &[Vec2], expected: &[(f32, f32)]) {
+        assert_eq!(actual.len(), expected.len());
+        for (a, &(x, y)) in actual.iter().zip(expected) {
+            assert!((a.x - x).abs() < 1e-4 && (a.y - y).abs() < 1e-4, "{a} vs ({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn without_trees_the_initial_shape_spans_the_box() {
+        let model = TestModel { version: 1, initial: vec![0.0, 0.0, 1.0, 1.0, 0.5, 0.25], cascades: vec![] };
+        let predictor = model.load();
+        assert_eq!(predictor.parts(), 3);
+        // dlib maps (0,0) to the top-left pixel and (1,1) to the bottom-right one (inclusive).
+        let face = FaceBox { left: 10, top: 20, right: 110, bottom: 220 };
+        assert_points(&predictor.predict(&black(4, 4), face), &[(10.0, 20.0), (110.0, 220.0), (60.0, 70.0)]);
+    }
+
+    #[test]
+    fn splits_compare_feature_pixels_at_the_parts() {
+        let predictor = two_part_model().load();
+        let mut image = black(101, 101);
+        assert_points(&predictor.predict(&image, square(100)), &[(25.0, 35.0), (75.0, 75.0)]);
+        set(&mut image, 25, 25, 200);
+        assert_points(&predictor.predict(&image, square(100)), &[(35.0, 25.0), (75.0, 75.0)]);
+        // A brighter second feature makes the difference negative: right child again.
+        set(&mut image, 75, 75, 255);
+        assert_points(&predictor.predict(&image, square(100)), &[(25.0, 35.0), (75.0, 75.0)]);
+    }
+
+    #[test]
+    fn feature_positions_round_half_up_to_the_nearest_pixel() {
+        let mut model = two_part_model();
+        let mut image = black(101, 101);
+        set(&mut image, 25, 25, 200);
+        // 0.25 + 0.0045 maps to x = 25.45: still pixel 25.
+        model.cascades[0].deltas[0] = [0.0045, 0.0];
+        assert_eq!(model.load().predict(&image, square(100))[0], Vec2::new(35.0, 25.0));
+        // 25.55 rounds to pixel 26, which is black.
+        model.cascades[0].deltas[0] = [0.0055, 0.0];
+        assert_eq!(model.load().predict(&image, square(100))[0], Vec2::new(25.0, 35.0));
+    }
+
+    #[test]
+    fn deeper_trees_go_left_on_greater_and_index_leaves_after_the_splits() {
+        let mut model = two_part_model();
+        let leaf = |k: f32| vec![k, 0.0, 0.0, 0.0];
+        model.cascades[0].trees[0] = TestTree {
+            // Root: f0 - f1 > 100 goes to node 1, else node 2; node 2: f1 - f0 > -300 goes to
+            // node 5 (leaf 2).
+            splits: vec![(0, 1, 100.0), (0, 1, 0.0), (1, 0, -300.0)],
+            leaves: vec![leaf(0.01), leaf(0.02), leaf(0.03), leaf(0.04)],
+        };
+        let predictor = model.load();
+        assert_eq!(predictor.predict(&black(101, 101), square(100))[0], Vec2::new(28.0, 25.0));
+        let mut image = black(101, 101);
+        set(&mut image, 25, 25, 250);
+        // f0 - f1 = 250 > 100: node 1, then 250 > 0: node 3, leaf 0.
+        assert_eq!(predictor.predict(&image, square(100))[0], Vec2::new(26.0, 25.0));
+    }
+
+    #[test]
+    fn similarity_recovers_rotation_and_scale() {
+        let model =
+            TestModel { version: 1, initial: vec![0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0], cascades: vec![] };
+        let predictor = model.load();
+        // Rotated by 90° and doubled, then moved: (x, y) → (3 - 2y, 1 + 2x).
+        let moved: Vec<f32> = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+            .iter()
+            .flat_map(|&(x, y): &(f32, f32)| [3.0 - 2.0 * y, 1.0 + 2.0 * x])
+            .collect();
+        let m = predictor.similarity_to(&moved);
+        let expected = [[0.0, -2.0], [2.0, 0.0]];
+        for (row, want) in m.iter().zip(expected) {
+            for (v, w) in row.iter().zip(want) {
+                assert!((v - w).abs() < 1e-6, "{m:?}");
+            }
+        }
+        assert_eq!(predictor.similarity_to(&predictor.initial_shape), [[1.0, 0.0], [0.0, 1.0]]);
+    }
+
+    #[test]
+    fn box_corners_go_through_f32_as_in_dlib() {
+        let t = BoxTransform::new(FaceBox { left: -5, top: 7, right: 15, bottom: 8 });
+        assert_eq!(t.apply(0.0, 0.0), (-5.0, 7.0));
+        assert_eq!(t.apply(1.0, 1.0), (15.0, 8.0));
+        // 2^24 + 1 is not a float: dlib's corner is 2^24.
+        let t = BoxTransform::new(FaceBox { left: (1 << 24) + 1, top: 0, right: (1 << 24) + 1, bottom: 0 });
+        assert_eq!(t.apply(0.0, 0.0).0, 16_777_216.0);
+    }
+
+    #[test]
+    fn output_rounds_to_dlibs_integer() {
+        for value in
+            [2.4999999999, 2.5, 2.5000000001, -2.5000000001, -2.5, -2.4999999999, 0.0, 1e-30, -0.4999999999]
+        {
+            let f = f32_rounding_like(value);
+            assert_eq!((f64::from(f) + 0.5).floor(), (value + 0.5).floor(), "{value}");
+            assert!((f64::from(f) - value).abs() < 1e-6);
+        }
+        assert_eq!(step_f32(0.0, true), f32::from_bits(1));
+        assert_eq!(step_f32(-1.0, true), -0.99999994);
+    }
+
+    #[test]
+    fn pixels_outside_the_image_read_as_zero() {
+        let mut image = black(3, 2);
+        set(&mut image, 2, 1, 9);
+        assert_eq!(intensity_at(&image, 2.4, 0.6), 9);
+        assert_eq!(intensity_at(&image, 2.5, 1.0), 0);
+        assert_eq!(intensity_at(&image, -0.6, 0.0), 0);
+        assert_eq!(intensity_at(&image, -0.5, 0.0), 0);
+        assert_eq!(intensity_at(&image, f64::NAN, 0.0), 0);
+        assert_eq!(intensity_at(&image, 0.0, f64::INFINITY), 0);
+        // A pixel buffer shorter than width × height is read as zeros past its end.
+        let short = GreyImage { width: 3, height: 2, pixels: vec![4] };
+        assert_eq!((intensity_at(&short, 0.0, 0.0), intensity_at(&short, 2.0, 1.0)), (4, 0));
+    }
+
+    #[test]
+    fn any_image_and_box_gives_finite_points() {
+        let predictor = richer_model().load();
+        let images = [
+            black(0, 0),
+            black(1, 1),
+            black(7, 3),
+            GreyImage { width: 50, height: 50, pixels: vec![200; 10] },
+        ];
+        let boxes = [
+            square(100),
+            FaceBox { left: 10, top: 10, right: 10, bottom: 10 },
+            FaceBox { left: 30, top: 40, right: 5, bottom: 2 },
+            FaceBox { left: i64::MIN, top: i64::MIN, right: i64::MAX, bottom: i64::MAX },
+            FaceBox { left: i64::MAX, top: i64::MAX, right: i64::MIN, bottom: i64::MIN },
+            FaceBox { left: 1 << 40, top: -(1 << 40), right: (1 << 40) + 100, bottom: -(1 << 40) + 100 },
+        ];
+        for image in &images {
+            for &face in &boxes {
+                let points = predictor.predict(image, face);
+                assert_eq!(points.len(), 3);
+                assert!(points.iter().all(|p| p.is_finite()), "{face:?}: {points:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let bytes = richer_model().to_bytes();
+        assert!(ShapePredictor::from_bytes(&bytes).is_ok());
+        for end in 0..bytes.len() {
+            assert!(ShapePredictor::from_bytes(&bytes[..end]).is_err(), "prefix of {end} bytes");
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert!(ShapePredictor::from_bytes(&longer).is_err());
+    }
+
+    #[test]
+    fn every_bit_flip_is_an_error_or_a_safe_model() {
+        let bytes = richer_model().to_bytes();
+        let mut image = black(40, 30);
+        image.pixels.iter_mut().enumerate().for_each(|(i, p)| *p = (i * 37 % 256) as u8);
+        for i in 0..bytes.len() {
+            for bit in 0..8 {
+                let mut damaged = bytes.clone();
+                damaged[i] ^= 1 << bit;
+                if let Ok(model) = ShapePredictor::from_bytes(&damaged) {
+                    let points = model.predict(&image, FaceBox { left: 3, top: 2, right: 35, bottom: 27 });
+                    assert!(points.iter().all(|p| p.is_finite()), "byte {i} bit {bit}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn random_bytes_do_not_panic() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        for length in 0..600 {
+            let bytes: Vec<u8> = (0..length)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 24) as u8
+                })
+                .collect();
+            let _ = ShapePredictor::from_bytes(&bytes);
+        }
+        assert!(ShapePredictor::from_bytes(&[]).is_err());
+    }
+
+    fn rejects(model: &TestModel) -> String {
+        ShapePredictor::from_bytes(&model.to_bytes()).expect_err("invalid model accepted").problem
+    }
+
+    #[test]
+    fn inconsistent_models_are_rejected() {
+        let good = richer_model();
+        let mut m = good.clone();
+        m.version = 2;
+        assert!(rejects(&m).contains("version"));
+        let mut m = good.clone();
+        m.initial.push(0.5);
+        assert!(rejects(&m).contains("2 per part"));
+        let mut m = good.clone();
+        m.initial.clear();
+        assert!(rejects(&m).contains("2 per part"));
+        let mut m = good.clone();
+        m.cascades[1].trees[0].leaves[2].pop();
+        assert!(rejects(&m).contains("leaf has 5 values"));
+        let mut m = good.clone();
+        m.cascades[0].trees[1].leaves.pop();
+        assert!(rejects(&m).contains("not a full tree"));
+        let mut m = good.clone();
+        m.cascades[0].trees[1].splits.truncate(2);
+        m.cascades[0].trees[1].leaves.truncate(3);
+        assert!(rejects(&m).contains("not a full tree"));
+        let mut m = good.clone();
+        m.cascades[1].trees[1].splits[2].1 = 3;
+        assert!(rejects(&m).contains("its splits use 4"));
+        let mut m = good.clone();
+        m.cascades[0].anchors[1] = 3;
+        assert!(rejects(&m).contains("not one of the 3 parts"));
+        let mut m = good.clone();
+        m.cascades[0].deltas.pop();
+        assert!(rejects(&m).contains("2 deltas for 3 anchors"));
+        let mut m = good.clone();
+        m.cascades[1].trees[0].leaves[0][4] = f32::NAN;
+        assert!(rejects(&m).contains("leaf value is NaN"));
+        let mut m = good.clone();
+        m.cascades[1].deltas[0][1] = f32::INFINITY;
+        assert!(rejects(&m).contains("inf"));
+        let mut m = good.clone();
+        m.cascades[1].trees[1].leaves[3][0] = 1e30;
+        assert!(rejects(&m).contains("add up to"));
+    }
+
+    #[test]
+    fn mismatched_list_counts_are_rejected() {
+        let bytes = richer_model().to_bytes();
+        let deltas_start = bytes.len() - {
+            let mut tail = Vec::new();
+            put_int(&mut tail, 2);
+            for cascade in &richer_model().cascades {
+                put_int(&mut tail, cascade.deltas.len() as i64);
+                for &[x, y] in &cascade.deltas {
+                    put_float(&mut tail, x);
+                    put_float(&mut tail, y);
+                }
+            }
+            tail.len()
+        };
+        // The deltas list's cascade count, 2 (bytes 01 02), changed to 1.
+        assert_eq!(&bytes[deltas_start..deltas_start + 2], &[1, 2]);
+        let mut damaged = bytes.clone();
+        damaged[deltas_start + 1] = 1;
+        let error = ShapePredictor::from_bytes(&damaged).unwrap_err();
+        assert_eq!(error.offset, deltas_start);
+        assert!(error.problem.contains("1 delta lists for 2 cascades"), "{error}");
+    }
 }

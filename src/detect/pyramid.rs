@@ -7,26 +7,21 @@
 
 use super::types::FaceBox;
 
-/// An interleaved 8-bit RGB image borrowed from its owner.
-#[derive(Clone, Copy)]
-pub(crate) struct RgbView<'a> {
-    pub width: usize,
-    pub height: usize,
-    /// `width × height × 3` bytes, row by row.
-    pub data: &'a [u8],
-}
-
-/// An interleaved 8-bit RGB image.
+/// An 8-bit RGB image stored as three planes (red, green, blue), each row-major. Planes make
+/// the per-channel loops of resizing and gradients simple and vectorisable; the values are the
+/// same as dlib's interleaved `rgb_pixel` images.
 #[derive(Clone, Default)]
-pub(crate) struct RgbBuf {
+pub(crate) struct Planar {
     pub width: usize,
     pub height: usize,
-    pub data: Vec<u8>,
+    pub channels: [Vec<u8>; 3],
 }
 
-impl RgbBuf {
-    pub(crate) fn view(&self) -> RgbView<'_> {
-        RgbView { width: self.width, height: self.height, data: &self.data }
+impl Planar {
+    /// Splits interleaved RGB bytes (`width × height × 3`, row by row) into planes.
+    pub(crate) fn from_interleaved(width: usize, height: usize, data: &[u8]) -> Self {
+        let channels = std::array::from_fn(|ch| data.iter().skip(ch).step_by(3).copied().collect());
+        Self { width, height, channels }
     }
 }
 
@@ -83,46 +78,42 @@ fn column_plan(in_w: usize, out_w: usize) -> Vec<Column> {
 /// dlib's `resize_image(in, out, interpolate_bilinear())` for RGB images: every output pixel
 /// samples the input at `(c·(in_w-1)/(out_w-1), r·(in_h-1)/(out_h-1))`, and channel values are
 /// truncated, not rounded.
-pub(crate) fn resize_rgb(src: RgbView<'_>, out_w: usize, out_h: usize) -> RgbBuf {
-    let mut out = RgbBuf { width: out_w, height: out_h, data: vec![0; out_w * out_h * 3] };
+pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
+    let mut out = Planar { width: out_w, height: out_h, channels: Default::default() };
+    for channel in &mut out.channels {
+        *channel = vec![0; out_w * out_h];
+    }
     if out_w == 0 || out_h == 0 || src.width == 0 || src.height == 0 {
         return out;
     }
     let plan = column_plan(src.width, out_w);
+    let simd_cols = plan.iter().take_while(|c| c.tail.is_none()).count();
+    let (simd, tail) = plan.split_at(simd_cols);
     let y_scale = (src.height as f64 - 1.0) / (out_h.max(2) as f64 - 1.0);
     let last_row = src.height - 1;
-    let stride = src.width * 3;
     let mut y = -y_scale;
-    for out_row in out.data.chunks_exact_mut(out_w * 3) {
+    for r in 0..out_h {
         y += y_scale;
         let top = (y.floor().max(0.0) as usize).min(last_row);
         let bottom = (top + 1).min(last_row);
         let tb_frac = y - top as f64;
-        let top_px = &src.data[top * stride..][..stride];
-        let bottom_px = &src.data[bottom * stride..][..stride];
         let (tb, inv_tb) = (tb_frac as f32, (1.0 - tb_frac) as f32);
-        for (column, px) in plan.iter().zip(out_row.chunks_exact_mut(3)) {
-            let (l, r) = (column.left * 3, column.right * 3);
-            match column.tail {
-                None => {
-                    let (tlf, trf) = (inv_tb * column.inv_frac, inv_tb * column.frac);
-                    let (blf, brf) = (tb * column.inv_frac, tb * column.frac);
-                    for ch in 0..3 {
-                        let value = tlf * f32::from(top_px[l + ch])
-                            + trf * f32::from(top_px[r + ch])
-                            + blf * f32::from(bottom_px[l + ch])
-                            + brf * f32::from(bottom_px[r + ch]);
-                        px[ch] = value as u8;
-                    }
-                }
-                Some(lr) => {
-                    for ch in 0..3 {
-                        let upper = (1.0 - lr) * f64::from(top_px[l + ch]) + lr * f64::from(top_px[r + ch]);
-                        let lower =
-                            (1.0 - lr) * f64::from(bottom_px[l + ch]) + lr * f64::from(bottom_px[r + ch]);
-                        px[ch] = ((1.0 - tb_frac) * upper + tb_frac * lower) as u8;
-                    }
-                }
+        for (src_px, out_px) in src.channels.iter().zip(&mut out.channels) {
+            let upper = &src_px[top * src.width..][..src.width];
+            let lower = &src_px[bottom * src.width..][..src.width];
+            let out_row = &mut out_px[r * out_w..][..out_w];
+            for (o, c) in out_row.iter_mut().zip(simd) {
+                let value = inv_tb * c.inv_frac * f32::from(upper[c.left])
+                    + inv_tb * c.frac * f32::from(upper[c.right])
+                    + tb * c.inv_frac * f32::from(lower[c.left])
+                    + tb * c.frac * f32::from(lower[c.right]);
+                *o = value as u8;
+            }
+            for (o, c) in out_row[simd_cols..].iter_mut().zip(tail) {
+                let lr = c.tail.unwrap_or(0.0);
+                let top_mix = (1.0 - lr) * f64::from(upper[c.left]) + lr * f64::from(upper[c.right]);
+                let bottom_mix = (1.0 - lr) * f64::from(lower[c.left]) + lr * f64::from(lower[c.right]);
+                *o = ((1.0 - tb_frac) * top_mix + tb_frac * bottom_mix) as u8;
             }
         }
     }
@@ -130,15 +121,15 @@ pub(crate) fn resize_rgb(src: RgbView<'_>, out_w: usize, out_h: usize) -> RgbBuf
 }
 
 /// One level down dlib's `pyramid_down<6>`: `⌊5·size/6⌋` in each direction, bilinear.
-pub(crate) fn pyramid_down6(src: RgbView<'_>) -> RgbBuf {
+pub(crate) fn pyramid_down6(src: &Planar) -> Planar {
     resize_rgb(src, src.width * 5 / 6, src.height * 5 / 6)
 }
 
 /// dlib's `pyramid_up(img, pyramid_down<2>)`: the output is as large as `pyramid_down<2>` maps
 /// the input's rectangle up to, `(2w + 2) × (2h + 1)` pixels, filled by bilinear resizing.
-pub(crate) fn pyramid_up2(src: RgbView<'_>) -> RgbBuf {
+pub(crate) fn pyramid_up2(src: &Planar) -> Planar {
     if src.width == 0 || src.height == 0 {
-        return RgbBuf::default();
+        return Planar::default();
     }
     let whole = FaceBox { left: 0, top: 0, right: src.width as i64 - 1, bottom: src.height as i64 - 1 };
     let up = round_rect(map_rect(whole, point_up2));
@@ -157,7 +148,13 @@ pub(crate) fn pyramid_up2_size(width: usize, height: usize) -> Option<(usize, us
 /// How many pyramid levels dlib's `create_fhog_pyramid` uses for an image: it shrinks the
 /// image rectangle with `pyramid_down<6>::rect_down` (rounding each time) and counts the levels
 /// until one is narrower or shorter than the minimum, that one included.
-pub(crate) fn level_count(width: usize, height: usize, min_width: u64, min_height: u64, max_levels: u64) -> usize {
+pub(crate) fn level_count(
+    width: usize,
+    height: usize,
+    min_width: u64,
+    min_height: u64,
+    max_levels: u64,
+) -> usize {
     let mut rect = FaceBox { left: 0, top: 0, right: width as i64 - 1, bottom: height as i64 - 1 };
     let mut levels = 0u64;
     loop {
@@ -202,10 +199,7 @@ struct DRect {
 }
 
 fn map_rect(rect: FaceBox, map: impl Fn((f64, f64)) -> (f64, f64)) -> DRect {
-    DRect {
-        tl: map((rect.left as f64, rect.top as f64)),
-        br: map((rect.right as f64, rect.bottom as f64)),
-    }
+    DRect { tl: map((rect.left as f64, rect.top as f64)), br: map((rect.right as f64, rect.bottom as f64)) }
 }
 
 fn map_levels(rect: FaceBox, levels: usize, map: fn((f64, f64)) -> (f64, f64)) -> FaceBox {
@@ -237,17 +231,17 @@ pub(crate) fn rect_down2(rect: FaceBox, levels: usize) -> FaceBox {
 mod tests {
     use super::*;
 
-    fn ramp(width: usize, height: usize) -> RgbBuf {
-        let data = (0..width * height * 3).map(|i| (i * 7 % 251) as u8).collect();
-        RgbBuf { width, height, data }
+    fn ramp(width: usize, height: usize) -> Planar {
+        let data: Vec<u8> = (0..width * height * 3).map(|i| (i * 7 % 251) as u8).collect();
+        Planar::from_interleaved(width, height, &data)
     }
 
     #[test]
     fn pyramid_sizes_follow_dlib() {
         let img = ramp(640, 480);
-        let down = pyramid_down6(img.view());
+        let down = pyramid_down6(&img);
         assert_eq!((down.width, down.height), (533, 400));
-        let up = pyramid_up2(ramp(3, 2).view());
+        let up = pyramid_up2(&ramp(3, 2));
         assert_eq!((up.width, up.height), (8, 5));
         assert_eq!(pyramid_up2_size(3, 2), Some((8, 5)));
         assert_eq!(level_count(640, 480, 64, 64, 1000), 12);
@@ -257,8 +251,8 @@ mod tests {
     #[test]
     fn resizing_to_the_same_size_copies() {
         let img = ramp(37, 5);
-        let same = resize_rgb(img.view(), 37, 5);
-        assert_eq!(same.data, img.data);
+        let same = resize_rgb(&img, 37, 5);
+        assert_eq!(same.channels, img.channels);
     }
 
     #[test]
@@ -266,11 +260,11 @@ mod tests {
         for (w, h) in [(1, 1), (1, 7), (9, 1), (2, 2)] {
             let img = ramp(w, h);
             for (ow, oh) in [(0, 0), (1, 1), (5, 3), (20, 1), (1, 20)] {
-                let out = resize_rgb(img.view(), ow, oh);
-                assert_eq!(out.data.len(), ow * oh * 3);
+                let out = resize_rgb(&img, ow, oh);
+                assert!(out.channels.iter().all(|c| c.len() == ow * oh));
             }
-            let _ = pyramid_up2(img.view());
-            let _ = pyramid_down6(img.view());
+            let _ = pyramid_up2(&img);
+            let _ = pyramid_down6(&img);
         }
     }
 

@@ -48,6 +48,7 @@ impl<'a> Reader<'a> {
         FormatError { offset, problem: problem.into() }
     }
 
+    #[inline]
     fn byte(&mut self) -> Result<u8, FormatError> {
         let b = *self.bytes.get(self.pos).ok_or_else(|| self.error(self.pos, "unexpected end of file"))?;
         self.pos += 1;
@@ -56,6 +57,7 @@ impl<'a> Reader<'a> {
 
     /// dlib's compact integer: a control byte (bit 7 = negative, low 4 bits = byte count 1–8),
     /// then that many bytes, least significant first. Returns (negative, magnitude).
+    #[inline]
     fn compact(&mut self, signed: bool) -> Result<(bool, u64), FormatError> {
         let start = self.pos;
         let control = self.byte()?;
@@ -79,11 +81,13 @@ impl<'a> Reader<'a> {
     }
 
     /// An unsigned integer (`unsigned long`, `uint64`).
+    #[inline]
     pub(crate) fn u64(&mut self) -> Result<u64, FormatError> {
         Ok(self.compact(false)?.1)
     }
 
     /// A signed integer (`long`, `int`, `int64`, `int16`).
+    #[inline]
     pub(crate) fn i64(&mut self) -> Result<i64, FormatError> {
         let start = self.pos;
         let (negative, magnitude) = self.compact(true)?;
@@ -128,6 +132,7 @@ impl<'a> Reader<'a> {
     }
 
     /// A `float`: dlib casts the mantissa to float, then scales by the exponent.
+    #[inline]
     pub(crate) fn f32(&mut self) -> Result<f32, FormatError> {
         let start = self.pos;
         if self.bytes.get(self.pos).is_some_and(|b| b & 0x70 != 0) {
@@ -145,6 +150,7 @@ impl<'a> Reader<'a> {
     }
 
     /// A finite `float`; `what` names the value in the error.
+    #[inline]
     pub(crate) fn finite_f32(&mut self, what: &str) -> Result<f32, FormatError> {
         let start = self.pos;
         let value = self.f32()?;

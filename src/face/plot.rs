@@ -95,6 +95,27 @@ pub fn render(landmarks: &Landmarks, width_px: u32, height_px: u32, scale: f32) 
     let (w, h) = ((width_px as f32 * scale) as u32, (height_px as f32 * scale) as u32);
     let mut pixmap = Pixmap::new(w, h).filter(|_| w <= 8192 && h <= 8192).ok_or(PlotError::Size(w, h))?;
     pixmap.fill(Color::from_rgba8(24, 24, 28, 255));
+    draw(&mut pixmap, landmarks, scale);
+    Ok(pixmap)
+}
+
+/// The plot drawn over `image` (an RGB picture the points were found on), at its own size, as
+/// PNG bytes.
+///
+/// # Errors
+/// An image larger than 8192 pixels a side, or PNG encoding failed.
+pub fn over_image(landmarks: &Landmarks, image: &image::RgbImage) -> Result<Vec<u8>, PlotError> {
+    let (w, h) = image.dimensions();
+    let mut pixmap = Pixmap::new(w, h).filter(|_| w <= 8192 && h <= 8192).ok_or(PlotError::Size(w, h))?;
+    for (out, px) in pixmap.data_mut().chunks_exact_mut(4).zip(image.pixels()) {
+        out.copy_from_slice(&[px[0], px[1], px[2], 255]);
+    }
+    draw(&mut pixmap, landmarks, 1.0);
+    pixmap.encode_png().map_err(|e| PlotError::Png(e.to_string()))
+}
+
+/// Draws the polylines, points and numbers onto `pixmap`, points scaled by `scale`.
+fn draw(pixmap: &mut Pixmap, landmarks: &Landmarks, scale: f32) {
     let at = |i: usize| landmarks.point(i) * scale;
     let stroke = Stroke { width: 1.2 * scale.max(1.0), ..Stroke::default() };
     for ((run, closed), rgb) in POLYLINES.iter().zip(COLOURS) {
@@ -123,9 +144,8 @@ pub fn render(landmarks: &Landmarks, width_px: u32, height_px: u32, scale: f32) 
             );
         }
         let cell = scale.max(1.0).round();
-        draw_number(&mut pixmap, i, p.x + dot + 1.0, p.y - 6.0 * cell, cell, [255, 230, 90]);
+        draw_number(pixmap, i, p.x + dot + 1.0, p.y - 6.0 * cell, cell, [255, 230, 90]);
     }
-    Ok(pixmap)
 }
 
 /// The plot as PNG bytes (see [`render`]).

@@ -1,10 +1,13 @@
 //! Reports that measure the mapper against the generator's ground truth.
 
+pub mod detected;
 pub mod fit_set;
 pub mod plot;
 pub mod roundtrip;
 mod stats;
 pub mod table;
 
-pub use roundtrip::{run, MapperChoice, RoundTrip, RoundTripSpec, SampleResult};
+pub use roundtrip::{
+    run, run_from, DetectorReport, LandmarkSource, MapperChoice, RoundTrip, RoundTripSpec, SampleResult,
+};
 pub use stats::{BlendshapeStats, Summary};

@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::detected::{DetectorRig, Disagreement, DisagreementSum};
 use super::stats::{blendshape_stats, BlendshapeStats, Summary};
 use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::{Blendshape, Weights};
@@ -101,9 +102,32 @@ pub struct RoundTrip {
     pub blendshapes: Vec<BlendshapeStats>,
     /// Headline numbers.
     pub summary: Summary,
+    /// Through the detector: its misses and where its points sit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detector: Option<DetectorReport>,
     /// The samples (not serialised; for plots and sheets).
     #[serde(skip)]
     pub samples: Vec<SampleResult>,
+}
+
+/// Where a round trip's landmarks come from.
+#[derive(Clone, Copy)]
+pub enum LandmarkSource<'a> {
+    /// The generator's points (the avatar's anchors, posed and projected).
+    Anchors,
+    /// Each frame rendered and run through a real detector.
+    Detector(&'a DetectorRig<'a>),
+}
+
+/// What the detector did in a round trip.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct DetectorReport {
+    /// Samples where no face was found (left out of the table).
+    pub sample_misses: usize,
+    /// Identities whose neutral lead-in picture had no face found (their samples are left out).
+    pub lead_in_misses: usize,
+    /// Detected against generated points, over every frame with a face (lead-ins included).
+    pub disagreement: Disagreement,
 }
 
 /// Why a round trip could not run.
@@ -234,7 +258,8 @@ fn calibrate(
     })
 }
 
-/// Runs the round trip. `classes` is the avatar's observability class per blendshape.
+/// Runs the round trip on the generator's points. `classes` is the avatar's observability class
+/// per blendshape.
 ///
 /// # Errors
 /// A sample off the camera, or a seed calibration failure.
@@ -244,33 +269,97 @@ pub fn run(
     spec: &RoundTripSpec,
     mapper: &MapperChoice,
 ) -> Result<RoundTrip, RoundTripError> {
+    run_from(generator, classes, spec, mapper, LandmarkSource::Anchors)
+}
+
+/// One identity group's results: its samples, and with a detector its misses and disagreement.
+#[derive(Default)]
+struct GroupResult {
+    samples: Vec<SampleResult>,
+    sample_misses: usize,
+    lead_in_missed: bool,
+    disagreement: DisagreementSum,
+}
+
+/// Runs the round trip with landmarks from `source`. Through a detector, each identity's lead-in
+/// is one picture (its frames are the same neutral, frontal face) detected once.
+///
+/// # Errors
+/// A sample off the camera, or a seed calibration failure.
+pub fn run_from(
+    generator: &Generator,
+    classes: &[ObservabilityClass; Blendshape::COUNT],
+    spec: &RoundTripSpec,
+    mapper: &MapperChoice,
+    source: LandmarkSource<'_>,
+) -> Result<RoundTrip, RoundTripError> {
     let per = spec.samples_per_identity.max(1);
     let groups: Vec<usize> = (0..spec.count.div_ceil(per)).collect();
     let lead_in_frames = lead_in_frames(spec);
-    let results: Result<Vec<Vec<SampleResult>>, RoundTripError> = groups
+    let results: Result<Vec<GroupResult>, RoundTripError> = groups
         .par_iter()
         .map(|&g| {
             let identity = group_identity(spec, g);
-            let lead_in = lead_in(generator, spec, g, identity)?;
+            let mut lead_in = lead_in(generator, spec, g, identity)?;
+            let mut out = GroupResult::default();
+            let mut scene = None;
+            if let LandmarkSource::Detector(rig) = source {
+                let params = FaceParams { identity, ..FaceParams::default() };
+                let Some(detected) = rig.detect(&mut scene, &params) else {
+                    out.lead_in_missed = true;
+                    out.sample_misses = ((g + 1) * per).min(spec.count) - g * per;
+                    return Ok(out);
+                };
+                out.disagreement.add(&detected, &lead_in[0].1);
+                for frame in &mut lead_in {
+                    frame.1 = detected;
+                }
+            }
             let mut mapper = calibrate(generator, mapper, &lead_in)?;
             let t = lead_in_frames as f64 / spec.fps;
-            (g * per..((g + 1) * per).min(spec.count))
-                .map(|i| {
-                    let params = sample_params(spec, identity, i);
-                    let sample = generator.generate(&params).map_err(|e| RoundTripError::OffCamera {
-                        sample: i,
-                        point: match e {
-                            crate::face::GenerateError::OffCamera(p) => p,
-                        },
-                    })?;
-                    let (weights, pose) = mapper.map(t, &sample.landmarks);
-                    Ok(SampleResult { params, landmarks: sample.landmarks, weights, pose })
-                })
-                .collect()
+            for i in g * per..((g + 1) * per).min(spec.count) {
+                let params = sample_params(spec, identity, i);
+                let sample = generator.generate(&params).map_err(|e| RoundTripError::OffCamera {
+                    sample: i,
+                    point: match e {
+                        crate::face::GenerateError::OffCamera(p) => p,
+                    },
+                })?;
+                let landmarks = match source {
+                    LandmarkSource::Anchors => sample.landmarks,
+                    LandmarkSource::Detector(rig) => match rig.detect(&mut scene, &params) {
+                        Some(detected) => {
+                            out.disagreement.add(&detected, &sample.landmarks);
+                            detected
+                        }
+                        None => {
+                            out.sample_misses += 1;
+                            continue;
+                        }
+                    },
+                };
+                let (weights, pose) = mapper.map(t, &landmarks);
+                out.samples.push(SampleResult { params, landmarks, weights, pose });
+            }
+            Ok(out)
         })
         .collect();
-    let samples: Vec<SampleResult> = results?.into_iter().flatten().collect();
-    Ok(summarise(mapper.name(), classes, samples))
+    let results = results?;
+    let detector = matches!(source, LandmarkSource::Detector(_)).then(|| {
+        let mut sum = DisagreementSum::default();
+        for r in &results {
+            sum.merge(&r.disagreement);
+        }
+        DetectorReport {
+            sample_misses: results.iter().map(|r| r.sample_misses).sum(),
+            lead_in_misses: results.iter().filter(|r| r.lead_in_missed).count(),
+            disagreement: sum.finish(),
+        }
+    });
+    let samples: Vec<SampleResult> = results.into_iter().flat_map(|r| r.samples).collect();
+    let mut report = summarise(mapper.name(), classes, samples);
+    report.detector = detector;
+    Ok(report)
 }
 
 /// Statistics of finished samples.
@@ -309,5 +398,12 @@ pub fn summarise(
         pose_mae_deg: (per_axis.iter().sum::<f64>() / 3.0) as f32,
         pose_mae_yaw_pitch_roll_deg: per_axis.map(|v| v as f32),
     };
-    RoundTrip { mapper: mapper.to_owned(), count: samples.len(), blendshapes, summary, samples }
+    RoundTrip {
+        mapper: mapper.to_owned(),
+        count: samples.len(),
+        blendshapes,
+        summary,
+        detector: None,
+        samples,
+    }
 }

@@ -52,6 +52,27 @@ pub fn text(report: &RoundTrip) -> String {
         "summary: mae_strong_moderate {:.4}, mae_all {:.4}, pose_mae_deg {:.3}",
         s.mae_strong_moderate, s.mae_all, s.pose_mae_deg
     );
+    if let Some(d) = &report.detector {
+        let _ = writeln!(
+            out,
+            "detector: {} samples with no face found, {} identities whose lead-in had none (left out)",
+            d.sample_misses, d.lead_in_misses
+        );
+        let g = &d.disagreement;
+        let groups: Vec<String> = g
+            .groups
+            .iter()
+            .zip(g.mean_px.iter().zip(&g.mean_iod))
+            .map(|(name, (px, iod))| format!("{name} {px:.2} px / {iod:.3} IOD"))
+            .collect();
+        let _ = writeln!(
+            out,
+            "detected vs generated points over {} frames: all {:.3} IOD; {}",
+            g.frames,
+            g.all_iod,
+            groups.join(", ")
+        );
+    }
     out
 }
 

@@ -1,0 +1,143 @@
+//! Landmarks through a real detector: each sample is rendered with the generator's camera and
+//! identity, and dlib's detector and predictor find the 68 points on the picture, as they would on
+//! a camera image. Also measures where the detected points sit against the generated ones.
+
+use glam::Vec2;
+use serde::Serialize;
+
+use crate::avatar::{Avatar, MorphWeights};
+use crate::detect::LandmarkDetector;
+use crate::face::{FaceParams, Generator};
+use crate::landmarks::Landmarks;
+use crate::output::png::{encode_pixel, Tonemap};
+use crate::render::{render, Scene, Settings};
+
+/// Samples per pixel of the renders the detector sees (the detector reads an 8-bit picture; more
+/// samples change the points by far less than the detector's own error).
+pub const DETECTOR_SPP: u32 = 4;
+
+/// The landmark groups the disagreement is reported by, as index ranges.
+pub const GROUPS: [(&str, std::ops::Range<usize>); 5] =
+    [("jaw", 0..17), ("brows", 17..27), ("nose", 27..36), ("eyes", 36..48), ("mouth", 48..68)];
+
+/// Renders faces and detects their landmarks.
+pub struct DetectorRig<'a> {
+    avatar: &'a Avatar,
+    generator: &'a Generator,
+    detector: &'a LandmarkDetector,
+    settings: Settings,
+}
+
+impl<'a> DetectorRig<'a> {
+    /// A rig drawing `avatar` through `generator`'s camera, detecting with `detector`.
+    #[must_use]
+    pub fn new(avatar: &'a Avatar, generator: &'a Generator, detector: &'a LandmarkDetector) -> Self {
+        let settings = Settings { samples_per_pixel: DETECTOR_SPP, threads: Some(1), ..Settings::default() };
+        Self { avatar, generator, detector, settings }
+    }
+
+    /// The picture of `params` (weights, identity, pose; the generator's camera unless the params
+    /// name one), 8-bit sRGB. `scene` is built on first use and refitted after.
+    ///
+    /// # Panics
+    /// Never for valid settings (the rig's are fixed).
+    #[must_use]
+    pub fn picture(&self, scene: &mut Option<Scene>, params: &FaceParams) -> image::RgbImage {
+        let mut mesh = self.avatar.morph(&MorphWeights::from(params.weights));
+        if !params.identity.is_neutral() {
+            self.generator.identity_warp(&params.identity).warp_mesh(&mut mesh);
+        }
+        let mesh = mesh.transformed(&self.generator.pose_transform(&params.pose));
+        match scene {
+            Some(s) => s.update(&mesh),
+            None => {
+                let a = self.avatar;
+                *scene = Some(Scene::build(a.topology(), &mesh, a.materials(), a.textures()));
+            }
+        }
+        let camera = params.camera.unwrap_or(*self.generator.camera());
+        let film = render(scene.as_ref().expect("built above"), &camera, &self.settings, &|_, _| {})
+            .expect("the rig's settings are valid");
+        let rgb: Vec<u8> =
+            film.beauty.iter().flat_map(|&p| encode_pixel(p, Tonemap::None)[..3].to_vec()).collect();
+        image::RgbImage::from_raw(camera.width_px, camera.height_px, rgb).expect("film size matches camera")
+    }
+
+    /// The detected points of `params`' picture, or `None` when no face is found.
+    #[must_use]
+    pub fn detect(&self, scene: &mut Option<Scene>, params: &FaceParams) -> Option<Landmarks> {
+        let picture = self.picture(scene, params);
+        self.detector.detect(&picture).map(|found| found.landmarks)
+    }
+}
+
+/// How far detected points sit from generated ones, per group.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Disagreement {
+    /// Group names, as [`GROUPS`].
+    pub groups: Vec<String>,
+    /// Mean distance per group, pixels.
+    pub mean_px: Vec<f32>,
+    /// Mean distance per group, in interocular distances (outer eye corners 36–45) of the
+    /// generated points.
+    pub mean_iod: Vec<f32>,
+    /// Mean over all 68 points, IOD.
+    pub all_iod: f32,
+    /// Frames measured.
+    pub frames: usize,
+}
+
+/// Accumulates [`Disagreement`] over frames.
+#[derive(Clone, Debug, Default)]
+pub struct DisagreementSum {
+    px: [f64; 5],
+    iod: [f64; 5],
+    all_iod: f64,
+    frames: usize,
+}
+
+impl DisagreementSum {
+    /// Adds one frame.
+    pub fn add(&mut self, detected: &Landmarks, generated: &Landmarks) {
+        let iod = f64::from(generated.interocular_distance()).max(1e-6);
+        let distance = |i: usize| f64::from((detected.point(i) - generated.point(i)).length());
+        for (k, (_, range)) in GROUPS.iter().enumerate() {
+            let mean = range.clone().map(distance).sum::<f64>() / range.len() as f64;
+            self.px[k] += mean;
+            self.iod[k] += mean / iod;
+        }
+        self.all_iod += (0..68).map(distance).sum::<f64>() / 68.0 / iod;
+        self.frames += 1;
+    }
+
+    /// Merges another sum.
+    pub fn merge(&mut self, other: &Self) {
+        for k in 0..5 {
+            self.px[k] += other.px[k];
+            self.iod[k] += other.iod[k];
+        }
+        self.all_iod += other.all_iod;
+        self.frames += other.frames;
+    }
+
+    /// The means.
+    #[must_use]
+    pub fn finish(&self) -> Disagreement {
+        let n = self.frames.max(1) as f64;
+        Disagreement {
+            groups: GROUPS.iter().map(|(name, _)| (*name).to_owned()).collect(),
+            mean_px: self.px.iter().map(|v| (v / n) as f32).collect(),
+            mean_iod: self.iod.iter().map(|v| (v / n) as f32).collect(),
+            all_iod: (self.all_iod / n) as f32,
+            frames: self.frames,
+        }
+    }
+}
+
+/// The mean offset of each detected point from its generated one over frames (a static bias, for
+/// the detector's view of the avatar).
+#[must_use]
+pub fn mean_offsets(pairs: &[(Landmarks, Landmarks)]) -> [Vec2; 68] {
+    let n = pairs.len().max(1) as f32;
+    std::array::from_fn(|i| pairs.iter().map(|(d, g)| d.point(i) - g.point(i)).sum::<Vec2>() / n)
+}
