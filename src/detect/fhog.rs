@@ -76,72 +76,76 @@ pub(crate) fn extract(img: &Planar, cell_size: usize, filter_rows: usize, filter
 }
 
 /// Per-pixel gradient orientation bins and magnitudes of one image row.
-#[derive(Default)]
 struct RowGradients {
-    bins: Vec<u8>,
+    bins: Vec<u32>,
     mags: Vec<f32>,
 }
 
 /// The nearest of 18 signed orientations (dlib's `best_o`): 0–8 along `DIRECTIONS`, 9–17
 /// against them; 0 for a zero gradient. Written with selects so the row loop vectorises.
 #[inline(always)]
-fn orientation(dx: f32, dy: f32) -> u8 {
+fn orientation(dx: f32, dy: f32) -> u32 {
     let mut best_dot = 0.0f32;
-    let mut best = 0u8;
+    let mut best = 0u32;
     for (o, &(ux, uy)) in DIRECTIONS.iter().enumerate() {
         let dot = dx * ux + dy * uy;
         let along = dot > best_dot;
         best_dot = if along { dot } else { best_dot };
-        best = if along { o as u8 } else { best };
+        best = if along { o as u32 } else { best };
         let against = -dot > best_dot;
         best_dot = if against { -dot } else { best_dot };
-        best = if against { o as u8 + 9 } else { best };
+        best = if against { o as u32 + 9 } else { best };
     }
     best
 }
 
-/// Gradients of row `y` for columns `xs`: of the colour channel with the largest squared
-/// length. dlib's SIMD columns prefer the later channel on a tie, its scalar ones the earlier.
+/// Gradients of row `y` for columns `xs`, into `bins` and `mags` (one per column): of the
+/// colour channel with the largest squared length (in `f32`, exact for 8-bit differences).
+/// dlib's SIMD columns prefer the later channel on a tie, its scalar ones the earlier.
 fn row_gradients(
     img: &Planar,
     y: usize,
     xs: std::ops::Range<usize>,
     later_wins_ties: bool,
-    out: &mut RowGradients,
+    bins: &mut [u32],
+    mags: &mut [f32],
 ) {
     let w = img.width;
     let n = xs.len();
-    let mut best = [vec![0i32; n], vec![0i32; n], vec![-1i32; n]];
-    for plane in &img.channels {
-        let (above, here, below) =
-            (&plane[(y - 1) * w..][..w], &plane[y * w..][..w], &plane[(y + 1) * w..][..w]);
-        let (left, right) = (&here[xs.start - 1..xs.end - 1], &here[xs.start + 1..xs.end + 1]);
-        let (up, down) = (&above[xs.clone()], &below[xs.clone()]);
-        let [bx, by, blen] = &mut best;
-        for i in 0..n {
-            let dx = i32::from(right[i]) - i32::from(left[i]);
-            let dy = i32::from(down[i]) - i32::from(up[i]);
-            let len = dx * dx + dy * dy;
-            let wins = if later_wins_ties { len >= blen[i] } else { len > blen[i] };
-            bx[i] = if wins { dx } else { bx[i] };
-            by[i] = if wins { dy } else { by[i] };
-            blen[i] = if wins { len } else { blen[i] };
+    let rows = img.channels.each_ref().map(|plane| {
+        let here = &plane[y * w..][..w];
+        let left = &here[xs.start - 1..][..n];
+        let right = &here[xs.start + 1..][..n];
+        (left, right, &plane[(y - 1) * w + xs.start..][..n], &plane[(y + 1) * w + xs.start..][..n])
+    });
+    let grad = |ch: usize, i: usize| {
+        let (left, right, up, down) = rows[ch];
+        let dx = f32::from(right[i]) - f32::from(left[i]);
+        let dy = f32::from(down[i]) - f32::from(up[i]);
+        (dx, dy, dx * dx + dy * dy)
+    };
+    for (i, (bin, mag)) in bins[..n].iter_mut().zip(&mut mags[..n]).enumerate() {
+        let (mut dx, mut dy, mut len) = grad(0, i);
+        for ch in 1..3 {
+            let (cx, cy, clen) = grad(ch, i);
+            let wins = if later_wins_ties { clen >= len } else { clen > len };
+            dx = if wins { cx } else { dx };
+            dy = if wins { cy } else { dy };
+            len = if wins { clen } else { len };
         }
+        *bin = orientation(dx, dy);
+        *mag = len.sqrt();
     }
-    let [bx, by, blen] = &best;
-    out.bins.extend(bx.iter().zip(by).map(|(&dx, &dy)| orientation(dx as f32, dy as f32)));
-    out.mags.extend(blen.iter().map(|&len| (len as f32).sqrt()));
 }
 
 /// Where a pixel column votes: the left cell column (in `hist`, which has a border) and the
-/// two weights, as dlib's SIMD loop (`fused`: weights times magnitude first) or its scalar
-/// tail (vertical times horizontal weight first) rounds them.
+/// two horizontal weights. dlib's SIMD loop multiplies them by the magnitude first, its scalar
+/// tail by the vertical weight first.
 #[derive(Clone, Copy)]
 struct ColumnVote {
     col: usize,
     left: f32,
     right: f32,
-    fused: bool,
 }
 
 fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> Vec<ColumnVote> {
@@ -152,13 +156,13 @@ fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> Vec<Col
                 let xp = (x as f32 + 0.5) / cell + 0.5;
                 let ixp = xp as i32 as f32;
                 let vx0 = xp - ixp;
-                ColumnVote { col: ixp as usize, left: 1.0 - vx0, right: vx0, fused: true }
+                ColumnVote { col: ixp as usize, left: 1.0 - vx0, right: vx0 }
             } else {
                 let xp = ((x as f64 + 0.5) / f64::from(cell) - 0.5) as f32;
                 let ixp = xp.floor();
                 let vx0 = xp - ixp;
                 let vx1 = (1.0 - f64::from(vx0)) as f32;
-                ColumnVote { col: (ixp as i64 + 1) as usize, left: vx1, right: vx0, fused: false }
+                ColumnVote { col: (ixp as i64 + 1) as usize, left: vx1, right: vx0 }
             }
         })
         .collect()
@@ -174,7 +178,7 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
     // one at a time; the two paths break ties and round the votes differently.
     let simd_end = 1 + (visible_nc - 1) / 8 * 8;
     let votes = column_votes(cell_size, visible_nc, simd_end);
-    let mut grads = RowGradients::default();
+    let mut grads = RowGradients { bins: vec![0; visible_nc - 1], mags: vec![0.0; visible_nc - 1] };
     for y in 1..visible_nr {
         let yp = ((y as f64 + 0.5) / cell_size as f64 - 0.5) as f32;
         let iyp = yp.floor();
@@ -182,26 +186,33 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
         let vy1 = (1.0 - f64::from(vy0)) as f32;
         // Row index of the upper cell in `hist`, which has a one-cell border.
         let row = (iyp as i64 + 1) as usize;
-        grads.bins.clear();
-        grads.mags.clear();
-        row_gradients(img, y, 1..simd_end, true, &mut grads);
-        row_gradients(img, y, simd_end..visible_nc, false, &mut grads);
+        let (bins, mags) = (&mut grads.bins, &mut grads.mags);
+        let split = simd_end - 1;
+        row_gradients(img, y, 1..simd_end, true, &mut bins[..split], &mut mags[..split]);
+        row_gradients(img, y, simd_end..visible_nc, false, &mut bins[split..], &mut mags[split..]);
         let (upper, lower) = hist.bins[row * hist.cols..].split_at_mut(hist.cols);
-        for ((vote, &bin), &v) in votes.iter().zip(&grads.bins).zip(&grads.mags) {
-            let bin = usize::from(bin);
-            let (v11, v01, v10, v00) = if vote.fused {
-                let (l, r) = (vote.left * v, vote.right * v);
-                (vy1 * l, vy0 * l, vy1 * r, vy0 * r)
-            } else {
-                (vy1 * vote.left * v, vy0 * vote.left * v, vy1 * vote.right * v, vy0 * vote.right * v)
-            };
-            upper[vote.col][bin] += v11;
-            lower[vote.col][bin] += v01;
-            upper[vote.col + 1][bin] += v10;
-            lower[vote.col + 1][bin] += v00;
+        let pixels = votes.iter().zip(&grads.bins).zip(&grads.mags);
+        let (fused, tail) = (pixels.clone().take(simd_end - 1), pixels.skip(simd_end - 1));
+        for ((vote, &bin), &v) in fused {
+            let (l, r) = (vote.left * v, vote.right * v);
+            vote_into(upper, lower, vote.col, bin, [vy1 * l, vy0 * l, vy1 * r, vy0 * r]);
+        }
+        for ((vote, &bin), &v) in tail {
+            let (l, r) = (vote.left, vote.right);
+            vote_into(upper, lower, vote.col, bin, [vy1 * l * v, vy0 * l * v, vy1 * r * v, vy0 * r * v]);
         }
     }
     hist
+}
+
+/// Adds one pixel's four bilinear votes (upper-left, lower-left, upper-right, lower-right).
+#[inline(always)]
+fn vote_into(upper: &mut [[f32; 18]], lower: &mut [[f32; 18]], col: usize, bin: u32, v: [f32; 4]) {
+    let bin = bin as usize % 18;
+    upper[col][bin] += v[0];
+    lower[col][bin] += v[1];
+    upper[col + 1][bin] += v[2];
+    lower[col + 1][bin] += v[3];
 }
 
 /// Each cell's energy: the sum over the 9 unsigned orientations of the squared bin sums.

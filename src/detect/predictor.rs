@@ -67,7 +67,12 @@ pub struct ShapePredictor {
 impl ShapePredictor {
     /// Parses a model in dlib's `serialize(shape_predictor)` format (as in
     /// `shape_predictor_68_face_landmarks.dat`), checking everything `predict` relies on:
-    /// any damaged, truncated or foreign input is an error, never a panic.
+    /// version 1; a non-empty initial shape of 2 values per part; full binary trees (2^d − 1
+    /// splits, 2^d leaves) whose leaves each hold a whole shape; split indices below the
+    /// cascade's feature pixel count; one anchor (a valid part) and one delta per feature
+    /// pixel, and as many anchor and delta lists as cascades; every number finite, with leaf
+    /// sums bounded; nothing after the model. Any damaged, truncated or foreign input is an
+    /// error, never a panic, and memory use stays within a small multiple of the input size.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, FormatError> {
         let mut reader = Reader::new(bytes);
         let model = ModelParser::new(&mut reader).parse()?;
@@ -146,10 +151,11 @@ impl ShapePredictor {
                 row[1] += t * from[1];
             }
         }
-        // Umeyama's fit restricted to proper rotations (what dlib's SVD-based code yields) has
-        // the closed form scale·R = [[a, -b], [b, a]] / spread, with a = trace(cov) and
-        // b = cov(1,0) - cov(0,1); both sides of dlib's `cov /= n` cancel n except in the
-        // last bits, which the cast to f32 removes.
+        // Umeyama's fit restricted to proper rotations (which dlib's SVD-based
+        // `find_similarity_transform` always returns) has the closed form
+        // scale·R = [[a, -b], [b, a]] / spread, with a = trace(cov) and b = cov(1,0) - cov(0,1).
+        // dlib's SVD reaches the same matrix up to the last bits of f64, which the cast to f32
+        // removes.
         let a = (cov[0][0] + cov[1][1]) / count / self.reference_spread;
         let b = (cov[1][0] - cov[0][1]) / count / self.reference_spread;
         [[a as f32, -b as f32], [b as f32, a as f32]]
@@ -213,17 +219,22 @@ fn add_to(shape: &mut [f32], leaf: &[f32]) {
 /// The intensity of the pixel nearest `(x, y)` (dlib rounds with `floor(v + 0.5)`), or 0
 /// outside the image or for a non-finite position.
 fn intensity_at(image: &GreyImage, x: f64, y: f64) -> u8 {
-    let (column, row) = ((x + 0.5).floor(), (y + 0.5).floor());
-    // The comparisons are false for NaN, and the casts are exact once in range.
-    if !(column >= 0.0 && row >= 0.0 && column < image.width as f64 && row < image.height as f64) {
+    let (Some(column), Some(row)) = (nearest_index(x, image.width), nearest_index(y, image.height)) else {
         return 0;
-    }
-    let (column, row) = (column as usize, row as usize);
+    };
     row.checked_mul(image.width)
         .and_then(|start| start.checked_add(column))
         .and_then(|i| image.pixels.get(i))
         .copied()
         .unwrap_or(0)
+}
+
+/// `floor(v + 0.5)` when that lies in `0..size`: then `v + 0.5` is in `[0, size)` and
+/// truncation is the floor (cheaper than `floor`, a library call on baseline x86-64). NaN
+/// fails both comparisons.
+fn nearest_index(v: f64, size: usize) -> Option<usize> {
+    let shifted = v + 0.5;
+    (shifted >= 0.0 && shifted < size as f64).then_some(shifted as usize)
 }
 
 /// dlib's `unnormalizing_tform(rect)`: maps (0,0) to the box's top-left corner and (1,1) to
@@ -394,7 +405,7 @@ impl<'r, 'b> ModelParser<'r, 'b> {
         let mut needed = 0;
         for _ in 0..split_count {
             let split = self.split()?;
-            needed = needed.max(split.first.max(split.second) as usize + 1);
+            needed = needed.max((split.first.max(split.second) as usize).saturating_add(1));
             self.splits.push(split);
         }
         let start = self.reader.position();
@@ -822,6 +833,11 @@ mod tests {
         assert_eq!(intensity_at(&image, -0.5, 0.0), 0);
         assert_eq!(intensity_at(&image, f64::NAN, 0.0), 0);
         assert_eq!(intensity_at(&image, 0.0, f64::INFINITY), 0);
+        assert_eq!(intensity_at(&image, -0.5000001, 0.0), 0);
+        assert_eq!(intensity_at(&image, 2.4999999, 1.4999999), 9);
+        assert_eq!(nearest_index(-0.5, 1), Some(0));
+        assert_eq!(nearest_index(0.4999, 1), Some(0));
+        assert_eq!(nearest_index(0.5, 1), None);
         // A pixel buffer shorter than width × height is read as zeros past its end.
         let short = GreyImage { width: 3, height: 2, pixels: vec![4] };
         assert_eq!((intensity_at(&short, 0.0, 0.0), intensity_at(&short, 2.0, 1.0)), (4, 0));

@@ -20,59 +20,123 @@ pub(crate) struct Planar {
 impl Planar {
     /// Splits interleaved RGB bytes (`width × height × 3`, row by row) into planes.
     pub(crate) fn from_interleaved(width: usize, height: usize, data: &[u8]) -> Self {
-        let channels = std::array::from_fn(|ch| data.iter().skip(ch).step_by(3).copied().collect());
+        let mut channels: [Vec<u8>; 3] = Default::default();
+        for channel in &mut channels {
+            channel.reserve_exact(width * height);
+        }
+        for px in data.chunks_exact(3) {
+            for (channel, &v) in channels.iter_mut().zip(px) {
+                channel.push(v);
+            }
+        }
         Self { width, height, channels }
     }
 }
 
-/// One output column of a bilinear resize: the two source columns and the float weights used by
-/// dlib's 4-wide SIMD loop, or (past it) the double-precision fraction of its scalar tail.
-#[derive(Clone, Copy)]
-struct Column {
-    left: usize,
-    right: usize,
-    /// Weight of the left column (SIMD part).
-    inv_frac: f32,
-    /// Weight of the right column (SIMD part).
-    frac: f32,
-    /// `Some(fraction)` for the columns dlib computes in `double` after its SIMD loop.
-    tail: Option<f64>,
+/// Where each output column of a bilinear resize samples, as dlib's `resize_image` for RGB
+/// images steps it: columns in groups of four while the group's last right neighbour is
+/// inside the image, with positions stepped in `float` (its SIMD loop); the rest (`tail`)
+/// stepped in `double`.
+struct ColumnPlan {
+    left: Vec<usize>,
+    right: Vec<usize>,
+    /// Weights of the left and right columns in the SIMD part.
+    inv_frac: Vec<f32>,
+    frac: Vec<f32>,
+    /// Fractions of the columns after it, in `double`.
+    tail: Vec<f64>,
 }
 
-/// The column plan of dlib's `resize_image` for RGB images with bilinear interpolation: output
-/// columns in groups of four while the group's last right neighbour is inside the image, with
-/// the sample positions stepped in `float`; the rest stepped in `double`.
-fn column_plan(in_w: usize, out_w: usize) -> Vec<Column> {
-    let x_scale = (in_w as f64 - 1.0) / (out_w.max(2) as f64 - 1.0);
-    let last = in_w - 1;
-    let mut plan = Vec::with_capacity(out_w);
-    let start = -4.0 * x_scale;
-    let mut lanes: [f32; 4] = std::array::from_fn(|k| (start + k as f64 * x_scale) as f32);
-    let step = (4.0 * x_scale) as f32;
-    'groups: while plan.len() + 4 <= out_w + 3 {
-        for lane in &mut lanes {
-            *lane += step;
+impl ColumnPlan {
+    fn new(in_w: usize, out_w: usize) -> Self {
+        let x_scale = (in_w as f64 - 1.0) / (out_w.max(2) as f64 - 1.0);
+        let last = in_w - 1;
+        let mut plan = Self { left: vec![], right: vec![], inv_frac: vec![], frac: vec![], tail: vec![] };
+        let start = -4.0 * x_scale;
+        let mut lanes: [f32; 4] = std::array::from_fn(|k| (start + k as f64 * x_scale) as f32);
+        let step = (4.0 * x_scale) as f32;
+        while plan.left.len() < out_w {
+            for lane in &mut lanes {
+                *lane += step;
+            }
+            // dlib converts with truncation (`simd4i(simd4f)`); the positions are never negative.
+            let lefts = lanes.map(|x| x as i64);
+            if lefts[3] + 1 >= in_w as i64 {
+                break;
+            }
+            for (&x, &left) in lanes.iter().zip(&lefts).take(out_w - plan.left.len()) {
+                let left = left.max(0) as usize;
+                let frac = x - left as f32;
+                plan.push(left, left + 1);
+                plan.inv_frac.push(1.0 - frac);
+                plan.frac.push(frac);
+            }
         }
-        // dlib converts with truncation (`simd4i(simd4f)`); the positions are never negative.
-        let lefts = lanes.map(|x| x as i64);
-        if lefts[3] + 1 >= in_w as i64 {
-            break 'groups;
+        let mut x = -x_scale + plan.left.len() as f64 * x_scale;
+        while plan.left.len() < out_w {
+            x += x_scale;
+            let left = (x.floor().max(0.0) as usize).min(last);
+            plan.push(left, (left + 1).min(last));
+            plan.tail.push(x - left as f64);
         }
-        for (k, &x) in lanes.iter().enumerate() {
-            let left = lefts[k].max(0) as usize;
-            let frac = x - left as f32;
-            plan.push(Column { left, right: left + 1, inv_frac: 1.0 - frac, frac, tail: None });
+        plan
+    }
+
+    fn push(&mut self, left: usize, right: usize) {
+        self.left.push(left);
+        self.right.push(right);
+    }
+
+    /// Output columns in the SIMD part.
+    fn simd(&self) -> usize {
+        self.frac.len()
+    }
+}
+
+/// One source row's values at the SIMD columns' left and right samples, as `f32`.
+struct Gathered {
+    row: usize,
+    left: Vec<f32>,
+    right: Vec<f32>,
+}
+
+impl Gathered {
+    fn new(n: usize) -> Self {
+        Self { row: usize::MAX, left: vec![0.0; n], right: vec![0.0; n] }
+    }
+
+    fn fill(&mut self, row: usize, values: &[u8], plan: &ColumnPlan) {
+        self.row = row;
+        let samples = plan.left.iter().zip(&plan.right);
+        for ((l, r), (&li, &ri)) in self.left.iter_mut().zip(&mut self.right).zip(samples) {
+            *l = f32::from(values[li]);
+            *r = f32::from(values[ri]);
         }
     }
-    plan.truncate(out_w);
-    let mut x = -x_scale + plan.len() as f64 * x_scale;
-    while plan.len() < out_w {
-        x += x_scale;
-        let left = (x.floor().max(0.0) as usize).min(last);
-        let right = (left + 1).min(last);
-        plan.push(Column { left, right, inv_frac: 0.0, frac: 0.0, tail: Some(x - left as f64) });
-    }
-    plan
+}
+
+/// Makes `slots` hold source rows `top` and `bottom` (reusing what is there: consecutive output
+/// rows share source rows) and returns their indices.
+fn fetch(slots: &mut [Gathered; 2], top: usize, bottom: usize, plane: &[u8], width: usize, plan: &ColumnPlan) -> (usize, usize) {
+    let row_of = |r: usize| &plane[r * width..][..width];
+    let upper = match slots.iter().position(|g| g.row == top) {
+        Some(i) => i,
+        None => {
+            let i = usize::from(slots[0].row == bottom);
+            slots[i].fill(top, row_of(top), plan);
+            i
+        }
+    };
+    let lower = if slots[upper].row == bottom {
+        upper
+    } else {
+        let other = 1 - upper;
+        if slots[other].row != bottom {
+            slots[other].fill(bottom, row_of(bottom), plan);
+        }
+        other
+    };
+    (upper, lower)
 }
 
 /// dlib's `resize_image(in, out, interpolate_bilinear())` for RGB images: every output pixel
@@ -86,9 +150,10 @@ pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
     if out_w == 0 || out_h == 0 || src.width == 0 || src.height == 0 {
         return out;
     }
-    let plan = column_plan(src.width, out_w);
-    let simd_cols = plan.iter().take_while(|c| c.tail.is_none()).count();
-    let (simd, tail) = plan.split_at(simd_cols);
+    let plan = ColumnPlan::new(src.width, out_w);
+    let simd = plan.simd();
+    let mut slots: [[Gathered; 2]; 3] = std::array::from_fn(|_| [Gathered::new(simd), Gathered::new(simd)]);
+    let mut weights = [vec![0.0f32; simd], vec![0.0f32; simd], vec![0.0f32; simd], vec![0.0f32; simd]];
     let y_scale = (src.height as f64 - 1.0) / (out_h.max(2) as f64 - 1.0);
     let last_row = src.height - 1;
     let mut y = -y_scale;
@@ -98,21 +163,25 @@ pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
         let bottom = (top + 1).min(last_row);
         let tb_frac = y - top as f64;
         let (tb, inv_tb) = (tb_frac as f32, (1.0 - tb_frac) as f32);
-        for (src_px, out_px) in src.channels.iter().zip(&mut out.channels) {
-            let upper = &src_px[top * src.width..][..src.width];
-            let lower = &src_px[bottom * src.width..][..src.width];
-            let out_row = &mut out_px[r * out_w..][..out_w];
-            for (o, c) in out_row.iter_mut().zip(simd) {
-                let value = inv_tb * c.inv_frac * f32::from(upper[c.left])
-                    + inv_tb * c.frac * f32::from(upper[c.right])
-                    + tb * c.inv_frac * f32::from(lower[c.left])
-                    + tb * c.frac * f32::from(lower[c.right]);
+        let [tl, tr, bl, br] = &mut weights;
+        for (i, (&inv, &frac)) in plan.inv_frac.iter().zip(&plan.frac).enumerate() {
+            (tl[i], tr[i], bl[i], br[i]) = (inv_tb * inv, inv_tb * frac, tb * inv, tb * frac);
+        }
+        for ((plane, out_plane), slots) in src.channels.iter().zip(&mut out.channels).zip(&mut slots) {
+            let out_row = &mut out_plane[r * out_w..][..out_w];
+            let (u, l) = fetch(slots, top, bottom, plane, src.width, &plan);
+            let (upper, lower) = (&slots[u], &slots[l]);
+            let [tl, tr, bl, br] = &weights;
+            for (i, o) in out_row[..simd].iter_mut().enumerate() {
+                let value = tl[i] * upper.left[i] + tr[i] * upper.right[i] + bl[i] * lower.left[i]
+                    + br[i] * lower.right[i];
                 *o = value as u8;
             }
-            for (o, c) in out_row[simd_cols..].iter_mut().zip(tail) {
-                let lr = c.tail.unwrap_or(0.0);
-                let top_mix = (1.0 - lr) * f64::from(upper[c.left]) + lr * f64::from(upper[c.right]);
-                let bottom_mix = (1.0 - lr) * f64::from(lower[c.left]) + lr * f64::from(lower[c.right]);
+            let (upper_px, lower_px) = (&plane[top * src.width..][..src.width], &plane[bottom * src.width..][..src.width]);
+            let tail = plan.left.iter().zip(&plan.right).skip(simd).zip(&plan.tail);
+            for (o, ((&li, &ri), &lr)) in out_row[simd..].iter_mut().zip(tail) {
+                let top_mix = (1.0 - lr) * f64::from(upper_px[li]) + lr * f64::from(upper_px[ri]);
+                let bottom_mix = (1.0 - lr) * f64::from(lower_px[li]) + lr * f64::from(lower_px[ri]);
                 *o = ((1.0 - tb_frac) * top_mix + tb_frac * bottom_mix) as u8;
             }
         }
