@@ -90,7 +90,12 @@ fn the_detector_finds_dlibs_faces_within_2_px() {
         for (upsample, expected) in &image.detections {
             let found = detector.detect(&picture, upsample.parse().unwrap());
             if found.len() != expected.len() {
-                problems.push(format!("{} upsample {upsample}: {} faces, dlib {}", image.file, found.len(), expected.len()));
+                problems.push(format!(
+                    "{} upsample {upsample}: {} faces, dlib {}",
+                    image.file,
+                    found.len(),
+                    expected.len()
+                ));
                 continue;
             }
             for (ours, theirs) in found.iter().zip(expected) {
@@ -136,7 +141,10 @@ fn the_predictor_gives_dlibs_points_within_0_05_px() {
                     if v.round() as i64 == d {
                         exact += 1;
                     } else if (v - d as f32).abs() > 0.55 {
-                        problems.push(format!("{} box {:?} point {i}: {v} against dlib's {d}", image.file, shape.face));
+                        problems.push(format!(
+                            "{} box {:?} point {i}: {v} against dlib's {d}",
+                            image.file, shape.face
+                        ));
                     }
                 }
             }

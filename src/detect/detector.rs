@@ -149,27 +149,24 @@ impl FaceDetector {
         let levels =
             pyramid::level_count(img.width, img.height, s.min_level_width, s.min_level_height, s.max_levels);
         let feats = self.feature_pyramid(img, levels);
-        let mut candidates = Vec::new();
+        let banks: Vec<&FilterBank> = self.filters.iter().map(|f| &f.bank).collect();
+        let mut found: Vec<Vec<(f32, FaceBox)>> = vec![Vec::new(); self.filters.len()];
         let mut scratch = Scratch::default();
-        let mut saliency = Vec::new();
-        for (index, filter) in self.filters.iter().enumerate() {
-            let mut found = Vec::new();
-            for (level, level_feats) in feats.iter().enumerate() {
-                if let Some(area) = filters::saliency(&filter.bank, level_feats, &mut saliency, &mut scratch)
-                {
-                    self.scan(
-                        &saliency,
-                        level_feats.cols,
-                        area,
-                        level,
-                        filter.threshold + adjust,
-                        &mut found,
-                    );
+        let mut saliency = vec![Vec::new(); self.filters.len()];
+        for (level, level_feats) in feats.iter().enumerate() {
+            let areas = filters::saliencies(&banks, level_feats, &mut saliency, &mut scratch);
+            for (index, (filter, area)) in self.filters.iter().zip(areas).enumerate() {
+                if let Some(area) = area {
+                    let threshold = filter.threshold + adjust;
+                    self.scan(&saliency[index], level_feats.cols, area, level, threshold, &mut found[index]);
                 }
             }
+        }
+        let mut candidates = Vec::new();
+        for (index, (filter, mut found)) in self.filters.iter().zip(found).enumerate() {
             // dlib sorts with std::sort (unstable); exact ties between scores are vanishingly
             // rare, and a stable sort keeps them in scan order.
-            found.sort_by(|a: &(f32, FaceBox), b| b.0.total_cmp(&a.0));
+            found.sort_by(|a, b| b.0.total_cmp(&a.0));
             candidates.extend(found.into_iter().map(|(score, face)| Detection {
                 face,
                 score: f64::from(score) - filter.threshold,

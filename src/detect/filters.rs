@@ -1,20 +1,23 @@
-//! Sliding one detector's filters over a level's fHOG planes to get its score ("saliency")
-//! image, with the float summation order of dlib's `float_spatially_filter_image_separable`
+//! Sliding the detectors' filters over a level's fHOG planes to get their score ("saliency")
+//! images, with the float summation order of dlib's `float_spatially_filter_image_separable`
 //! and `spatially_filter_image`, so scores match dlib's bit for bit.
 //!
 //! dlib sums each output in three interleaved partial sums (taps 0,3,6,…; 1,4,7,…; 2,5,8,…)
 //! for columns its 8-wide SIMD loop covers, and in one running sum for the columns after it.
+//! Each pass here works on 4 outputs at once across the direction it does not filter: the
+//! row pass on 4 rows (reading a plane stored 4 rows interleaved), the column pass on 4
+//! columns, so every load is a whole, non-overlapping group of 4.
 
 use super::fhog::{Fhog, PLANES};
 use super::svd::SeparablePair;
 
-/// Output columns per register block of the kernels (dlib's SIMD width).
-const LANES: usize = 8;
+/// Outputs per register block of the kernels.
+const LANES: usize = 4;
 
 /// A filter tap repeated across the lanes, aligned so the multiply can read it straight from
 /// memory (SSE has no broadcast load).
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(align(32))]
+#[repr(align(16))]
 pub(crate) struct Splat([f32; LANES]);
 
 /// One separable term of a filter bank: a row filter and a column filter on one plane.
@@ -73,152 +76,211 @@ fn store(out: &mut f32, value: f32, accumulate: bool) {
     }
 }
 
-/// Reusable buffers for `saliency`.
+/// Reusable buffers for `saliencies`.
 #[derive(Default)]
 pub(crate) struct Scratch {
+    /// The current plane, 4 rows interleaved (`[row / 4][column][row % 4]`), then slack.
+    quads: Vec<f32>,
+    /// Whether each group of 4 rows of `quads` is all zeros (the padding, or blank image).
+    zero_quads: Vec<bool>,
+    /// The row pass output, in blocks of 4 columns (`[column / 4][row][column % 4]`).
     rows_filtered: Vec<f32>,
 }
 
-/// The detector's score at every position of `feats` (row-major, `feats.rows × feats.cols`),
-/// and the area where it is defined; `None` if no position is (tiny level, or no filters).
-pub(crate) fn saliency(
-    bank: &FilterBank,
+/// The plane geometry the separable kernels share.
+struct Geometry {
+    nr: usize,
+    nc: usize,
+    /// Rows rounded up to a multiple of `LANES`.
+    nr4: usize,
+}
+
+/// Every detector's score at every position of `feats` (row-major, `feats.rows × feats.cols`)
+/// into `outs`, and the area where each is defined (`None`: tiny level, or no filters).
+/// Planes are visited in order and each is shared by all the detectors' terms on it; each
+/// detector still adds its terms in its own order, as dlib does.
+pub(crate) fn saliencies(
+    banks: &[&FilterBank],
     feats: &Fhog,
-    out: &mut Vec<f32>,
+    outs: &mut [Vec<f32>],
     scratch: &mut Scratch,
-) -> Option<Area> {
+) -> Vec<Option<Area>> {
     let (nr, nc) = (feats.rows, feats.cols);
-    out.clear();
-    out.resize(nr * nc, 0.0);
-    if nr == 0 || nc == 0 {
-        return None;
+    for out in outs.iter_mut() {
+        out.clear();
+        out.resize(nr * nc, 0.0);
     }
-    match bank {
-        FilterBank::Separable { terms } => {
-            let mut area = None;
-            for (i, term) in terms.iter().enumerate() {
-                area = separable(feats, term, out, scratch, i > 0);
+    let mut areas = vec![None; banks.len()];
+    if nr == 0 || nc == 0 {
+        return areas;
+    }
+    let geometry = Geometry { nr, nc, nr4: nr.div_ceil(LANES) * LANES };
+    let mut done = vec![0usize; banks.len()];
+    for plane in 0..PLANES {
+        let mut interleaved = false;
+        for (d, bank) in banks.iter().enumerate() {
+            let FilterBank::Separable { terms } = bank else { continue };
+            while let Some(term) = terms.get(done[d]).filter(|t| t.plane == plane) {
+                if !interleaved {
+                    interleave_rows(feats.plane_with_slack(plane), &geometry, scratch);
+                    interleaved = true;
+                }
+                areas[d] = separable(&geometry, term, &mut outs[d], scratch, done[d] > 0);
+                done[d] += 1;
             }
-            area
         }
-        FilterBank::Full { rows, cols, filters } => {
-            let mut area = None;
+    }
+    for (d, bank) in banks.iter().enumerate() {
+        if let FilterBank::Full { rows, cols, filters } = bank {
             for (plane, filter) in filters.iter().enumerate().take(PLANES) {
-                area = full(feats, plane, filter, *rows, *cols, out, plane > 0);
+                areas[d] = full(feats, plane, filter, *rows, *cols, &mut outs[d], plane > 0);
             }
-            area
         }
+    }
+    areas
+}
+
+/// Copies a plane into `scratch.quads`, 4 rows interleaved (rows past the end are zeros), and
+/// notes which groups of 4 rows are all zeros.
+fn interleave_rows(plane: &[f32], g: &Geometry, scratch: &mut Scratch) {
+    let groups = g.nr4 / LANES;
+    scratch.quads.clear();
+    // Slack: the last column block's windows may read a few groups past a row group's end.
+    scratch.quads.resize((groups * g.nc + 4 * LANES) * LANES, 0.0);
+    scratch.zero_quads.clear();
+    for group in 0..groups {
+        let dst = &mut scratch.quads[group * g.nc * LANES..][..g.nc * LANES];
+        let mut zero = true;
+        for j in 0..LANES.min(g.nr - group * LANES) {
+            let src = &plane[(group * LANES + j) * g.nc..][..g.nc];
+            for (quad, &v) in dst.chunks_exact_mut(LANES).zip(src) {
+                quad[j] = v;
+                zero &= v == 0.0;
+            }
+        }
+        scratch.zero_quads.push(zero);
     }
 }
 
-/// The taps, as a fixed-length slice when `N > 0` (so the kernels below unroll completely and
-/// their bounds checks fold away), else as given.
+/// Runs `f` on the taps, copied into a fixed-size local array when `N > 0` so that the kernels
+/// below unroll completely, keep the taps in registers and lose their bounds checks.
 #[inline(always)]
-fn fixed<const N: usize>(taps: &[Splat]) -> &[Splat] {
+fn with_taps<const N: usize, R>(taps: &[Splat], f: impl FnOnce(&[Splat]) -> R) -> R {
     if N == 0 {
-        taps
+        f(taps)
     } else {
-        &taps[..N]
+        let local: [Splat; N] = std::array::from_fn(|n| taps[n]);
+        f(&local)
     }
 }
 
 /// `LANES` outputs under `taps`: output `k` is `Σ_n window[n·STRIDE + k] · taps[n]`, summed
 /// in dlib's three interleaved partial sums (its SIMD columns) or in one running sum (its
-/// scalar tail columns).
+/// scalar tail columns). dlib starts each sum at 0; starting at the first product instead
+/// differs only in the sign of a zero sum, which no comparison or score can see.
 #[inline(always)]
-fn block<const N: usize, const STRIDE: usize>(
-    window: &[f32],
-    taps: &[Splat],
-    interleaved: bool,
-) -> [f32; LANES] {
-    let taps = fixed::<N>(taps);
+fn block<const STRIDE: usize>(window: &[f32], taps: &[Splat], interleaved: bool) -> [f32; LANES] {
     let window = &window[..(taps.len() - 1) * STRIDE + LANES];
-    let at = |n: usize| -> &[f32; LANES] { window[n * STRIDE..][..LANES].try_into().expect("LANES values") };
-    let mut s0 = [0.0f32; LANES];
-    if !interleaved {
-        for (n, tap) in taps.iter().enumerate() {
-            let p = at(n);
-            for k in 0..LANES {
-                s0[k] += p[k] * tap.0[k];
-            }
-        }
-        return s0;
-    }
-    let (mut s1, mut s2) = ([0.0f32; LANES], [0.0f32; LANES]);
-    let mut n = 0;
-    while n + 2 < taps.len() {
-        let (p0, p1, p2) = (at(n), at(n + 1), at(n + 2));
-        let (t0, t1, t2) = (&taps[n].0, &taps[n + 1].0, &taps[n + 2].0);
+    let load = |n: usize| -> [f32; LANES] { window[n * STRIDE..][..LANES].try_into().expect("LANES values") };
+    let product = |n: usize| -> [f32; LANES] {
+        let p = load(n);
+        std::array::from_fn(|k| p[k] * taps[n].0[k])
+    };
+    let add = |sum: &mut [f32; LANES], n: usize| {
+        let p = load(n);
         for k in 0..LANES {
-            s0[k] += p0[k] * t0[k];
-            s1[k] += p1[k] * t1[k];
-            s2[k] += p2[k] * t2[k];
+            sum[k] += p[k] * taps[n].0[k];
         }
+    };
+    if !interleaved || taps.len() < 3 {
+        // With fewer than three taps dlib's interleaved loop does not run either.
+        let mut s = product(0);
+        for n in 1..taps.len() {
+            add(&mut s, n);
+        }
+        return s;
+    }
+    let (mut s0, mut s1, mut s2) = (product(0), product(1), product(2));
+    let mut n = 3;
+    while n + 2 < taps.len() {
+        add(&mut s0, n);
+        add(&mut s1, n + 1);
+        add(&mut s2, n + 2);
         n += 3;
     }
-    for (i, tap) in taps.iter().enumerate().skip(n) {
-        let p = at(i);
-        for k in 0..LANES {
-            s0[k] += p[k] * tap.0[k];
-        }
+    for i in n..taps.len() {
+        add(&mut s0, i);
     }
     std::array::from_fn(|k| s0[k] + (s1[k] + s2[k]))
 }
 
-/// One separable term: a row pass into scratch over every row, then a column pass. Taps of
-/// the frontal detector's length get a specialised copy.
+/// One separable term on the plane in `scratch.quads`: a row pass over every row, then a
+/// column pass. Taps of the frontal detector's length get a specialised copy.
 fn separable(
-    feats: &Fhog,
+    g: &Geometry,
     term: &Term,
     out: &mut [f32],
     scratch: &mut Scratch,
     accumulate: bool,
 ) -> Option<Area> {
     match (term.row.len(), term.col.len()) {
-        (10, 10) => separable_with::<10, 10>(feats, term, out, scratch, accumulate),
-        _ => separable_with::<0, 0>(feats, term, out, scratch, accumulate),
+        (10, 10) => separable_with::<10, 10>(g, term, out, scratch, accumulate),
+        _ => separable_with::<0, 0>(g, term, out, scratch, accumulate),
     }
 }
 
-/// `separable` for `ROW`/`COL` taps (0: any number). The row pass stores its output in column
-/// blocks of `LANES`, each block's rows consecutive, so the column pass reads one contiguous
-/// window per output block.
+/// `separable` for `ROW`/`COL` taps (0: any number).
 fn separable_with<const ROW: usize, const COL: usize>(
-    feats: &Fhog,
+    g: &Geometry,
     term: &Term,
     out: &mut [f32],
     scratch: &mut Scratch,
     accumulate: bool,
 ) -> Option<Area> {
-    let (nr, nc) = (feats.rows, feats.cols);
+    let (nr, nc, nr4) = (g.nr, g.nc, g.nr4);
     let area = valid_area(nr, nc, term.col.len(), term.row.len())?;
-    let input = feats.plane_with_slack(term.plane);
     let (first_col, end_col) = (area.left, area.right + 1);
     let split = simd_end(first_col, end_col);
     let blocks = (end_col - first_col).div_ceil(LANES);
-    let tmp = &mut scratch.rows_filtered;
-    tmp.resize(blocks * nr * LANES, 0.0);
-    for r in 0..nr {
-        // `input` continues past each row (into the next, then into the slack), so a block's
-        // window may run over the row's end; those lanes are never kept.
-        let row = &input[r * nc..];
-        for b in 0..blocks {
-            let c = first_col + b * LANES;
-            let value = block::<ROW, 1>(&row[b * LANES..], &term.row, c < split);
-            tmp[(b * nr + r) * LANES..][..LANES].copy_from_slice(&value);
-        }
-    }
-    for b in 0..blocks {
-        let c = first_col + b * LANES;
-        let width = LANES.min(end_col - c);
-        let column = &tmp[b * nr * LANES..][..nr * LANES];
-        for r in area.top..=area.bottom {
-            let value = block::<COL, LANES>(&column[(r - area.top) * LANES..], &term.col, c < split);
-            for (o, v) in out[r * nc + c..][..width].iter_mut().zip(value) {
-                store(o, v, accumulate);
+    let Scratch { quads, zero_quads, rows_filtered: tmp } = scratch;
+    tmp.resize(blocks * nr4 * LANES, 0.0);
+    with_taps::<ROW, _>(&term.row, |taps| {
+        for (group, &zero) in zero_quads.iter().enumerate() {
+            let rows = &quads[group * nc * LANES..];
+            for b in 0..blocks {
+                let at = |r: usize| (b * nr4 + group * LANES + r) * LANES;
+                if zero {
+                    tmp[at(0)..at(LANES)].fill(0.0);
+                    continue;
+                }
+                // Four output columns, each as a group of 4 rows, then transposed into the
+                // column pass's layout. The window of output column c starts at input column
+                // c - first_col.
+                let interleaved = first_col + b * LANES < split;
+                let column = |i: usize| block::<LANES>(&rows[(b * LANES + i) * LANES..], taps, interleaved);
+                let cols = [column(0), column(1), column(2), column(3)];
+                let dst = &mut tmp[at(0)..at(LANES)];
+                for (r, dst) in dst.chunks_exact_mut(LANES).enumerate() {
+                    for (i, d) in dst.iter_mut().enumerate() {
+                        *d = cols[i][r];
+                    }
+                }
             }
         }
-    }
+    });
+    with_taps::<COL, _>(&term.col, |taps| {
+        for b in 0..blocks {
+            let c = first_col + b * LANES;
+            let width = LANES.min(end_col - c);
+            let column = &tmp[b * nr4 * LANES..][..nr4 * LANES];
+            for r in area.top..=area.bottom {
+                let value = block::<LANES>(&column[(r - area.top) * LANES..], taps, c < split);
+                for (o, v) in out[r * nc + c..][..width].iter_mut().zip(value) {
+                    store(o, v, accumulate);
+                }
+            }
+        }
+    });
     Some(area)
 }
 
@@ -296,13 +358,14 @@ mod tests {
             }
         }
         let full = FilterBank::Full { rows: 10, cols: 10, filters };
-        let (mut a, mut b, mut s) = (Vec::new(), Vec::new(), Scratch::default());
-        let area = saliency(&sep, &f, &mut a, &mut s).unwrap();
-        assert_eq!(saliency(&full, &f, &mut b, &mut s), Some(area));
+        let mut outs = vec![Vec::new(), Vec::new()];
+        let areas = saliencies(&[&sep, &full], &f, &mut outs, &mut Scratch::default());
+        let area = areas[0].unwrap();
+        assert_eq!(areas[1], Some(area));
         assert_eq!(area, Area { top: 5, left: 5, bottom: 9, right: 18 });
         for r in area.top..=area.bottom {
             for c in area.left..=area.right {
-                assert!((a[r * 23 + c] - b[r * 23 + c]).abs() < 1e-5);
+                assert!((outs[0][r * 23 + c] - outs[1][r * 23 + c]).abs() < 1e-5);
             }
         }
     }
@@ -311,9 +374,9 @@ mod tests {
     fn small_levels_have_no_area() {
         let pair = SeparablePair { row: vec![1.0; 10], col: vec![1.0; 10] };
         let bank = FilterBank::Separable { terms: vec![Term::new(0, &pair)] };
-        let (mut out, mut s) = (Vec::new(), Scratch::default());
-        assert_eq!(saliency(&bank, &feats(9, 40), &mut out, &mut s), None);
-        assert_eq!(saliency(&bank, &Fhog::default(), &mut out, &mut s), None);
-        assert!(saliency(&bank, &feats(10, 10), &mut out, &mut s).is_some());
+        let (mut outs, mut s) = (vec![Vec::new()], Scratch::default());
+        assert_eq!(saliencies(&[&bank], &feats(9, 40), &mut outs, &mut s), vec![None]);
+        assert_eq!(saliencies(&[&bank], &Fhog::default(), &mut outs, &mut s), vec![None]);
+        assert!(saliencies(&[&bank], &feats(10, 10), &mut outs, &mut s)[0].is_some());
     }
 }

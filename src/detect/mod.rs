@@ -68,12 +68,14 @@ pub enum ModelError {
     },
 }
 
-/// The model file: `flag` if given, else `$YANIMOJI_DLIB_MODEL`, else [`DEFAULT_MODEL_PATH`].
+/// The model file: `flag` if given, else `$YANIMOJI_DLIB_MODEL` if set, else
+/// [`DEFAULT_MODEL_PATH`]. The first place given decides: a named file that does not exist is an
+/// error, not a reason to look further.
 ///
 /// # Errors
 /// [`ModelError::NotFound`] listing the places searched.
 pub fn locate_model(flag: Option<&Path>) -> Result<PathBuf, ModelError> {
-    let env = std::env::var_os(MODEL_ENV).map(PathBuf::from);
+    let env = std::env::var_os(MODEL_ENV).filter(|v| !v.is_empty()).map(PathBuf::from);
     locate_model_in(flag, env.as_deref(), Path::new(DEFAULT_MODEL_PATH))
 }
 
@@ -83,7 +85,10 @@ fn locate_model_in(flag: Option<&Path>, env: Option<&Path>, default: &Path) -> R
         match place {
             None => searched.push(format!("{what} (not given)")),
             Some(path) if path.is_file() => return Ok(path.to_path_buf()),
-            Some(path) => searched.push(format!("{what} {} (no such file)", path.display())),
+            Some(path) => {
+                searched.push(format!("{what} {} (no such file)", path.display()));
+                break;
+            }
         }
     }
     Err(ModelError::NotFound { searched })
@@ -222,8 +227,10 @@ mod tests {
         assert_eq!(locate_model_in(Some(&b), Some(&a), &a).unwrap(), b);
         assert_eq!(locate_model_in(None, Some(&b), &a).unwrap(), b);
         assert_eq!(locate_model_in(None, None, &b).unwrap(), b);
-        let err = locate_model_in(Some(&a), None, &missing).unwrap_err().to_string();
+        // A place named but missing is an error, even when a later place has the file.
+        let err = locate_model_in(Some(&a), Some(&b), &b).unwrap_err().to_string();
         assert!(err.contains("--model") && err.contains("a.dat (no such file)"), "{err}");
+        let err = locate_model_in(None, None, &missing).unwrap_err().to_string();
         assert!(err.contains("YANIMOJI_DLIB_MODEL (not given)") && err.contains("missing.dat"), "{err}");
         assert!(err.contains("libdlib-data"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -331,7 +331,7 @@ impl<'r, 'b> ModelParser<'r, 'b> {
         self.forests()?;
         self.anchor_indices()?;
         let features = self.deltas()?;
-        self.assemble(features)
+        Ok(self.assemble(features))
     }
 
     fn version(&mut self) -> Result<(), FormatError> {
@@ -538,10 +538,10 @@ impl<'r, 'b> ModelParser<'r, 'b> {
         Ok(())
     }
 
-    fn assemble(self, features: Vec<FeaturePixel>) -> Result<ShapePredictor, FormatError> {
+    fn assemble(self, features: Vec<FeaturePixel>) -> ShapePredictor {
         let (reference_centred, reference_spread) = centred_points(&self.initial_shape);
         let max_features = self.cascades.iter().map(|c| c.features.len()).max().unwrap_or(0);
-        Ok(ShapePredictor {
+        ShapePredictor {
             initial_shape: self.initial_shape,
             reference_centred,
             reference_spread,
@@ -551,7 +551,7 @@ impl<'r, 'b> ModelParser<'r, 'b> {
             leaves: self.leaves,
             features,
             max_features,
-        })
+        }
     }
 }
 

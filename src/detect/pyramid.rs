@@ -20,14 +20,10 @@ pub(crate) struct Planar {
 impl Planar {
     /// Splits interleaved RGB bytes (`width × height × 3`, row by row) into planes.
     pub(crate) fn from_interleaved(width: usize, height: usize, data: &[u8]) -> Self {
-        let mut channels: [Vec<u8>; 3] = Default::default();
-        for channel in &mut channels {
-            channel.reserve_exact(width * height);
-        }
-        for px in data.chunks_exact(3) {
-            for (channel, &v) in channels.iter_mut().zip(px) {
-                channel.push(v);
-            }
+        let mut channels: [Vec<u8>; 3] = std::array::from_fn(|_| vec![0; width * height]);
+        let [r, g, b] = &mut channels;
+        for (((px, r), g), b) in data.chunks_exact(3).zip(r).zip(g).zip(b) {
+            (*r, *g, *b) = (px[0], px[1], px[2]);
         }
         Self { width, height, channels }
     }
@@ -117,7 +113,14 @@ impl Gathered {
 
 /// Makes `slots` hold source rows `top` and `bottom` (reusing what is there: consecutive output
 /// rows share source rows) and returns their indices.
-fn fetch(slots: &mut [Gathered; 2], top: usize, bottom: usize, plane: &[u8], width: usize, plan: &ColumnPlan) -> (usize, usize) {
+fn fetch(
+    slots: &mut [Gathered; 2],
+    top: usize,
+    bottom: usize,
+    plane: &[u8],
+    width: usize,
+    plan: &ColumnPlan,
+) -> (usize, usize) {
     let row_of = |r: usize| &plane[r * width..][..width];
     let upper = match slots.iter().position(|g| g.row == top) {
         Some(i) => i,
@@ -137,6 +140,17 @@ fn fetch(slots: &mut [Gathered; 2], top: usize, bottom: usize, plane: &[u8], wid
         other
     };
     (upper, lower)
+}
+
+/// `v as i32 as u8` for `0 ≤ v < 2²²` (dlib's truncating conversion), with float operations
+/// only: Rust's saturating float-to-int cast does not vectorise on SSE2.
+#[inline(always)]
+fn truncate_to_byte(v: f32) -> u8 {
+    // Adding 2²³ leaves the integer part in the mantissa's low bits, rounded to nearest.
+    const MAGIC: f32 = 8_388_608.0;
+    let nearest = (v + MAGIC) - MAGIC;
+    let floor = if nearest > v { nearest - 1.0 } else { nearest };
+    ((floor + MAGIC).to_bits() & 0xFF) as u8
 }
 
 /// dlib's `resize_image(in, out, interpolate_bilinear())` for RGB images: every output pixel
@@ -171,13 +185,14 @@ pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
             let out_row = &mut out_plane[r * out_w..][..out_w];
             let (u, l) = fetch(slots, top, bottom, plane, src.width, &plan);
             let (upper, lower) = (&slots[u], &slots[l]);
-            let [tl, tr, bl, br] = &weights;
+            let [tl, tr, bl, br] = weights.each_ref().map(|w| &w[..simd]);
+            let (ul, ur, ll, lr) =
+                (&upper.left[..simd], &upper.right[..simd], &lower.left[..simd], &lower.right[..simd]);
             for (i, o) in out_row[..simd].iter_mut().enumerate() {
-                let value = tl[i] * upper.left[i] + tr[i] * upper.right[i] + bl[i] * lower.left[i]
-                    + br[i] * lower.right[i];
-                *o = value as u8;
+                *o = truncate_to_byte(tl[i] * ul[i] + tr[i] * ur[i] + bl[i] * ll[i] + br[i] * lr[i]);
             }
-            let (upper_px, lower_px) = (&plane[top * src.width..][..src.width], &plane[bottom * src.width..][..src.width]);
+            let (upper_px, lower_px) =
+                (&plane[top * src.width..][..src.width], &plane[bottom * src.width..][..src.width]);
             let tail = plan.left.iter().zip(&plan.right).skip(simd).zip(&plan.tail);
             for (o, ((&li, &ri), &lr)) in out_row[simd..].iter_mut().zip(tail) {
                 let top_mix = (1.0 - lr) * f64::from(upper_px[li]) + lr * f64::from(upper_px[ri]);
@@ -315,6 +330,17 @@ mod tests {
         assert_eq!(pyramid_up2_size(3, 2), Some((8, 5)));
         assert_eq!(level_count(640, 480, 64, 64, 1000), 12);
         assert_eq!(level_count(0, 0, 64, 64, 1000), 1);
+    }
+
+    #[test]
+    fn byte_truncation_matches_the_cast() {
+        for i in 0..=65536 {
+            let v = i as f32 * (255.999 / 65536.0);
+            assert_eq!(truncate_to_byte(v), v as i32 as u8, "{v}");
+        }
+        for v in [0.0, 0.5, 1.0, 1.5, 2.5, 254.99998, 255.0, 255.5] {
+            assert_eq!(truncate_to_byte(v), v as i32 as u8, "{v}");
+        }
     }
 
     #[test]

@@ -44,11 +44,12 @@ impl<'a> Reader<'a> {
         self.bytes.len() - self.pos
     }
 
+    #[cold]
     pub(crate) fn error(&self, offset: usize, problem: impl Into<String>) -> FormatError {
         FormatError { offset, problem: problem.into() }
     }
 
-    #[inline]
+    #[inline(always)]
     fn byte(&mut self) -> Result<u8, FormatError> {
         let b = *self.bytes.get(self.pos).ok_or_else(|| self.error(self.pos, "unexpected end of file"))?;
         self.pos += 1;
@@ -57,27 +58,34 @@ impl<'a> Reader<'a> {
 
     /// dlib's compact integer: a control byte (bit 7 = negative, low 4 bits = byte count 1–8),
     /// then that many bytes, least significant first. Returns (negative, magnitude).
-    #[inline]
+    #[inline(always)]
     fn compact(&mut self, signed: bool) -> Result<(bool, u64), FormatError> {
         let start = self.pos;
         let control = self.byte()?;
-        let negative = control & 0x80 != 0;
         // Unsigned values keep the sign bit in the size, as dlib's `size &= 0x8F` does, so a
         // negative unsigned value is an oversize error there and here.
         let size = if signed { control & 0x0F } else { control & 0x8F };
         if size == 0 || size > 8 || control & 0x70 != 0 {
-            return Err(self.error(start, format!("not a dlib integer (control byte {control:#04x})")));
+            return Err(self.not_an_integer(start, control));
         }
         let size = usize::from(size);
-        if self.remaining() < size {
+        let rest = &self.bytes[self.pos..];
+        // Away from the end of the input, one 8-byte little-endian load and a mask (model
+        // files hold tens of millions of these integers).
+        let magnitude = if let Some(window) = rest.first_chunk::<8>() {
+            u64::from_le_bytes(*window) & (u64::MAX >> (64 - 8 * size))
+        } else if rest.len() >= size {
+            rest[..size].iter().rev().fold(0, |m, &b| m << 8 | u64::from(b))
+        } else {
             return Err(self.error(start, "unexpected end of file inside an integer"));
-        }
-        let mut magnitude = 0u64;
-        for (i, &b) in self.bytes[self.pos..self.pos + size].iter().enumerate() {
-            magnitude |= u64::from(b) << (8 * i);
-        }
+        };
         self.pos += size;
-        Ok((negative, magnitude))
+        Ok((control & 0x80 != 0, magnitude))
+    }
+
+    #[cold]
+    fn not_an_integer(&self, start: usize, control: u8) -> FormatError {
+        self.error(start, format!("not a dlib integer (control byte {control:#04x})"))
     }
 
     /// An unsigned integer (`unsigned long`, `uint64`).
@@ -87,7 +95,7 @@ impl<'a> Reader<'a> {
     }
 
     /// A signed integer (`long`, `int`, `int64`, `int16`).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn i64(&mut self) -> Result<i64, FormatError> {
         let start = self.pos;
         let (negative, magnitude) = self.compact(true)?;
@@ -132,7 +140,7 @@ impl<'a> Reader<'a> {
     }
 
     /// A `float`: dlib casts the mantissa to float, then scales by the exponent.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn f32(&mut self) -> Result<f32, FormatError> {
         let start = self.pos;
         if self.bytes.get(self.pos).is_some_and(|b| b & 0x70 != 0) {
@@ -150,7 +158,7 @@ impl<'a> Reader<'a> {
     }
 
     /// A finite `float`; `what` names the value in the error.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn finite_f32(&mut self, what: &str) -> Result<f32, FormatError> {
         let start = self.pos;
         let value = self.f32()?;
@@ -241,6 +249,22 @@ mod tests {
         assert_eq!(r.i64().unwrap(), -5);
         assert_eq!(r.remaining(), 0);
         assert!(r.u64().is_err());
+    }
+
+    #[test]
+    fn integers_read_the_same_near_the_end_of_the_input() {
+        // 0x0102030405 in 5 bytes, then padding that must not leak into the value.
+        let encoded = [0x05, 0x05, 0x04, 0x03, 0x02, 0x01];
+        let mut padded = encoded.to_vec();
+        padded.extend_from_slice(&[0xFF; 8]);
+        for bytes in [&encoded[..], &padded[..]] {
+            let mut r = Reader::new(bytes);
+            assert_eq!(r.u64().unwrap(), 0x01_0203_0405);
+            assert_eq!(r.position(), 6);
+        }
+        let mut r = Reader::new(&[0x88, 1, 2, 3, 4, 5, 6, 7, 0x7F, 0xAA]);
+        assert_eq!(r.i64().unwrap(), -0x7F07_0605_0403_0201);
+        assert!(Reader::new(&[0x03, 1, 2]).i64().is_err());
     }
 
     #[test]
