@@ -138,7 +138,8 @@ fn the_predictor_gives_dlibs_points_within_0_05_px() {
                 for (v, d) in [(p.x, q[0]), (p.y, q[1])] {
                     // dlib returns its float shape rounded; agreement within 0.05 px means the same
                     // integer, or a value within 0.05 of the half-way point between the two.
-                    if v.round() as i64 == d {
+                    // dlib rounds as floor(v + 0.5) in f64.
+                    if (f64::from(v) + 0.5).floor() as i64 == d {
                         exact += 1;
                     } else if (v - d as f32).abs() > 0.55 {
                         problems.push(format!(

@@ -22,6 +22,14 @@ pub enum AvatarCommand {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Also render each blendshape at weight 1 (frontal, neutral identity), run dlib's detector
+        /// on it, and give the detected points' displacement and class beside the anchors'.
+        #[arg(long)]
+        detector: bool,
+        /// With --detector: dlib's 68-point model [default: $YANIMOJI_DLIB_MODEL, else
+        /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
+        #[arg(long, requires = "detector")]
+        model: Option<PathBuf>,
     },
 }
 
@@ -33,6 +41,8 @@ pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
             println!("wrote {}", out.display());
             Ok(Outcome::Ok)
         }
-        AvatarCommand::Info { path, json } => super::avatar_info::run(&path, json),
+        AvatarCommand::Info { path, json, detector, model } => {
+            super::avatar_info::run(&path, json, detector.then_some(model.as_deref()))
+        }
     }
 }

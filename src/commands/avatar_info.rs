@@ -5,21 +5,75 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
+use anyhow::Context;
+
 use super::Outcome;
 use yanimoji::avatar::observability::{observability, Observability, ObservabilityClass};
 use yanimoji::avatar::{self, Avatar, MorphWeights};
+use yanimoji::detect::{self, LandmarkDetector};
+use yanimoji::face::Generator;
+use yanimoji::report::detected::{detected_observability, DetectedRow, DetectorRig};
 
-/// Loads `path` and prints its description, as text or JSON.
-pub fn run(path: &Path, as_json: bool) -> anyhow::Result<Outcome> {
+/// Loads `path` and prints its description, as text or JSON. With `detector` (`Some(model flag)`),
+/// adds the detector's observability table.
+pub fn run(path: &Path, as_json: bool, detector: Option<Option<&Path>>) -> anyhow::Result<Outcome> {
     let avatar = avatar::load(path)?;
     let table = observability(&avatar);
+    let detected = match detector {
+        None => None,
+        Some(model) => Some(detected_table(&avatar, model)?),
+    };
     let text = if as_json {
-        serde_json::to_string_pretty(&to_json(&avatar, table.as_ref()))? + "\n"
+        let mut value = to_json(&avatar, table.as_ref());
+        if let Some(rows) = &detected {
+            value["detector_observability"] = json!({"legend": legend(), "rows": rows});
+        }
+        serde_json::to_string_pretty(&value)? + "\n"
     } else {
-        to_text(&avatar, table.as_ref())
+        let mut text = to_text(&avatar, table.as_ref());
+        if let Some(rows) = &detected {
+            text += &detected_text(rows, table.as_ref());
+        }
+        text
     };
     print!("{text}");
     Ok(Outcome::Ok)
+}
+
+fn detected_table(avatar: &Avatar, model: Option<&Path>) -> anyhow::Result<Vec<DetectedRow>> {
+    let generator = Generator::from_avatar(avatar)
+        .with_context(|| format!("--detector: {} has no landmark anchors", avatar.source().display()))?;
+    let detector = LandmarkDetector::new(detect::load_predictor(&detect::locate_model(model)?)?, 1);
+    let rig = DetectorRig::new(avatar, &generator, &detector);
+    detected_observability(&rig).with_context(|| {
+        format!("--detector: no face found on the neutral render of {}", avatar.source().display())
+    })
+}
+
+fn detected_text(rows: &[DetectedRow], anchors: Option<&Observability>) -> String {
+    let mut out = String::from(
+        "detector observability: detected-point displacement at weight 1 (frontal render, dlib), \
+         in the detected neutral's IOD, beside the anchors'\n",
+    );
+    let _ = writeln!(out, "  {}", legend());
+    let _ = writeln!(out, "  det  max/IOD  rms/IOD  anchors  max/IOD  shape");
+    let mut rows: Vec<&DetectedRow> = rows.iter().collect();
+    rows.sort_by(|a, b| b.max_iod.unwrap_or(-1.0).total_cmp(&a.max_iod.unwrap_or(-1.0)));
+    for r in rows {
+        let anchor = anchors.and_then(|t| t.rows.iter().find(|a| a.blendshape == Some(r.blendshape)));
+        let value = |v: Option<f32>| v.map_or_else(|| "no face".to_owned(), |v| format!("{v:.4}"));
+        let _ = writeln!(
+            out,
+            "  {:<3}  {:>7}  {:>7}  {:<7}  {:>7}  {}",
+            r.class.letter(),
+            value(r.max_iod),
+            value(r.rms_iod),
+            anchor.map_or('-', |a| a.class.letter()),
+            value(anchor.map(|a| a.max_iod)),
+            r.blendshape.seed_name()
+        );
+    }
+    out
 }
 
 fn legend() -> String {

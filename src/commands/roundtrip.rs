@@ -13,7 +13,7 @@ use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::mapper::Profile;
 use yanimoji::output::atomic;
-use yanimoji::report::detected::DetectorRig;
+use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
 use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 
 use super::synth::{ContourChoice, IdentityChoice};
@@ -84,6 +84,10 @@ pub struct RoundtripArgs {
     /// (the generator's camera and identity) and run through dlib's detector and predictor.
     #[arg(long, value_enum, default_value_t = LandmarkChoice::Anchors)]
     pub landmarks: LandmarkChoice,
+    /// Group the table by the anchors' observability classes or the detector's (`avatar info
+    /// --detector`) [default: the detector's with `--landmarks detector`].
+    #[arg(long, value_enum)]
+    pub classes: Option<LandmarkChoice>,
     /// With `--landmarks detector`: dlib's 68-point model [default: $YANIMOJI_DLIB_MODEL, else
     /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
     #[arg(long)]
@@ -145,6 +149,19 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             classes[b.index()] = row.class;
         }
     }
+    let by_detector = args.classes.unwrap_or(args.landmarks) == LandmarkChoice::Detector;
+    let detector = if args.landmarks == LandmarkChoice::Detector || by_detector {
+        let model = detect::locate_model(args.model.as_deref())?;
+        Some(LandmarkDetector::new(detect::load_predictor(&model)?, 1))
+    } else {
+        None
+    };
+    let rig = detector.as_ref().map(|d| DetectorRig::new(&avatar, &generator, d));
+    if let (true, Some(rig)) = (by_detector, &rig) {
+        let rows = detected_observability(rig)
+            .with_context(|| format!("{}: no face found on the neutral render", args.avatar.display()))?;
+        classes = detected_classes(&rows);
+    }
     let spec = RoundTripSpec {
         count: args.count,
         seed: args.seed,
@@ -156,15 +173,12 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         contour: args.contour.into(),
         ..RoundTripSpec::default()
     };
-    let result = match args.landmarks {
-        LandmarkChoice::Anchors => report::run(&generator, &classes, &spec, &mapper)?,
-        LandmarkChoice::Detector => {
-            let model = detect::locate_model(args.model.as_deref())?;
-            let detector = LandmarkDetector::new(detect::load_predictor(&model)?, 1);
-            let rig = DetectorRig::new(&avatar, &generator, &detector);
-            report::run_from(&generator, &classes, &spec, &mapper, LandmarkSource::Detector(&rig))?
-        }
+    let source = match (&rig, args.landmarks) {
+        (Some(rig), LandmarkChoice::Detector) => LandmarkSource::Detector(rig),
+        _ => LandmarkSource::Anchors,
     };
+    let mut result = report::run_from(&generator, &classes, &spec, &mapper, source)?;
+    result.classes = if by_detector { "detector" } else { "anchors" }.to_owned();
     print!("{}", report::table::text(&result));
     if let Some(path) = &args.json {
         let mut json = serde_json::to_vec_pretty(&result)?;

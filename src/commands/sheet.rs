@@ -10,15 +10,17 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use yanimoji::avatar::{self, observability};
 use yanimoji::blendshape::Blendshape;
+use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::output::{atomic, exr};
 use yanimoji::render::{Film, Settings};
-use yanimoji::report::{self, MapperChoice, RoundTripSpec};
+use yanimoji::report::detected::DetectorRig;
+use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 use yanimoji::sheet::{self, expression, TileRenderer};
 
 use super::render_input::parse_size;
-use super::roundtrip::MapperName;
+use super::roundtrip::{LandmarkChoice, MapperName};
 use super::Outcome;
 
 /// Flags of `sheet`.
@@ -45,9 +47,15 @@ pub struct SheetArgs {
     /// Lay out the expression presets instead of the blendshapes.
     #[arg(long, conflicts_with = "roundtrip")]
     pub presets: bool,
-    /// Draw the generator's 68 landmarks on each tile (same camera).
+    /// Draw the generator's 68 landmarks on each tile (same camera). With --roundtrip: draw the
+    /// points the mapper saw on the truth tiles, through the generator's camera; `detector` runs
+    /// the round trip through dlib's detector on renders and draws the detected points.
+    #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "anchors")]
+    pub landmarks: Option<LandmarkChoice>,
+    /// With `--landmarks detector`: dlib's 68-point model [default: $YANIMOJI_DLIB_MODEL, else
+    /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
     #[arg(long)]
-    pub landmarks: bool,
+    pub model: Option<PathBuf>,
     /// Also write the tiles' linear beauty as an EXR mosaic beside the PNG (same name, .exr).
     #[arg(long)]
     pub exr: bool,
@@ -107,7 +115,10 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
     };
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar).ok();
-    if (args.landmarks || args.roundtrip) && generator.is_none() {
+    if args.landmarks == Some(LandmarkChoice::Detector) && !args.roundtrip {
+        bail!("--landmarks detector: only with --roundtrip (expression tiles show the generator's points)");
+    }
+    if (args.landmarks.is_some() || args.roundtrip) && generator.is_none() {
         bail!("{}: has no landmark anchors (needed for --landmarks and --roundtrip)", args.avatar.display());
     }
     let settings = Settings { samples_per_pixel: args.spp, ..Settings::default() };
@@ -132,19 +143,34 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
             samples_per_identity: args.count,
             ..RoundTripSpec::default()
         };
-        let result = report::run(generator, &classes, &spec, &mapper)?;
+        let result = match args.landmarks {
+            Some(LandmarkChoice::Detector) => {
+                let model = detect::locate_model(args.model.as_deref())?;
+                let detector = LandmarkDetector::new(detect::load_predictor(&model)?, 1);
+                let rig = DetectorRig::new(&avatar, generator, &detector);
+                report::run_from(generator, &classes, &spec, &mapper, LandmarkSource::Detector(&rig))?
+            }
+            _ => report::run(generator, &classes, &spec, &mapper)?,
+        };
+        let seen_through = args.landmarks.map(|_| *generator.camera());
+        if let Some(camera) = seen_through {
+            renderer = renderer.with_camera(camera.with_size(tile_w, tile_h));
+        }
         let bar = progress_bar(3 * args.count);
         let pixmap =
-            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|n| bar.set_position(n as u64))?;
+            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, seen_through.as_ref(), &|n| {
+                bar.set_position(n as u64)
+            })?;
         bar.finish_and_clear();
         pixmap
     } else {
         let entries =
             if args.presets { expression::preset_entries() } else { expression::blendshape_entries(&shapes) };
         let bar = progress_bar(entries.len());
-        let sheet = sheet::render_sheet(&mut renderer, &entries, args.columns, args.landmarks, &|n| {
-            bar.set_position(n as u64)
-        })?;
+        let sheet =
+            sheet::render_sheet(&mut renderer, &entries, args.columns, args.landmarks.is_some(), &|n| {
+                bar.set_position(n as u64)
+            })?;
         bar.finish_and_clear();
         if args.exr {
             let beauty: Vec<_> = sheet.tiles.iter().map(|t| t.beauty.clone()).collect();

@@ -4,33 +4,38 @@
 //!
 //! dlib sums each output in three interleaved partial sums (taps 0,3,6,…; 1,4,7,…; 2,5,8,…)
 //! for columns its 8-wide SIMD loop covers, and in one running sum for the columns after it.
-//! Each pass here works on 4 outputs at once across the direction it does not filter: the
-//! row pass on 4 rows (reading a plane stored 4 rows interleaved), the column pass on 4
-//! columns, so every load is a whole, non-overlapping group of 4.
+//! Each pass here computes 4 outputs at once across the direction it does not filter: the
+//! row pass 4 rows (reading a plane stored 4 rows interleaved), the column pass 4 columns, so
+//! every load is one whole group of 4 values.
 
 use super::fhog::{Fhog, PLANES};
 use super::svd::SeparablePair;
 
-/// Outputs per register block of the kernels.
-const LANES: usize = 4;
+/// Four lanes: the unit of every load, multiply and add of the kernels (one SSE register).
+type Quad = [f32; 4];
 
-/// A filter tap repeated across the lanes, aligned so the multiply can read it straight from
-/// memory (SSE has no broadcast load).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(align(16))]
-pub(crate) struct Splat([f32; LANES]);
+#[inline(always)]
+fn mul(a: Quad, b: Quad) -> Quad {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
+}
 
-/// One separable term of a filter bank: a row filter and a column filter on one plane.
+#[inline(always)]
+fn add(a: Quad, b: Quad) -> Quad {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+}
+
+/// One separable term of a filter bank: a row filter and a column filter on one plane, each
+/// tap repeated across a quad.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Term {
     pub plane: usize,
-    row: Vec<Splat>,
-    col: Vec<Splat>,
+    row: Vec<Quad>,
+    col: Vec<Quad>,
 }
 
 impl Term {
     pub(crate) fn new(plane: usize, pair: &SeparablePair) -> Self {
-        let splat = |taps: &[f32]| taps.iter().map(|&t| Splat([t; LANES])).collect();
+        let splat = |taps: &[f32]| taps.iter().map(|&t| [t; 4]).collect();
         Self { plane, row: splat(&pair.row), col: splat(&pair.col) }
     }
 }
@@ -79,20 +84,13 @@ fn store(out: &mut f32, value: f32, accumulate: bool) {
 /// Reusable buffers for `saliencies`.
 #[derive(Default)]
 pub(crate) struct Scratch {
-    /// The current plane, 4 rows interleaved (`[row / 4][column][row % 4]`), then slack.
-    quads: Vec<f32>,
-    /// Whether each group of 4 rows of `quads` is all zeros (the padding, or blank image).
-    zero_quads: Vec<bool>,
-    /// The row pass output, in blocks of 4 columns (`[column / 4][row][column % 4]`).
-    rows_filtered: Vec<f32>,
-}
-
-/// The plane geometry the separable kernels share.
-struct Geometry {
-    nr: usize,
-    nc: usize,
-    /// Rows rounded up to a multiple of `LANES`.
-    nr4: usize,
+    /// The current plane, 4 rows interleaved: `quads[group · nc + c][j]` is row `4·group + j`.
+    quads: Vec<Quad>,
+    /// Whether each row group of `quads` is all zeros (the padding, or a blank image part).
+    zero_groups: Vec<bool>,
+    /// The row pass output in blocks of 4 columns: `[block · nr4 + row][i]` is column
+    /// `first_col + 4·block + i`.
+    rows_filtered: Vec<Quad>,
 }
 
 /// Every detector's score at every position of `feats` (row-major, `feats.rows × feats.cols`)
@@ -114,7 +112,6 @@ pub(crate) fn saliencies(
     if nr == 0 || nc == 0 {
         return areas;
     }
-    let geometry = Geometry { nr, nc, nr4: nr.div_ceil(LANES) * LANES };
     let mut done = vec![0usize; banks.len()];
     for plane in 0..PLANES {
         let mut interleaved = false;
@@ -122,10 +119,10 @@ pub(crate) fn saliencies(
             let FilterBank::Separable { terms } = bank else { continue };
             while let Some(term) = terms.get(done[d]).filter(|t| t.plane == plane) {
                 if !interleaved {
-                    interleave_rows(feats.plane_with_slack(plane), &geometry, scratch);
+                    interleave_rows(feats.plane_with_slack(plane), nr, nc, scratch);
                     interleaved = true;
                 }
-                areas[d] = separable(&geometry, term, &mut outs[d], scratch, done[d] > 0);
+                areas[d] = separable(nr, nc, term, &mut outs[d], scratch, done[d] > 0);
                 done[d] += 1;
             }
         }
@@ -141,147 +138,194 @@ pub(crate) fn saliencies(
 }
 
 /// Copies a plane into `scratch.quads`, 4 rows interleaved (rows past the end are zeros), and
-/// notes which groups of 4 rows are all zeros.
-fn interleave_rows(plane: &[f32], g: &Geometry, scratch: &mut Scratch) {
-    let groups = g.nr4 / LANES;
+/// notes which row groups are all zeros.
+fn interleave_rows(plane: &[f32], nr: usize, nc: usize, scratch: &mut Scratch) {
+    let groups = nr.div_ceil(4);
     scratch.quads.clear();
-    // Slack: the last column block's windows may read a few groups past a row group's end.
-    scratch.quads.resize((groups * g.nc + 4 * LANES) * LANES, 0.0);
-    scratch.zero_quads.clear();
+    // Slack: the last column block's windows may read a few quads past a row group's end.
+    scratch.quads.resize(groups * nc + 4, [0.0; 4]);
+    scratch.zero_groups.clear();
     for group in 0..groups {
-        let dst = &mut scratch.quads[group * g.nc * LANES..][..g.nc * LANES];
+        let dst = &mut scratch.quads[group * nc..][..nc];
         let mut zero = true;
-        for j in 0..LANES.min(g.nr - group * LANES) {
-            let src = &plane[(group * LANES + j) * g.nc..][..g.nc];
-            for (quad, &v) in dst.chunks_exact_mut(LANES).zip(src) {
+        for j in 0..4.min(nr - group * 4) {
+            for (quad, &v) in dst.iter_mut().zip(&plane[(group * 4 + j) * nc..][..nc]) {
                 quad[j] = v;
                 zero &= v == 0.0;
             }
         }
-        scratch.zero_quads.push(zero);
+        scratch.zero_groups.push(zero);
     }
 }
 
-/// Runs `f` on the taps, copied into a fixed-size local array when `N > 0` so that the kernels
-/// below unroll completely, keep the taps in registers and lose their bounds checks.
+/// `Σ_n window[n] · taps[n]` over quads, in dlib's three interleaved partial sums (its SIMD
+/// columns) or one running sum (its scalar tail). dlib starts each sum at 0; starting at the
+/// first product instead differs only in the sign of a zero sum, which no comparison or
+/// score can see.
 #[inline(always)]
-fn with_taps<const N: usize, R>(taps: &[Splat], f: impl FnOnce(&[Splat]) -> R) -> R {
-    if N == 0 {
-        f(taps)
-    } else {
-        let local: [Splat; N] = std::array::from_fn(|n| taps[n]);
-        f(&local)
-    }
-}
-
-/// `LANES` outputs under `taps`: output `k` is `Σ_n window[n·STRIDE + k] · taps[n]`, summed
-/// in dlib's three interleaved partial sums (its SIMD columns) or in one running sum (its
-/// scalar tail columns). dlib starts each sum at 0; starting at the first product instead
-/// differs only in the sign of a zero sum, which no comparison or score can see.
-#[inline(always)]
-fn block<const STRIDE: usize>(window: &[f32], taps: &[Splat], interleaved: bool) -> [f32; LANES] {
-    let window = &window[..(taps.len() - 1) * STRIDE + LANES];
-    let load = |n: usize| -> [f32; LANES] { window[n * STRIDE..][..LANES].try_into().expect("LANES values") };
-    let product = |n: usize| -> [f32; LANES] {
-        let p = load(n);
-        std::array::from_fn(|k| p[k] * taps[n].0[k])
-    };
-    let add = |sum: &mut [f32; LANES], n: usize| {
-        let p = load(n);
-        for k in 0..LANES {
-            sum[k] += p[k] * taps[n].0[k];
-        }
-    };
+fn dot(window: &[Quad], taps: &[Quad], interleaved: bool) -> Quad {
+    let window = &window[..taps.len()];
+    let term = |n: usize| mul(window[n], taps[n]);
     if !interleaved || taps.len() < 3 {
         // With fewer than three taps dlib's interleaved loop does not run either.
-        let mut s = product(0);
+        let mut s = term(0);
         for n in 1..taps.len() {
-            add(&mut s, n);
+            s = add(s, term(n));
         }
         return s;
     }
-    let (mut s0, mut s1, mut s2) = (product(0), product(1), product(2));
+    let (mut s0, mut s1, mut s2) = (term(0), term(1), term(2));
     let mut n = 3;
     while n + 2 < taps.len() {
-        add(&mut s0, n);
-        add(&mut s1, n + 1);
-        add(&mut s2, n + 2);
+        s0 = add(s0, term(n));
+        s1 = add(s1, term(n + 1));
+        s2 = add(s2, term(n + 2));
         n += 3;
     }
     for i in n..taps.len() {
-        add(&mut s0, i);
+        s0 = add(s0, term(i));
     }
-    std::array::from_fn(|k| s0[k] + (s1[k] + s2[k]))
+    add(s0, add(s1, s2))
+}
+
+/// dlib's sums for 10 taps, written out (the frontal detector's filters are 10 × 10).
+#[inline(always)]
+fn dot10(w: &[Quad], t: &[Quad; 10], interleaved: bool) -> Quad {
+    let w: &[Quad; 10] = w[..10].try_into().expect("10 quads");
+    let p = |n: usize| mul(w[n], t[n]);
+    if interleaved {
+        let s0 = add(add(add(p(0), p(3)), p(6)), p(9));
+        let s1 = add(add(p(1), p(4)), p(7));
+        let s2 = add(add(p(2), p(5)), p(8));
+        add(s0, add(s1, s2))
+    } else {
+        let mut s = p(0);
+        for n in 1..10 {
+            s = add(s, p(n));
+        }
+        s
+    }
+}
+
+/// A row or column filter, as the passes below use it.
+trait Taps {
+    /// `Σ_n window[n] · taps[n]` in dlib's order for the column kind.
+    fn dot(&self, window: &[Quad], interleaved: bool) -> Quad;
+}
+
+/// Any number of taps.
+struct AnyTaps<'a>(&'a [Quad]);
+
+impl Taps for AnyTaps<'_> {
+    #[inline(always)]
+    fn dot(&self, window: &[Quad], interleaved: bool) -> Quad {
+        dot(window, self.0, interleaved)
+    }
+}
+
+/// Ten taps, the frontal detector's case, with the sums written out.
+struct TenTaps<'a>(&'a [Quad; 10]);
+
+impl Taps for TenTaps<'_> {
+    #[inline(always)]
+    fn dot(&self, window: &[Quad], interleaved: bool) -> Quad {
+        dot10(window, self.0, interleaved)
+    }
+}
+
+/// The column layout both passes share.
+struct Layout {
+    nc: usize,
+    /// Rows rounded up to a multiple of 4.
+    nr4: usize,
+    first_col: usize,
+    /// First column past dlib's SIMD columns.
+    split: usize,
+    /// Column blocks of 4 from `first_col`.
+    blocks: usize,
 }
 
 /// One separable term on the plane in `scratch.quads`: a row pass over every row, then a
-/// column pass. Taps of the frontal detector's length get a specialised copy.
+/// column pass over the valid area.
 fn separable(
-    g: &Geometry,
+    nr: usize,
+    nc: usize,
     term: &Term,
     out: &mut [f32],
     scratch: &mut Scratch,
     accumulate: bool,
 ) -> Option<Area> {
-    match (term.row.len(), term.col.len()) {
-        (10, 10) => separable_with::<10, 10>(g, term, out, scratch, accumulate),
-        _ => separable_with::<0, 0>(g, term, out, scratch, accumulate),
+    let area = valid_area(nr, nc, term.col.len(), term.row.len())?;
+    let (first_col, end_col) = (area.left, area.right + 1);
+    let layout = Layout {
+        nc,
+        nr4: nr.div_ceil(4) * 4,
+        first_col,
+        split: simd_end(first_col, end_col),
+        blocks: (end_col - first_col).div_ceil(4),
+    };
+    let Scratch { quads, zero_groups, rows_filtered: tmp } = scratch;
+    tmp.resize(layout.blocks * layout.nr4, [0.0; 4]);
+    match <&[Quad; 10]>::try_from(&term.row[..]) {
+        Ok(taps) => row_pass(&TenTaps(taps), quads, zero_groups, tmp, &layout),
+        Err(_) => row_pass(&AnyTaps(&term.row), quads, zero_groups, tmp, &layout),
+    }
+    match <&[Quad; 10]>::try_from(&term.col[..]) {
+        Ok(taps) => column_pass(&TenTaps(taps), tmp, out, &layout, area, accumulate),
+        Err(_) => column_pass(&AnyTaps(&term.col), tmp, out, &layout, area, accumulate),
+    }
+    Some(area)
+}
+
+/// The row pass: every row group of `quads`, every column block, into `tmp` in the column
+/// pass's layout. All-zero row groups give zeros without arithmetic.
+#[inline(always)]
+fn row_pass(taps: &impl Taps, quads: &[Quad], zero_groups: &[bool], tmp: &mut [Quad], g: &Layout) {
+    for (group, &zero) in zero_groups.iter().enumerate() {
+        let rows = &quads[group * g.nc..];
+        for b in 0..g.blocks {
+            let dst: &mut [Quad; 4] = (&mut tmp[b * g.nr4 + group * 4..][..4]).try_into().expect("4 quads");
+            if zero {
+                *dst = [[0.0; 4]; 4];
+                continue;
+            }
+            // Four output columns, each as a quad of 4 rows, transposed into the column
+            // pass's layout. Output column c's window starts at input column c - first_col.
+            let interleaved = g.first_col + b * 4 < g.split;
+            let w = &rows[b * 4..];
+            let cols = [
+                taps.dot(w, interleaved),
+                taps.dot(&w[1..], interleaved),
+                taps.dot(&w[2..], interleaved),
+                taps.dot(&w[3..], interleaved),
+            ];
+            for (r, quad) in dst.iter_mut().enumerate() {
+                *quad = [cols[0][r], cols[1][r], cols[2][r], cols[3][r]];
+            }
+        }
     }
 }
 
-/// `separable` for `ROW`/`COL` taps (0: any number).
-fn separable_with<const ROW: usize, const COL: usize>(
-    g: &Geometry,
-    term: &Term,
-    out: &mut [f32],
-    scratch: &mut Scratch,
-    accumulate: bool,
-) -> Option<Area> {
-    let (nr, nc, nr4) = (g.nr, g.nc, g.nr4);
-    let area = valid_area(nr, nc, term.col.len(), term.row.len())?;
-    let (first_col, end_col) = (area.left, area.right + 1);
-    let split = simd_end(first_col, end_col);
-    let blocks = (end_col - first_col).div_ceil(LANES);
-    let Scratch { quads, zero_quads, rows_filtered: tmp } = scratch;
-    tmp.resize(blocks * nr4 * LANES, 0.0);
-    with_taps::<ROW, _>(&term.row, |taps| {
-        for (group, &zero) in zero_quads.iter().enumerate() {
-            let rows = &quads[group * nc * LANES..];
-            for b in 0..blocks {
-                let at = |r: usize| (b * nr4 + group * LANES + r) * LANES;
-                if zero {
-                    tmp[at(0)..at(LANES)].fill(0.0);
-                    continue;
-                }
-                // Four output columns, each as a group of 4 rows, then transposed into the
-                // column pass's layout. The window of output column c starts at input column
-                // c - first_col.
-                let interleaved = first_col + b * LANES < split;
-                let column = |i: usize| block::<LANES>(&rows[(b * LANES + i) * LANES..], taps, interleaved);
-                let cols = [column(0), column(1), column(2), column(3)];
-                let dst = &mut tmp[at(0)..at(LANES)];
-                for (r, dst) in dst.chunks_exact_mut(LANES).enumerate() {
-                    for (i, d) in dst.iter_mut().enumerate() {
-                        *d = cols[i][r];
-                    }
-                }
-            }
-        }
-    });
-    with_taps::<COL, _>(&term.col, |taps| {
-        for b in 0..blocks {
-            let c = first_col + b * LANES;
-            let width = LANES.min(end_col - c);
-            let column = &tmp[b * nr4 * LANES..][..nr4 * LANES];
-            for r in area.top..=area.bottom {
-                let value = block::<LANES>(&column[(r - area.top) * LANES..], taps, c < split);
-                for (o, v) in out[r * nc + c..][..width].iter_mut().zip(value) {
+/// The column pass: every column block, every output row of `area`, into `out`.
+#[inline(always)]
+fn column_pass(taps: &impl Taps, tmp: &[Quad], out: &mut [f32], g: &Layout, area: Area, accumulate: bool) {
+    let end_col = area.right + 1;
+    for b in 0..g.blocks {
+        let c = g.first_col + b * 4;
+        let column = &tmp[b * g.nr4..][..g.nr4];
+        let interleaved = c < g.split;
+        for r in area.top..=area.bottom {
+            let value = taps.dot(&column[r - area.top..], interleaved);
+            let dst = &mut out[r * g.nc + c..][..4.min(end_col - c)];
+            if let Ok(dst) = <&mut [f32; 4]>::try_from(&mut *dst) {
+                *dst = if accumulate { add(*dst, value) } else { value };
+            } else {
+                for (o, v) in dst.iter_mut().zip(value) {
                     store(o, v, accumulate);
                 }
             }
         }
-    });
-    Some(area)
+    }
 }
 
 /// One full filter (dlib's `float_spatially_filter_image`): the interleaved sums run across

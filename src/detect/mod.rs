@@ -25,6 +25,7 @@ use glam::Vec2;
 
 pub use detector::FaceDetector;
 pub use predictor::ShapePredictor;
+pub use serialize::FormatError;
 pub use types::{Detection, FaceBox, GreyImage};
 
 use crate::landmarks::Landmarks;

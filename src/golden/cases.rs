@@ -99,7 +99,7 @@ pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
                 &MapperChoice::Solve(SolveSettings::default()),
             )
             .map_err(|e| e.to_string())?;
-            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, &|_| {})
+            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, None, &|_| {})
                 .map_err(|e| e.to_string())?
         }
     };

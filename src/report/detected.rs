@@ -5,7 +5,9 @@
 use glam::Vec2;
 use serde::Serialize;
 
+use crate::avatar::observability::ObservabilityClass;
 use crate::avatar::{Avatar, MorphWeights};
+use crate::blendshape::{Blendshape, Weights};
 use crate::detect::LandmarkDetector;
 use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
@@ -140,4 +142,72 @@ impl DisagreementSum {
 pub fn mean_offsets(pairs: &[(Landmarks, Landmarks)]) -> [Vec2; 68] {
     let n = pairs.len().max(1) as f32;
     std::array::from_fn(|i| pairs.iter().map(|(d, g)| d.point(i) - g.point(i)).sum::<Vec2>() / n)
+}
+
+/// One row of the detector's observability table: a blendshape at weight 1 (frontal, neutral
+/// identity), and how far it moves the *detected* points.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DetectedRow {
+    /// The blendshape (its seed name in JSON).
+    #[serde(serialize_with = "seed_name")]
+    pub blendshape: Blendshape,
+    /// Largest detected-point displacement from the detected neutral, in IODs (of the detected
+    /// neutral); `None` when no face was found at weight 1.
+    pub max_iod: Option<f32>,
+    /// Root mean square of the 68 displacements, in IODs.
+    pub rms_iod: Option<f32>,
+    /// The class of `max_iod` by the anchors' thresholds (`U` when no face was found).
+    #[serde(serialize_with = "class_letter")]
+    pub class: ObservabilityClass,
+}
+
+fn seed_name<S: serde::Serializer>(shape: &Blendshape, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(shape.seed_name())
+}
+
+fn class_letter<S: serde::Serializer>(class: &ObservabilityClass, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_char(class.letter())
+}
+
+/// The detector's observability table: each blendshape the avatar has, at weight 1, rendered
+/// frontally with the neutral identity and detected. `None` when the neutral face is not found.
+#[must_use]
+pub fn detected_observability(rig: &DetectorRig<'_>) -> Option<Vec<DetectedRow>> {
+    let mut scene = None;
+    let neutral = rig.detect(&mut scene, &FaceParams::default())?;
+    let iod = neutral.interocular_distance().max(1e-6);
+    let shapes: Vec<Blendshape> = Blendshape::ALL
+        .into_iter()
+        .filter(|&b| rig.avatar.morph_targets().iter().any(|t| t.blendshape == Some(b)))
+        .collect();
+    let rows = shapes
+        .into_iter()
+        .map(|blendshape| {
+            let params =
+                FaceParams { weights: Weights::NEUTRAL.with(blendshape, 1.0), ..FaceParams::default() };
+            let moved = rig.detect(&mut scene, &params).map(|detected| {
+                let squares: Vec<f32> =
+                    (0..68).map(|i| detected.point(i).distance_squared(neutral.point(i))).collect();
+                let max = squares.iter().copied().fold(0.0, f32::max).sqrt() / iod;
+                (max, (squares.iter().sum::<f32>() / 68.0).sqrt() / iod)
+            });
+            DetectedRow {
+                blendshape,
+                max_iod: moved.map(|m| m.0),
+                rms_iod: moved.map(|m| m.1),
+                class: moved.map_or(ObservabilityClass::Unobservable, |m| ObservabilityClass::of(m.0)),
+            }
+        })
+        .collect();
+    Some(rows)
+}
+
+/// The detector's class per blendshape (shapes the avatar lacks are `U`).
+#[must_use]
+pub fn detected_classes(rows: &[DetectedRow]) -> [ObservabilityClass; Blendshape::COUNT] {
+    let mut classes = [ObservabilityClass::Unobservable; Blendshape::COUNT];
+    for row in rows {
+        classes[row.blendshape.index()] = row.class;
+    }
+    classes
 }

@@ -98,6 +98,8 @@ pub struct RoundTrip {
     pub mapper: String,
     /// Number of samples.
     pub count: usize,
+    /// Whose observability classes group the rows: `anchors` or `detector`.
+    pub classes: String,
     /// One row per blendshape, seed order.
     pub blendshapes: Vec<BlendshapeStats>,
     /// Headline numbers.
@@ -401,6 +403,7 @@ pub fn summarise(
     RoundTrip {
         mapper: mapper.to_owned(),
         count: samples.len(),
+        classes: "anchors".to_owned(),
         blendshapes,
         summary,
         detector: None,

@@ -26,9 +26,18 @@ pub fn ordered(report: &RoundTrip) -> Vec<&BlendshapeStats> {
 #[must_use]
 pub fn text(report: &RoundTrip) -> String {
     let mut out = format!(
-        "round trip: mapper {}, {} samples (classes from the avatar's observability table)\n\
+        "round trip: mapper {}, {} samples (classes from the {} observability table)\n\
          {:<2} {:<16} {:>7} {:>7} {:>7} {:>8} {:>7}\n",
-        report.mapper, report.count, "", "blendshape", "MAE", "max", "r", "act.acc", "active"
+        report.mapper,
+        report.count,
+        if report.classes == "detector" { "detector's" } else { "avatar's" },
+        "",
+        "blendshape",
+        "MAE",
+        "max",
+        "r",
+        "act.acc",
+        "active"
     );
     for r in ordered(report) {
         let _ = writeln!(

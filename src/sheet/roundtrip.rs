@@ -1,12 +1,14 @@
 //! The round trip as a picture: a row of truth renders, below it a row of renders of what the
 //! mapper recovered (each with its error figure), and a row of difference heat maps.
 
+use glam::Vec2;
 use tiny_skia::Pixmap;
 
 use super::grid::{compose, Tile};
 use super::tiles::TileRenderer;
 use crate::avatar::MorphWeights;
 use crate::blendshape::Blendshape;
+use crate::camera::Camera;
 use crate::compare::{difference_heat_map, Raster};
 use crate::render::RenderError;
 use crate::report::SampleResult;
@@ -32,15 +34,25 @@ pub fn sample_errors(sample: &SampleResult) -> (f32, f32) {
     (mae, pose)
 }
 
-/// Renders the three rows for `samples`.
+/// Renders the three rows for `samples`. With `seen_through`, the camera the mapper's landmarks
+/// were found through (same pose and field of view as the renderer's, another image size), the
+/// truth tiles also show the points the mapper saw.
 ///
 /// # Errors
 /// Invalid render settings.
 pub fn render_roundtrip_sheet(
     renderer: &mut TileRenderer<'_>,
     samples: &[SampleResult],
+    seen_through: Option<&Camera>,
     on_tile: &dyn Fn(usize),
 ) -> Result<Pixmap, RenderError> {
+    let tile_camera = *renderer.camera();
+    // A camera and its `with_size` copy project every point to the same place up to a scale
+    // about the principal point.
+    let to_tile = |source: &Camera, p: Vec2| {
+        let scale = tile_camera.focal_px / source.focal_px;
+        (p - source.principal_px) * scale + tile_camera.principal_px
+    };
     let (w, h) = (renderer.camera().width_px, renderer.camera().height_px);
     let mut truth_row = Vec::new();
     let mut recovered_row = Vec::new();
@@ -65,7 +77,11 @@ pub fn render_roundtrip_sheet(
             labels,
             points: Vec::new(),
         };
-        truth_row.push(tile(truth.rgba, truth_labels(i, sample)));
+        let mut truth_tile = tile(truth.rgba, truth_labels(i, sample));
+        if let Some(source) = seen_through {
+            truth_tile.points = sample.landmarks.points().iter().map(|&p| to_tile(source, p)).collect();
+        }
+        truth_row.push(truth_tile);
         recovered_row.push(tile(
             recovered.rgba,
             vec!["recovered".into(), format!("MAE {mae:.3}"), format!("pose {pose:.2} deg")],

@@ -73,6 +73,14 @@ impl<'a> TileRenderer<'a> {
         Self { avatar, generator, camera, settings, scene: None, pivot }
     }
 
+    /// The same renderer through `camera` (for instance the generator's, scaled to the tile with
+    /// [`Camera::with_size`], so tiles show what a detector saw).
+    #[must_use]
+    pub fn with_camera(mut self, camera: Camera) -> Self {
+        self.camera = camera;
+        self
+    }
+
     /// The tiles' camera.
     #[must_use]
     pub fn camera(&self) -> &Camera {
