@@ -5,7 +5,7 @@
 //! `detector.run(img, upsample, 0.0)`.
 
 use super::fhog::{self, Fhog, PLANES};
-use super::filters::{self, FilterBank, Scratch, Term};
+use super::filters::{self, FilterBank, Saliency, Scratch, Term};
 use super::pyramid::{self, Planar};
 use super::serialize::{FormatError, Reader};
 use super::svd;
@@ -152,14 +152,11 @@ impl FaceDetector {
         let banks: Vec<&FilterBank> = self.filters.iter().map(|f| &f.bank).collect();
         let mut found: Vec<Vec<(f32, FaceBox)>> = vec![Vec::new(); self.filters.len()];
         let mut scratch = Scratch::default();
-        let mut saliency = vec![Vec::new(); self.filters.len()];
+        let mut saliency = vec![Saliency::default(); self.filters.len()];
         for (level, level_feats) in feats.iter().enumerate() {
-            let areas = filters::saliencies(&banks, level_feats, &mut saliency, &mut scratch);
-            for (index, (filter, area)) in self.filters.iter().zip(areas).enumerate() {
-                if let Some(area) = area {
-                    let threshold = filter.threshold + adjust;
-                    self.scan(&saliency[index], level_feats.cols, area, level, threshold, &mut found[index]);
-                }
+            filters::saliencies(&banks, level_feats, &mut saliency, &mut scratch);
+            for ((filter, scores), found) in self.filters.iter().zip(&saliency).zip(&mut found) {
+                self.scan(scores, level, filter.threshold + adjust, found);
             }
         }
         let mut candidates = Vec::new();
@@ -195,20 +192,13 @@ impl FaceDetector {
     }
 
     /// Every position of `area` scoring at least `threshold`, with its box in the image.
-    fn scan(
-        &self,
-        saliency: &[f32],
-        cols: usize,
-        area: filters::Area,
-        level: usize,
-        threshold: f64,
-        found: &mut Vec<(f32, FaceBox)>,
-    ) {
+    fn scan(&self, saliency: &Saliency, level: usize, threshold: f64, found: &mut Vec<(f32, FaceBox)>) {
+        let Some(area) = saliency.area else { return };
         for r in area.top..=area.bottom {
-            for (c, &score) in saliency[r * cols..][area.left..=area.right].iter().enumerate() {
+            for c in area.left..=area.right {
+                let score = saliency.at(area, r, c);
                 if f64::from(score) >= threshold {
-                    let cell_box = self.window_at(area.left + c, r);
-                    found.push((score, pyramid::rect_up6(self.cells_to_pixels(cell_box), level)));
+                    found.push((score, pyramid::rect_up6(self.cells_to_pixels(self.window_at(c, r)), level)));
                 }
             }
         }

@@ -75,39 +75,50 @@ pub(crate) fn extract(img: &Planar, cell_size: usize, filter_rows: usize, filter
     out
 }
 
-/// Per-pixel gradient orientation bins and magnitudes of one image row.
+/// Per-pixel gradient orientation keys and magnitudes of one image row.
 struct RowGradients {
-    bins: Vec<u32>,
+    keys: Vec<u32>,
     mags: Vec<f32>,
 }
 
 /// The nearest of 18 signed orientations (dlib's `best_o`): 0–8 along `DIRECTIONS`, 9–17
-/// against them; 0 for a zero gradient. Written with selects so the row loop vectorises.
+/// against them; 0 for a zero gradient. dlib scans `dot > best`, then `−dot > best`, for each
+/// direction in turn, which picks the first direction of largest `|dot|`, on the side of its
+/// sign; written that way, with selects, the row loop vectorises.
 #[inline(always)]
 fn orientation(dx: f32, dy: f32) -> u32 {
-    let mut best_dot = 0.0f32;
-    let mut best = 0u32;
-    for (o, &(ux, uy)) in DIRECTIONS.iter().enumerate() {
-        let dot = dx * ux + dy * uy;
-        let along = dot > best_dot;
-        best_dot = if along { dot } else { best_dot };
-        best = if along { o as u32 } else { best };
-        let against = -dot > best_dot;
-        best_dot = if against { -dot } else { best_dot };
-        best = if against { o as u32 + 9 } else { best };
+    // Directions k and 9 − k (k = 1..4) mirror each other across the y axis, so their dot
+    // products share the two products: `dx·c + dy·s` and `−dx·c + dy·s`, exactly as dlib
+    // rounds them (negation is exact). Direction 0 is (1, 0): its dot product is `dx`.
+    let mut dots = [0.0f32; 9];
+    dots[0] = dx + dy * DIRECTIONS[0].1;
+    for k in 1..5 {
+        let (c, s) = DIRECTIONS[k];
+        let (p, q) = (dx * c, dy * s);
+        dots[k] = p + q;
+        dots[9 - k] = -p + q;
     }
-    best
+    let (mut best_size, mut best_dot, mut best) = (0.0f32, 0.0f32, 0u32);
+    for (o, &dot) in dots.iter().enumerate() {
+        let size = dot.abs();
+        let larger = size > best_size;
+        best_size = if larger { size } else { best_size };
+        best_dot = if larger { dot } else { best_dot };
+        best = if larger { o as u32 } else { best };
+    }
+    best + if best_dot < 0.0 { 9 } else { 0 }
 }
 
-/// Gradients of row `y` for columns `xs`, into `bins` and `mags` (one per column): of the
-/// colour channel with the largest squared length (in `f32`, exact for 8-bit differences).
-/// dlib's SIMD columns prefer the later channel on a tie, its scalar ones the earlier.
+/// Gradients of row `y` for columns `xs`, into `keys` (see `orientation_key`) and `mags` (one
+/// per column): of the colour channel with the largest squared length (in `f32`, exact for
+/// 8-bit differences). dlib's SIMD columns prefer the later channel on a tie, its scalar ones
+/// the earlier.
 fn row_gradients(
     img: &Planar,
     y: usize,
     xs: std::ops::Range<usize>,
     later_wins_ties: bool,
-    bins: &mut [u32],
+    keys: &mut [u32],
     mags: &mut [f32],
 ) {
     let w = img.width;
@@ -120,11 +131,11 @@ fn row_gradients(
     });
     let grad = |ch: usize, i: usize| {
         let (left, right, up, down) = rows[ch];
-        let dx = f32::from(right[i]) - f32::from(left[i]);
-        let dy = f32::from(down[i]) - f32::from(up[i]);
+        let dx = f32::from(i16::from(right[i]) - i16::from(left[i]));
+        let dy = f32::from(i16::from(down[i]) - i16::from(up[i]));
         (dx, dy, dx * dx + dy * dy)
     };
-    for (i, (bin, mag)) in bins[..n].iter_mut().zip(&mut mags[..n]).enumerate() {
+    for (i, (key, mag)) in keys[..n].iter_mut().zip(&mut mags[..n]).enumerate() {
         let (mut dx, mut dy, mut len) = grad(0, i);
         for ch in 1..3 {
             let (cx, cy, clen) = grad(ch, i);
@@ -133,39 +144,93 @@ fn row_gradients(
             dy = if wins { cy } else { dy };
             len = if wins { clen } else { len };
         }
-        *bin = orientation(dx, dy);
+        *key = orientation_key(dx, dy);
         *mag = len.sqrt();
     }
 }
 
-/// Where a pixel column votes: the left cell column (in `hist`, which has a border) and the
-/// two horizontal weights. dlib's SIMD loop multiplies them by the magnitude first, its scalar
-/// tail by the vertical weight first.
-#[derive(Clone, Copy)]
-struct ColumnVote {
-    col: usize,
-    left: f32,
-    right: f32,
+/// Gradients are looked up in a table of orientations over the upper half-plane (`dy > 0`,
+/// or `dy = 0` and `dx ≥ 0`), `TABLE_COLS` columns (`dx` from −255) per row of `dy`.
+const TABLE_COLS: u32 = 511;
+
+/// Bit of a key that says the gradient was negated into the table's half-plane.
+const FLIPPED: u32 = 1 << 31;
+
+/// A gradient's position in the orientation table, plus `FLIPPED` when it was negated to get
+/// there. Negating a gradient negates every dot product exactly, so it keeps the winning
+/// direction and flips its side: 9 bins on. Arithmetic in `f32` (all values exact) so the
+/// row loop vectorises.
+#[inline(always)]
+fn orientation_key(dx: f32, dy: f32) -> u32 {
+    let flip = dy < 0.0 || (dy == 0.0 && dx < 0.0);
+    let (dx, dy) = if flip { (-dx, -dy) } else { (dx, dy) };
+    let index = dy * TABLE_COLS as f32 + (dx + 255.0);
+    // Adding 2²³ puts the (integer, < 2²³) index in the mantissa bits.
+    let index = (index + 8_388_608.0).to_bits() & 0x7F_FFFF;
+    index | if flip { FLIPPED } else { 0 }
 }
 
-fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> Vec<ColumnVote> {
+/// dlib's orientation bin of every gradient in the table's half-plane, computed once.
+fn orientation_table() -> &'static [u8] {
+    static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..256 * TABLE_COLS)
+            .map(|i| {
+                let (dy, dx) = ((i / TABLE_COLS) as f32, (i % TABLE_COLS) as f32 - 255.0);
+                orientation(dx, dy) as u8
+            })
+            .collect()
+    })
+}
+
+/// The orientation bin of a gradient from its key.
+#[inline(always)]
+fn bin_of(table: &[u8], key: u32) -> u32 {
+    let bin = u32::from(table[(key & !FLIPPED) as usize]);
+    if key & FLIPPED == 0 {
+        bin
+    } else if bin >= 9 {
+        bin - 9
+    } else {
+        bin + 9
+    }
+}
+
+/// Where each pixel column votes: the left cell column (in `hist`, which has a border) as an
+/// offset in `f32`s, and the two horizontal weights. dlib's SIMD loop multiplies them by the
+/// magnitude first, its scalar tail by the vertical weight first.
+struct ColumnVotes {
+    offset: Vec<u32>,
+    left: Vec<f32>,
+    right: Vec<f32>,
+}
+
+fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> ColumnVotes {
     let cell = cell_size as f32;
-    (1..visible_nc)
-        .map(|x| {
-            if x < simd_end {
-                let xp = (x as f32 + 0.5) / cell + 0.5;
-                let ixp = xp as i32 as f32;
-                let vx0 = xp - ixp;
-                ColumnVote { col: ixp as usize, left: 1.0 - vx0, right: vx0 }
-            } else {
-                let xp = ((x as f64 + 0.5) / f64::from(cell) - 0.5) as f32;
-                let ixp = xp.floor();
-                let vx0 = xp - ixp;
-                let vx1 = (1.0 - f64::from(vx0)) as f32;
-                ColumnVote { col: (ixp as i64 + 1) as usize, left: vx1, right: vx0 }
-            }
-        })
-        .collect()
+    let mut votes = ColumnVotes { offset: vec![], left: vec![], right: vec![] };
+    for x in 1..visible_nc {
+        let (col, left, right) = if x < simd_end {
+            let xp = (x as f32 + 0.5) / cell + 0.5;
+            let ixp = xp as i32 as f32;
+            let vx0 = xp - ixp;
+            (ixp as usize, 1.0 - vx0, vx0)
+        } else {
+            let xp = ((x as f64 + 0.5) / f64::from(cell) - 0.5) as f32;
+            let ixp = xp.floor();
+            let vx0 = xp - ixp;
+            ((ixp as i64 + 1) as usize, (1.0 - f64::from(vx0)) as f32, vx0)
+        };
+        votes.offset.push((col * 18) as u32);
+        votes.left.push(left);
+        votes.right.push(right);
+    }
+    votes
+}
+
+/// One image row's votes: the four bilinear amounts (upper-left, lower-left, upper-right,
+/// lower-right).
+struct RowVotes {
+    amounts: [Vec<f32>; 4],
 }
 
 /// Every pixel's gradient magnitude voted into the four nearest cells' histograms, in the
@@ -177,42 +242,58 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
     // dlib handles columns 8 at a time while a whole group fits before `visible_nc`, then
     // one at a time; the two paths break ties and round the votes differently.
     let simd_end = 1 + (visible_nc - 1) / 8 * 8;
-    let votes = column_votes(cell_size, visible_nc, simd_end);
-    let mut grads = RowGradients { bins: vec![0; visible_nc - 1], mags: vec![0.0; visible_nc - 1] };
+    let split = simd_end - 1;
+    let columns = column_votes(cell_size, visible_nc, simd_end);
+    let n = visible_nc - 1;
+    let mut grads = RowGradients { keys: vec![0; n], mags: vec![0.0; n] };
+    let table = orientation_table();
+    let mut votes = RowVotes { amounts: std::array::from_fn(|_| vec![0.0; n]) };
+    let stride = hist.cols * 18;
     for y in 1..visible_nr {
         let yp = ((y as f64 + 0.5) / cell_size as f64 - 0.5) as f32;
         let iyp = yp.floor();
         let vy0 = yp - iyp;
         let vy1 = (1.0 - f64::from(vy0)) as f32;
+        let (keys, mags) = (&mut grads.keys, &mut grads.mags);
+        row_gradients(img, y, 1..simd_end, true, &mut keys[..split], &mut mags[..split]);
+        row_gradients(img, y, simd_end..visible_nc, false, &mut keys[split..], &mut mags[split..]);
+        row_votes(&columns, &grads, vy0, vy1, split, &mut votes);
         // Row index of the upper cell in `hist`, which has a one-cell border.
         let row = (iyp as i64 + 1) as usize;
-        let (bins, mags) = (&mut grads.bins, &mut grads.mags);
-        let split = simd_end - 1;
-        row_gradients(img, y, 1..simd_end, true, &mut bins[..split], &mut mags[..split]);
-        row_gradients(img, y, simd_end..visible_nc, false, &mut bins[split..], &mut mags[split..]);
-        let (upper, lower) = hist.bins[row * hist.cols..].split_at_mut(hist.cols);
-        let pixels = votes.iter().zip(&grads.bins).zip(&grads.mags);
-        let (fused, tail) = (pixels.clone().take(simd_end - 1), pixels.skip(simd_end - 1));
-        for ((vote, &bin), &v) in fused {
-            let (l, r) = (vote.left * v, vote.right * v);
-            vote_into(upper, lower, vote.col, bin, [vy1 * l, vy0 * l, vy1 * r, vy0 * r]);
-        }
-        for ((vote, &bin), &v) in tail {
-            let (l, r) = (vote.left, vote.right);
-            vote_into(upper, lower, vote.col, bin, [vy1 * l * v, vy0 * l * v, vy1 * r * v, vy0 * r * v]);
+        let (upper, lower) = hist.bins.as_flattened_mut()[row * stride..][..2 * stride].split_at_mut(stride);
+        let [a, b, c, d] = votes.amounts.each_ref().map(|v| &v[..n]);
+        for (i, (&column, &key)) in columns.offset[..n].iter().zip(&grads.keys[..n]).enumerate() {
+            // Offsets are below `stride − 18` by construction; saying so drops the bounds checks.
+            let at = ((column + bin_of(table, key)) as usize).min(stride - 19);
+            upper[at] += a[i];
+            lower[at] += b[i];
+            upper[at + 18] += c[i];
+            lower[at + 18] += d[i];
         }
     }
     hist
 }
 
-/// Adds one pixel's four bilinear votes (upper-left, lower-left, upper-right, lower-right).
-#[inline(always)]
-fn vote_into(upper: &mut [[f32; 18]], lower: &mut [[f32; 18]], col: usize, bin: u32, v: [f32; 4]) {
-    let bin = bin as usize % 18;
-    upper[col][bin] += v[0];
-    lower[col][bin] += v[1];
-    upper[col + 1][bin] += v[2];
-    lower[col + 1][bin] += v[3];
+/// The votes of one row's pixels, from their gradients and the row's vertical weights.
+fn row_votes(
+    columns: &ColumnVotes,
+    grads: &RowGradients,
+    vy0: f32,
+    vy1: f32,
+    split: usize,
+    out: &mut RowVotes,
+) {
+    let n = grads.mags.len();
+    let (left, right, mags) = (&columns.left[..n], &columns.right[..n], &grads.mags[..n]);
+    let [a, b, c, d] = out.amounts.each_mut().map(|v| &mut v[..n]);
+    for i in 0..split {
+        let (l, r) = (left[i] * mags[i], right[i] * mags[i]);
+        (a[i], b[i], c[i], d[i]) = (vy1 * l, vy0 * l, vy1 * r, vy0 * r);
+    }
+    for i in split..n {
+        let (l, r, v) = (left[i], right[i], mags[i]);
+        (a[i], b[i], c[i], d[i]) = (vy1 * l * v, vy0 * l * v, vy1 * r * v, vy0 * r * v);
+    }
 }
 
 /// Each cell's energy: the sum over the 9 unsigned orientations of the squared bin sums.

@@ -3,6 +3,7 @@
 //! a camera image. Also measures where the detected points sit against the generated ones.
 
 use glam::Vec2;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::avatar::observability::ObservabilityClass;
@@ -180,24 +181,28 @@ pub fn detected_observability(rig: &DetectorRig<'_>) -> Option<Vec<DetectedRow>>
         .into_iter()
         .filter(|&b| rig.avatar.morph_targets().iter().any(|t| t.blendshape == Some(b)))
         .collect();
+    // Shapes in parallel, each worker refitting its own scene (a picture does not depend on it).
     let rows = shapes
-        .into_iter()
-        .map(|blendshape| {
-            let params =
-                FaceParams { weights: Weights::NEUTRAL.with(blendshape, 1.0), ..FaceParams::default() };
-            let moved = rig.detect(&mut scene, &params).map(|detected| {
-                let squares: Vec<f32> =
-                    (0..68).map(|i| detected.point(i).distance_squared(neutral.point(i))).collect();
-                let max = squares.iter().copied().fold(0.0, f32::max).sqrt() / iod;
-                (max, (squares.iter().sum::<f32>() / 68.0).sqrt() / iod)
-            });
-            DetectedRow {
-                blendshape,
-                max_iod: moved.map(|m| m.0),
-                rms_iod: moved.map(|m| m.1),
-                class: moved.map_or(ObservabilityClass::Unobservable, |m| ObservabilityClass::of(m.0)),
-            }
-        })
+        .into_par_iter()
+        .map_init(
+            || None,
+            |scene, blendshape| {
+                let params =
+                    FaceParams { weights: Weights::NEUTRAL.with(blendshape, 1.0), ..FaceParams::default() };
+                let moved = rig.detect(scene, &params).map(|detected| {
+                    let squares: Vec<f32> =
+                        (0..68).map(|i| detected.point(i).distance_squared(neutral.point(i))).collect();
+                    let max = squares.iter().copied().fold(0.0, f32::max).sqrt() / iod;
+                    (max, (squares.iter().sum::<f32>() / 68.0).sqrt() / iod)
+                });
+                DetectedRow {
+                    blendshape,
+                    max_iod: moved.map(|m| m.0),
+                    rms_iod: moved.map(|m| m.1),
+                    class: moved.map_or(ObservabilityClass::Unobservable, |m| ObservabilityClass::of(m.0)),
+                }
+            },
+        )
         .collect();
     Some(rows)
 }

@@ -1,0 +1,70 @@
+//! The rig through the real detector: round trips on detected points of rendered samples, and the
+//! detector's observability table. Needs dlib's 68-point model (`.ci/run` installs it).
+
+mod bundled_support;
+
+use std::sync::OnceLock;
+
+use yanimoji::avatar::observability::ObservabilityClass;
+use yanimoji::blendshape::Blendshape;
+use yanimoji::detect::{self, LandmarkDetector};
+use yanimoji::mapper::solve::SolveSettings;
+use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
+use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
+
+fn detector() -> &'static LandmarkDetector {
+    static DETECTOR: OnceLock<LandmarkDetector> = OnceLock::new();
+    DETECTOR.get_or_init(|| {
+        let model = detect::locate_model(None).unwrap_or_else(|e| panic!("{e}"));
+        LandmarkDetector::new(detect::load_predictor(&model).unwrap_or_else(|e| panic!("{e}")), 1)
+    })
+}
+
+#[test]
+fn a_round_trip_through_the_detector_maps_detected_points_and_reports_them() {
+    let (avatar, generator) = (bundled_support::avatar(), bundled_support::generator());
+    let rig = DetectorRig::new(avatar, generator, detector());
+    let spec = RoundTripSpec {
+        count: 6,
+        samples_per_identity: 3,
+        max_yaw_deg: 20.0,
+        max_pitch_deg: 10.0,
+        seed: 11,
+        ..RoundTripSpec::default()
+    };
+    let classes = [ObservabilityClass::Strong; Blendshape::COUNT];
+    let mapper = MapperChoice::Solve(SolveSettings::default());
+    let result =
+        report::run_from(generator, &classes, &spec, &mapper, LandmarkSource::Detector(&rig)).unwrap();
+    let d = result.detector.as_ref().expect("a detector report");
+    assert_eq!(d.lead_in_misses, 0);
+    assert_eq!(result.count + d.sample_misses, 6);
+    assert_eq!(d.disagreement.frames, result.count + 2, "every sample and each identity's lead-in");
+    assert_eq!(d.disagreement.groups, ["jaw", "brows", "nose", "eyes", "mouth"]);
+    assert!((0.005..0.3).contains(&d.disagreement.all_iod), "{d:?}");
+    // The mapper saw detected points, not the generator's.
+    for sample in &result.samples {
+        let generated = generator.generate(&sample.params).unwrap().landmarks;
+        let moved =
+            (0..68).map(|i| (sample.landmarks.point(i) - generated.point(i)).length()).fold(0.0, f32::max);
+        assert!(moved > 1.0, "detected points equal the generated ones");
+    }
+    let text = report::table::text(&result);
+    assert!(text.contains("detected vs generated points over 8 frames"), "{text}");
+}
+
+#[test]
+fn the_detector_observability_table_classes_each_shape_by_detected_motion() {
+    let (avatar, generator) = (bundled_support::avatar(), bundled_support::generator());
+    let rig = DetectorRig::new(avatar, generator, detector());
+    let rows = detected_observability(&rig).expect("the neutral face is found");
+    assert_eq!(rows.len(), Blendshape::COUNT);
+    let class = |b: Blendshape| rows.iter().find(|r| r.blendshape == b).unwrap().class;
+    assert_eq!(class(Blendshape::JawOpen), ObservabilityClass::Strong);
+    assert!(rows.iter().all(|r| r.max_iod.is_some_and(|v| v.is_finite() && v >= 0.0)));
+    let classes = detected_classes(&rows);
+    assert_eq!(classes[Blendshape::JawOpen.index()], ObservabilityClass::Strong);
+    // The detector sees less than the anchors move: no shape is stronger than JawOpen's anchors.
+    let jaw = rows.iter().find(|r| r.blendshape == Blendshape::JawOpen).unwrap().max_iod.unwrap();
+    assert!(rows.iter().all(|r| r.max_iod.unwrap() <= jaw));
+}
