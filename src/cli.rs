@@ -38,4 +38,16 @@ pub enum Command {
     /// Golden-image regression tests: check against the blessed images, or bless new ones.
     #[command(subcommand)]
     Golden(commands::golden::GoldenCommand),
+    /// Print a shell completion script (e.g. `yanimoji completions bash > /etc/bash_completion.d/yanimoji`).
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Write man pages (yanimoji.1 and one per command) into a directory.
+    Manpage {
+        /// The directory (must exist).
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
 }

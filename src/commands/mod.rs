@@ -5,6 +5,7 @@ pub mod avatar_info;
 pub mod detect;
 pub mod fit;
 pub mod golden;
+pub mod install;
 pub mod map;
 pub mod render;
 mod render_input;
@@ -35,5 +36,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Fit(args) => fit::run(args),
         Command::Sheet(args) => sheet::run(args),
         Command::Golden(command) => golden::run(command),
+        Command::Completions { shell } => install::completions(shell),
+        Command::Manpage { out } => install::manpages(&out),
     }
 }

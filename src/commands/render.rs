@@ -12,8 +12,8 @@ use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::render_input::{
-    check_directory, check_weights_fit, missing_blendshapes, output_format, parse_shard, parse_size,
-    parse_vec3, parse_weights, read_sequence, weights_from_json, Format, SequenceFrame,
+    check_directory, check_weights_fit, missing_blendshapes, output_format, parse_size, parse_vec3,
+    parse_weights, read_sequence, resolve_shard, weights_from_json, Format, SequenceFrame,
 };
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
@@ -112,9 +112,15 @@ pub struct RenderArgs {
     /// override the lines' cameras; --size rescales them.
     #[arg(long, conflicts_with_all = ["weights", "weights_file", "preset", "yaw", "pitch", "roll"])]
     pub sequence: Option<PathBuf>,
-    /// With --sequence: render only frames whose index ≡ K (mod N), given as K/N.
+    /// With --sequence: render only frames whose index ≡ K (mod N), given as K/N, or `auto`:
+    /// from a Slurm job array (SLURM_ARRAY_TASK_ID and _COUNT, or _MIN/_MAX) or a Kubernetes
+    /// Indexed Job (JOB_COMPLETION_INDEX, with --shard-count).
     #[arg(long, requires = "sequence", allow_hyphen_values = true)]
     pub shard: Option<String>,
+    /// With --shard auto: the number of shards (a Kubernetes Indexed Job's completions; overrides
+    /// Slurm's count).
+    #[arg(long, requires = "shard")]
+    pub shard_count: Option<usize>,
     /// Output file (.png or .exr), or a directory with --sequence.
     #[arg(long)]
     pub out: PathBuf,
@@ -306,7 +312,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     let size_flag = args.size.as_deref().map(|text| parse_size("--size", text)).transpose()?;
     let size = size_flag.unwrap_or((512, 512));
     let settings = settings_for(&args)?;
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(|text| resolve_shard(text, args.shard_count, &|name| std::env::var(name).ok()))
+        .transpose()?;
     let sequence_out = args.sequence.is_some();
     let format = if sequence_out {
         check_directory(&args.out, "--out")?;

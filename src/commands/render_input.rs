@@ -49,7 +49,54 @@ pub(crate) fn parse_size(flag: &str, text: &str) -> anyhow::Result<(u32, u32)> {
     Ok((w, h))
 }
 
-pub(super) fn parse_shard(text: &str) -> anyhow::Result<(usize, usize)> {
+/// `--shard K/N`, or `--shard auto`: from a Slurm job array (`SLURM_ARRAY_TASK_ID` less
+/// `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT` or `MAX - MIN + 1` tasks) or a Kubernetes
+/// Indexed Job (`JOB_COMPLETION_INDEX` of `--shard-count N`). `env` reads a variable.
+pub(super) fn resolve_shard(
+    text: &str,
+    shard_count: Option<usize>,
+    env: &dyn Fn(&str) -> Option<String>,
+) -> anyhow::Result<(usize, usize)> {
+    if text != "auto" {
+        ensure!(shard_count.is_none(), "--shard-count goes with --shard auto (K/N already gives the count)");
+        return parse_shard(text);
+    }
+    let number = |name: &str| -> anyhow::Result<Option<usize>> {
+        env(name)
+            .map(|v| {
+                v.trim().parse::<usize>().with_context(|| format!("{name}={v:?}: not a non-negative integer"))
+            })
+            .transpose()
+    };
+    let shard = if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
+        let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+        let count = match (shard_count, number("SLURM_ARRAY_TASK_COUNT")?, number("SLURM_ARRAY_TASK_MAX")?) {
+            (Some(n), _, _) | (None, Some(n), _) => n,
+            (None, None, Some(max)) if max >= min => max - min + 1,
+            _ => bail!("--shard auto: SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor SLURM_ARRAY_TASK_MAX (or give --shard-count)"),
+        };
+        ensure!(id >= min, "--shard auto: SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}");
+        (id - min, count)
+    } else if let Some(index) = number("JOB_COMPLETION_INDEX")? {
+        let count = shard_count
+            .context("--shard auto: a Kubernetes Indexed Job (JOB_COMPLETION_INDEX) needs --shard-count N (the Job's completions)")?;
+        (index, count)
+    } else {
+        bail!(
+            "--shard auto: neither a Slurm job array (SLURM_ARRAY_TASK_ID) nor a Kubernetes Indexed Job \
+             (JOB_COMPLETION_INDEX) is set"
+        );
+    };
+    ensure!(
+        shard.1 > 0 && shard.0 < shard.1,
+        "--shard auto: task {} of {} is out of range",
+        shard.0,
+        shard.1
+    );
+    Ok(shard)
+}
+
+fn parse_shard(text: &str) -> anyhow::Result<(usize, usize)> {
     let parsed =
         text.split_once('/').and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
     match parsed {
@@ -221,4 +268,35 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
     }
     ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
     Ok(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env_of(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> + '_ {
+        move |name| pairs.iter().find(|(k, _)| *k == name).map(|(_, v)| (*v).to_owned())
+    }
+
+    #[test]
+    fn shard_auto_reads_slurm_and_kubernetes() {
+        let slurm = env_of(&[("SLURM_ARRAY_TASK_ID", "7"), ("SLURM_ARRAY_TASK_COUNT", "10")]);
+        assert_eq!(resolve_shard("auto", None, &slurm).unwrap(), (7, 10));
+        let ranged = env_of(&[
+            ("SLURM_ARRAY_TASK_ID", "12"),
+            ("SLURM_ARRAY_TASK_MIN", "10"),
+            ("SLURM_ARRAY_TASK_MAX", "19"),
+        ]);
+        assert_eq!(resolve_shard("auto", None, &ranged).unwrap(), (2, 10));
+        let k8s = env_of(&[("JOB_COMPLETION_INDEX", "3")]);
+        assert_eq!(resolve_shard("auto", Some(8), &k8s).unwrap(), (3, 8));
+        assert!(resolve_shard("auto", None, &k8s).unwrap_err().to_string().contains("--shard-count"));
+        let none = env_of(&[]);
+        let err = resolve_shard("auto", Some(4), &none).unwrap_err().to_string();
+        assert!(err.contains("SLURM_ARRAY_TASK_ID") && err.contains("JOB_COMPLETION_INDEX"), "{err}");
+        assert!(resolve_shard("auto", Some(4), &env_of(&[("JOB_COMPLETION_INDEX", "4")])).is_err());
+        assert!(resolve_shard("auto", None, &env_of(&[("SLURM_ARRAY_TASK_ID", "x")])).is_err());
+        assert_eq!(resolve_shard("1/3", None, &none).unwrap(), (1, 3));
+        assert!(resolve_shard("1/3", Some(3), &none).is_err());
+    }
 }

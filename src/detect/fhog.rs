@@ -149,51 +149,31 @@ fn row_gradients(
     }
 }
 
-/// Gradients are looked up in a table of orientations over the upper half-plane (`dy > 0`,
-/// or `dy = 0` and `dx ≥ 0`), `TABLE_COLS` columns (`dx` from −255) per row of `dy`.
-const TABLE_COLS: u32 = 511;
+/// Gradients are looked up in a table of orientations: `TABLE_SIDE` columns (`dx` from −255)
+/// per row of `dy` (from −255).
+const TABLE_SIDE: u32 = 511;
 
-/// Bit of a key that says the gradient was negated into the table's half-plane.
-const FLIPPED: u32 = 1 << 31;
-
-/// A gradient's position in the orientation table, plus `FLIPPED` when it was negated to get
-/// there. Negating a gradient negates every dot product exactly, so it keeps the winning
-/// direction and flips its side: 9 bins on. Arithmetic in `f32` (all values exact) so the
-/// row loop vectorises.
+/// A gradient's position in the orientation table, computed in `f32` (all values are exact
+/// integers) so the row loop vectorises.
 #[inline(always)]
 fn orientation_key(dx: f32, dy: f32) -> u32 {
-    let flip = dy < 0.0 || (dy == 0.0 && dx < 0.0);
-    let (dx, dy) = if flip { (-dx, -dy) } else { (dx, dy) };
-    let index = dy * TABLE_COLS as f32 + (dx + 255.0);
+    let index = (dy + 255.0) * TABLE_SIDE as f32 + (dx + 255.0);
     // Adding 2²³ puts the (integer, < 2²³) index in the mantissa bits.
-    let index = (index + 8_388_608.0).to_bits() & 0x7F_FFFF;
-    index | if flip { FLIPPED } else { 0 }
+    (index + 8_388_608.0).to_bits() & 0x7F_FFFF
 }
 
-/// dlib's orientation bin of every gradient in the table's half-plane, computed once.
+/// dlib's orientation bin of every gradient of 8-bit images, computed once (255 KiB): a
+/// lookup is cheaper than 9 dot products.
 fn orientation_table() -> &'static [u8] {
     static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..256 * TABLE_COLS)
+        (0..TABLE_SIDE * TABLE_SIDE)
             .map(|i| {
-                let (dy, dx) = ((i / TABLE_COLS) as f32, (i % TABLE_COLS) as f32 - 255.0);
+                let (dy, dx) = ((i / TABLE_SIDE) as f32 - 255.0, (i % TABLE_SIDE) as f32 - 255.0);
                 orientation(dx, dy) as u8
             })
             .collect()
     })
-}
-
-/// The orientation bin of a gradient from its key.
-#[inline(always)]
-fn bin_of(table: &[u8], key: u32) -> u32 {
-    let bin = u32::from(table[(key & !FLIPPED) as usize]);
-    if key & FLIPPED == 0 {
-        bin
-    } else if bin >= 9 {
-        bin - 9
-    } else {
-        bin + 9
-    }
 }
 
 /// Where each pixel column votes: the left cell column (in `hist`, which has a border) as an
@@ -262,13 +242,25 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
         let row = (iyp as i64 + 1) as usize;
         let (upper, lower) = hist.bins.as_flattened_mut()[row * stride..][..2 * stride].split_at_mut(stride);
         let [a, b, c, d] = votes.amounts.each_ref().map(|v| &v[..n]);
+        // Neighbouring pixels often vote into the same bins: keep those running sums in
+        // registers (the same additions, in the same order) instead of going through memory.
+        let mut run = usize::MAX;
+        let mut sums = [0.0f32; 4];
         for (i, (&column, &key)) in columns.offset[..n].iter().zip(&grads.keys[..n]).enumerate() {
             // Offsets are below `stride − 18` by construction; saying so drops the bounds checks.
-            let at = ((column + bin_of(table, key)) as usize).min(stride - 19);
-            upper[at] += a[i];
-            lower[at] += b[i];
-            upper[at + 18] += c[i];
-            lower[at + 18] += d[i];
+            let bin = u32::from(table[key as usize]);
+            let at = ((column + bin) as usize).min(stride - 19);
+            if at != run {
+                if run != usize::MAX {
+                    (upper[run], lower[run], upper[run + 18], lower[run + 18]) = (sums[0], sums[1], sums[2], sums[3]);
+                }
+                run = at;
+                sums = [upper[at], lower[at], upper[at + 18], lower[at + 18]];
+            }
+            sums = [sums[0] + a[i], sums[1] + b[i], sums[2] + c[i], sums[3] + d[i]];
+        }
+        if run != usize::MAX {
+            (upper[run], lower[run], upper[run + 18], lower[run + 18]) = (sums[0], sums[1], sums[2], sums[3]);
         }
     }
     hist

@@ -44,10 +44,6 @@ pub(crate) struct Area {
 }
 
 impl Area {
-    fn rows(&self) -> usize {
-        self.bottom - self.top + 1
-    }
-
     fn cols(&self) -> usize {
         self.right - self.left + 1
     }
@@ -108,7 +104,7 @@ pub(crate) struct Scratch {
     zero_groups: Vec<bool>,
     /// One row group's row pass output, `[column][j]`.
     group_out: Vec<f32>,
-    /// The row pass output for the whole plane, column by column (`nr4` rows each).
+    /// The row pass output for the whole plane, column by column (`column_stride` rows each).
     columns: Vec<f32>,
 }
 

@@ -41,13 +41,16 @@ struct ColumnPlan {
     frac: Vec<f32>,
     /// Fractions of the columns after it, in `double`.
     tail: Vec<f64>,
+    /// SIMD columns whose right sample is not the next column's left one.
+    unshared: Vec<usize>,
 }
 
 impl ColumnPlan {
     fn new(in_w: usize, out_w: usize) -> Self {
         let x_scale = (in_w as f64 - 1.0) / (out_w.max(2) as f64 - 1.0);
         let last = in_w - 1;
-        let mut plan = Self { left: vec![], right: vec![], inv_frac: vec![], frac: vec![], tail: vec![] };
+        let mut plan =
+            Self { left: vec![], right: vec![], inv_frac: vec![], frac: vec![], tail: vec![], unshared: vec![] };
         let start = -4.0 * x_scale;
         let mut lanes: [f32; 4] = std::array::from_fn(|k| (start + k as f64 * x_scale) as f32);
         let step = (4.0 * x_scale) as f32;
@@ -75,6 +78,8 @@ impl ColumnPlan {
             plan.push(left, (left + 1).min(last));
             plan.tail.push(x - left as f64);
         }
+        let simd = plan.simd();
+        plan.unshared = (0..simd).filter(|&c| c + 1 == simd || plan.left[c + 1] != plan.right[c]).collect();
         plan
     }
 
@@ -94,19 +99,31 @@ struct Gathered {
     row: usize,
     left: Vec<f32>,
     right: Vec<f32>,
+    /// The whole source row as `f32`.
+    converted: Vec<f32>,
 }
 
 impl Gathered {
     fn new(n: usize) -> Self {
-        Self { row: usize::MAX, left: vec![0.0; n], right: vec![0.0; n] }
+        Self { row: usize::MAX, left: vec![0.0; n], right: vec![0.0; n], converted: Vec::new() }
     }
 
+    /// Gathers source row `row` (`values`), converting it to `f32` first in one vectorised
+    /// pass so the gathers are plain loads.
     fn fill(&mut self, row: usize, values: &[u8], plan: &ColumnPlan) {
         self.row = row;
-        let samples = plan.left.iter().zip(&plan.right);
-        for ((l, r), (&li, &ri)) in self.left.iter_mut().zip(&mut self.right).zip(samples) {
-            *l = f32::from(values[li]);
-            *r = f32::from(values[ri]);
+        self.converted.clear();
+        self.converted.extend(values.iter().map(|&v| f32::from(v)));
+        for (l, &li) in self.left.iter_mut().zip(&plan.left) {
+            *l = self.converted[li];
+        }
+        // A right sample is mostly the next column's left one.
+        let n = self.left.len();
+        if n > 0 {
+            self.right[..n - 1].copy_from_slice(&self.left[1..]);
+        }
+        for &c in &plan.unshared {
+            self.right[c] = self.converted[plan.right[c]];
         }
     }
 }
