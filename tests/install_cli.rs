@@ -8,7 +8,9 @@ fn yanimoji(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn completions_cover_every_shell_and_subcommand() {
-    for (shell, marker) in [("bash", "_yanimoji()"), ("zsh", "#compdef yanimoji"), ("fish", "complete -c yanimoji")] {
+    for (shell, marker) in
+        [("bash", "_yanimoji()"), ("zsh", "#compdef yanimoji"), ("fish", "complete -c yanimoji")]
+    {
         let out = yanimoji(&["completions", shell]);
         assert!(out.status.success(), "{shell}: {}", String::from_utf8_lossy(&out.stderr));
         let script = String::from_utf8(out.stdout).unwrap();

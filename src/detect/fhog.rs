@@ -21,9 +21,9 @@ const DIRECTIONS: [(f32, f32); 9] = [
     (-0.9397, 0.3420),
 ];
 
-/// 31 feature planes of `rows × cols` cells each, plane-major (then `SLACK` zeros). The cells of the image sit at
-/// an offset of `((filter_rows-1)/2, (filter_cols-1)/2)` inside a zero border, so a filter of
-/// that size can slide over every position (dlib's `filter_rows_padding`).
+/// 31 feature planes of `rows × cols` cells each, plane-major. The image's cells sit at an
+/// offset of `((filter_rows-1)/2, (filter_cols-1)/2)` inside a zero border, so a filter of that
+/// size can slide over every position (dlib's `filter_rows_padding`).
 #[derive(Clone, Default)]
 pub(crate) struct Fhog {
     pub rows: usize,
@@ -31,13 +31,10 @@ pub(crate) struct Fhog {
     pub planes: Vec<f32>,
 }
 
-/// Zeros after the last plane, so filter kernels may read a few values past a row's end.
-pub(crate) const SLACK: usize = 16;
-
 impl Fhog {
-    /// Plane `index`, row-major, followed by at least `SLACK` more values (the next planes).
-    pub(crate) fn plane_with_slack(&self, index: usize) -> &[f32] {
-        &self.planes[index * self.rows * self.cols..]
+    /// Plane `index`, row-major.
+    pub(crate) fn plane(&self, index: usize) -> &[f32] {
+        &self.planes[index * self.rows * self.cols..][..self.rows * self.cols]
     }
 }
 
@@ -61,7 +58,7 @@ pub(crate) fn extract(img: &Planar, cell_size: usize, filter_rows: usize, filter
     let (hog_nr, hog_nc) = (cells_nr - 2, cells_nc - 2);
     let rows = hog_nr + filter_rows - 1;
     let cols = hog_nc + filter_cols - 1;
-    let mut out = Fhog { rows, cols, planes: vec![0.0; PLANES * rows * cols + SLACK] };
+    let mut out = Fhog { rows, cols, planes: vec![0.0; PLANES * rows * cols] };
     let (row_offset, col_offset) = ((filter_rows - 1) / 2, (filter_cols - 1) / 2);
     for y in 0..hog_nr {
         for x in 0..hog_nc {
@@ -82,31 +79,20 @@ struct RowGradients {
 }
 
 /// The nearest of 18 signed orientations (dlib's `best_o`): 0–8 along `DIRECTIONS`, 9–17
-/// against them; 0 for a zero gradient. dlib scans `dot > best`, then `−dot > best`, for each
-/// direction in turn, which picks the first direction of largest `|dot|`, on the side of its
-/// sign; written that way, with selects, the row loop vectorises.
-#[inline(always)]
+/// against them; 0 for a zero gradient. Float products and ties as in dlib: the first
+/// direction whose dot product (or its negation) beats the best so far wins.
 fn orientation(dx: f32, dy: f32) -> u32 {
-    // Directions k and 9 − k (k = 1..4) mirror each other across the y axis, so their dot
-    // products share the two products: `dx·c + dy·s` and `−dx·c + dy·s`, exactly as dlib
-    // rounds them (negation is exact). Direction 0 is (1, 0): its dot product is `dx`.
-    let mut dots = [0.0f32; 9];
-    dots[0] = dx + dy * DIRECTIONS[0].1;
-    for k in 1..5 {
-        let (c, s) = DIRECTIONS[k];
-        let (p, q) = (dx * c, dy * s);
-        dots[k] = p + q;
-        dots[9 - k] = -p + q;
+    let mut best_dot = 0.0f32;
+    let mut best = 0;
+    for (o, &(ux, uy)) in (0u32..).zip(&DIRECTIONS) {
+        let dot = dx * ux + dy * uy;
+        if dot > best_dot {
+            (best_dot, best) = (dot, o);
+        } else if -dot > best_dot {
+            (best_dot, best) = (-dot, o + 9);
+        }
     }
-    let (mut best_size, mut best_dot, mut best) = (0.0f32, 0.0f32, 0u32);
-    for (o, &dot) in dots.iter().enumerate() {
-        let size = dot.abs();
-        let larger = size > best_size;
-        best_size = if larger { size } else { best_size };
-        best_dot = if larger { dot } else { best_dot };
-        best = if larger { o as u32 } else { best };
-    }
-    best + if best_dot < 0.0 { 9 } else { 0 }
+    best
 }
 
 /// Gradients of row `y` for columns `xs`, into `keys` (see `orientation_key`) and `mags` (one
@@ -162,8 +148,8 @@ fn orientation_key(dx: f32, dy: f32) -> u32 {
     (index + 8_388_608.0).to_bits() & 0x7F_FFFF
 }
 
-/// dlib's orientation bin of every gradient of 8-bit images, computed once (255 KiB): a
-/// lookup is cheaper than 9 dot products.
+/// dlib's orientation bin of every gradient an 8-bit image can have, computed once (255 KiB):
+/// a lookup is much cheaper than 9 dot products per pixel.
 fn orientation_table() -> &'static [u8] {
     static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
@@ -242,25 +228,14 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
         let row = (iyp as i64 + 1) as usize;
         let (upper, lower) = hist.bins.as_flattened_mut()[row * stride..][..2 * stride].split_at_mut(stride);
         let [a, b, c, d] = votes.amounts.each_ref().map(|v| &v[..n]);
-        // Neighbouring pixels often vote into the same bins: keep those running sums in
-        // registers (the same additions, in the same order) instead of going through memory.
-        let mut run = usize::MAX;
-        let mut sums = [0.0f32; 4];
         for (i, (&column, &key)) in columns.offset[..n].iter().zip(&grads.keys[..n]).enumerate() {
             // Offsets are below `stride − 18` by construction; saying so drops the bounds checks.
             let bin = u32::from(table[key as usize]);
             let at = ((column + bin) as usize).min(stride - 19);
-            if at != run {
-                if run != usize::MAX {
-                    (upper[run], lower[run], upper[run + 18], lower[run + 18]) = (sums[0], sums[1], sums[2], sums[3]);
-                }
-                run = at;
-                sums = [upper[at], lower[at], upper[at + 18], lower[at + 18]];
-            }
-            sums = [sums[0] + a[i], sums[1] + b[i], sums[2] + c[i], sums[3] + d[i]];
-        }
-        if run != usize::MAX {
-            (upper[run], lower[run], upper[run + 18], lower[run + 18]) = (sums[0], sums[1], sums[2], sums[3]);
+            upper[at] += a[i];
+            lower[at] += b[i];
+            upper[at + 18] += c[i];
+            lower[at + 18] += d[i];
         }
     }
     hist
@@ -389,11 +364,22 @@ mod tests {
         let f = extract(&Planar::from_interleaved(w, h, &data), 8, 10, 10);
         // 8 × 6 cells, 6 × 4 interior, plus 9 of padding.
         assert_eq!((f.rows, f.cols), (13, 15));
-        let plane = &f.plane_with_slack(0)[..13 * 15];
+        let plane = f.plane(0);
         assert!(plane[..4 * 15].iter().all(|&v| v == 0.0));
         // A horizontal ramp has gradient along +x: orientation 0 is strongly present.
         assert!(plane[4 * 15 + 4] > 0.1);
         assert!(f.planes.iter().all(|v| v.is_finite() && *v >= 0.0));
+    }
+
+    #[test]
+    fn the_table_holds_every_orientation() {
+        let table = orientation_table();
+        for dy in -255i16..=255 {
+            for dx in -255i16..=255 {
+                let (x, y) = (f32::from(dx), f32::from(dy));
+                assert_eq!(u32::from(table[orientation_key(x, y) as usize]), orientation(x, y), "{dx},{dy}");
+            }
+        }
     }
 
     #[test]

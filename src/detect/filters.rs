@@ -79,19 +79,12 @@ impl Saliency {
         self.values[(c - area.left) * self.stride + r - area.top]
     }
 
+    /// Sizes the values for `area`; they need no clearing, as the first filter writes them all.
     fn reset(&mut self, area: Option<Area>, stride: usize) {
         self.area = area;
         self.stride = stride;
-        self.values.clear();
-        if let Some(a) = area {
-            self.values.resize(a.cols() * stride, 0.0);
-        }
+        self.values.resize(area.map_or(0, |a| a.cols() * stride), 0.0);
     }
-}
-
-/// Rows of the row pass output per column: the level's rows rounded up to whole groups of 4.
-fn column_stride(nr: usize) -> usize {
-    nr.div_ceil(4) * 4
 }
 
 /// Reusable buffers for `saliencies`.
@@ -104,7 +97,7 @@ pub(crate) struct Scratch {
     zero_groups: Vec<bool>,
     /// One row group's row pass output, `[column][j]`.
     group_out: Vec<f32>,
-    /// The row pass output for the whole plane, column by column (`column_stride` rows each).
+    /// The row pass output for the whole plane, column by column (`nr` rows each).
     columns: Vec<f32>,
 }
 
@@ -120,7 +113,7 @@ pub(crate) fn saliencies(banks: &[&FilterBank], feats: &Fhog, outs: &mut [Salien
             }
             FilterBank::Full { rows, cols, .. } => valid_area(nr, nc, *rows, *cols),
         };
-        out.reset(area, column_stride(nr));
+        out.reset(area, nr);
     }
     let mut done = vec![0usize; banks.len()];
     for plane in 0..PLANES {
@@ -130,7 +123,7 @@ pub(crate) fn saliencies(banks: &[&FilterBank], feats: &Fhog, outs: &mut [Salien
             let Some(area) = outs[d].area else { continue };
             while let Some(term) = terms.get(done[d]).filter(|t| t.plane == plane) {
                 if !interleaved {
-                    interleave_rows(feats.plane_with_slack(plane), nr, nc, scratch);
+                    interleave_rows(feats.plane(plane), nr, nc, scratch);
                     interleaved = true;
                 }
                 separable(nr, nc, area, term, &mut outs[d].values, scratch, done[d] > 0);
@@ -266,15 +259,16 @@ fn separable(
     accumulate: bool,
 ) {
     let (vc, split) = (area.cols(), simd_cols(area));
-    let nr4 = column_stride(nr);
     let Scratch { quads, zero_groups, group_out, columns } = scratch;
-    // Slack: the last column's scratch rows read a few values past its end.
-    columns.resize(vc * nr4 + 16, 0.0);
+    // Slack: the last column's scratch rows (and the last row group's) run a few values past.
+    columns.resize(vc * nr + term.col.len().max(4), 0.0);
     group_out.resize(vc * 4, 0.0);
-    for (group, &zero) in zero_groups.iter().enumerate() {
+    // Columns are `nr` rows apart, so the last row group's quads spill into the next column's
+    // first rows; going down from the last group, the first group then overwrites them.
+    for (group, &zero) in zero_groups.iter().enumerate().rev() {
         if zero {
-            for column in columns.chunks_exact_mut(nr4) {
-                column[group * 4..][..4].fill(0.0);
+            for c in 0..vc {
+                columns[c * nr + group * 4..][..4].fill(0.0);
             }
             continue;
         }
@@ -283,15 +277,15 @@ fn separable(
         let (simd, tail) = group_out.split_at_mut(split * 4);
         correlate_with::<4>(input, &term.row, simd, true, false);
         correlate_with::<4>(&input[split * 4..], &term.row, tail, false, false);
-        for (column, quad) in columns.chunks_exact_mut(nr4).zip(group_out.chunks_exact(4)) {
-            column[group * 4..][..4].copy_from_slice(quad);
+        for (c, quad) in group_out.chunks_exact(4).enumerate() {
+            columns[c * nr + group * 4..][..4].copy_from_slice(quad);
         }
     }
     // All columns in one sweep, each column's scratch rows included (reading into the next
     // column): two long loops rather than one short one per column.
-    let (simd, tail) = out[..vc * nr4].split_at_mut(split * nr4);
+    let (simd, tail) = out[..vc * nr].split_at_mut(split * nr);
     correlate_with::<1>(columns, &term.col, simd, true, accumulate);
-    correlate_with::<1>(&columns[split * nr4..], &term.col, tail, false, accumulate);
+    correlate_with::<1>(&columns[split * nr..], &term.col, tail, false, accumulate);
 }
 
 /// One full filter (dlib's `float_spatially_filter_image`): the interleaved sums run across
@@ -308,7 +302,7 @@ fn full(
     accumulate: bool,
 ) {
     let nc = feats.cols;
-    let input = feats.plane_with_slack(plane);
+    let input = feats.plane(plane);
     let split = area.left + simd_cols(area);
     for r in area.top..=area.bottom {
         for c in area.left..=area.right {
@@ -338,18 +332,17 @@ fn full(
                 }
                 sum
             };
-            put(&mut out[(c - area.left) * column_stride(feats.rows) + r - area.top], value, accumulate);
+            put(&mut out[(c - area.left) * feats.rows + r - area.top], value, accumulate);
         }
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::fhog::SLACK;
     use super::*;
 
     fn feats(rows: usize, cols: usize) -> Fhog {
-        let planes = (0..PLANES * rows * cols + SLACK).map(|i| ((i * 13) % 29) as f32 / 29.0).collect();
+        let planes = (0..PLANES * rows * cols).map(|i| ((i * 13) % 29) as f32 / 29.0).collect();
         Fhog { rows, cols, planes }
     }
 

@@ -13,6 +13,8 @@ mod detector;
 mod fhog;
 mod filters;
 mod grey;
+mod leaves;
+mod model;
 mod predictor;
 mod pyramid;
 mod serialize;

@@ -3,6 +3,7 @@
 
 use glam::Vec2;
 
+use super::leaves::LeafTable;
 use super::serialize::{FormatError, Reader};
 use super::types::{FaceBox, GreyImage};
 
@@ -58,7 +59,7 @@ pub struct ShapePredictor {
     trees: Vec<Tree>,
     splits: Vec<Split>,
     /// Every leaf of every tree, each `initial_shape.len()` values, one after another.
-    leaves: Vec<f32>,
+    leaves: LeafTable,
     features: Vec<FeaturePixel>,
     /// The most features any cascade uses (the size of the per-call feature buffer).
     max_features: usize,
@@ -104,7 +105,7 @@ impl ShapePredictor {
             chosen_leaves.clear();
             let trees = &self.trees[cascade.trees.clone()];
             chosen_leaves.extend(trees.iter().map(|tree| self.leaf_start(tree, features)));
-            add_leaves(&mut shape, &self.leaves, &chosen_leaves);
+            add_leaves(&mut shape, self.leaves.values(), &chosen_leaves);
         }
         shape.chunks_exact(2).map(|p| to_image.output_point(p[0], p[1])).collect()
     }
@@ -548,7 +549,7 @@ impl<'r, 'b> ModelParser<'r, 'b> {
             cascades: self.cascades,
             trees: self.trees,
             splits: self.splits,
-            leaves: self.leaves,
+            leaves: LeafTable::new(self.leaves),
             features,
             max_features,
         }

@@ -49,8 +49,14 @@ impl ColumnPlan {
     fn new(in_w: usize, out_w: usize) -> Self {
         let x_scale = (in_w as f64 - 1.0) / (out_w.max(2) as f64 - 1.0);
         let last = in_w - 1;
-        let mut plan =
-            Self { left: vec![], right: vec![], inv_frac: vec![], frac: vec![], tail: vec![], unshared: vec![] };
+        let mut plan = Self {
+            left: vec![],
+            right: vec![],
+            inv_frac: vec![],
+            frac: vec![],
+            tail: vec![],
+            unshared: vec![],
+        };
         let start = -4.0 * x_scale;
         let mut lanes: [f32; 4] = std::array::from_fn(|k| (start + k as f64 * x_scale) as f32);
         let step = (4.0 * x_scale) as f32;
@@ -184,7 +190,6 @@ pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
     let plan = ColumnPlan::new(src.width, out_w);
     let simd = plan.simd();
     let mut slots: [[Gathered; 2]; 3] = std::array::from_fn(|_| [Gathered::new(simd), Gathered::new(simd)]);
-    let mut weights = [vec![0.0f32; simd], vec![0.0f32; simd], vec![0.0f32; simd], vec![0.0f32; simd]];
     let y_scale = (src.height as f64 - 1.0) / (out_h.max(2) as f64 - 1.0);
     let last_row = src.height - 1;
     let mut y = -y_scale;
@@ -194,19 +199,18 @@ pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
         let bottom = (top + 1).min(last_row);
         let tb_frac = y - top as f64;
         let (tb, inv_tb) = (tb_frac as f32, (1.0 - tb_frac) as f32);
-        let [tl, tr, bl, br] = &mut weights;
-        for (i, (&inv, &frac)) in plan.inv_frac.iter().zip(&plan.frac).enumerate() {
-            (tl[i], tr[i], bl[i], br[i]) = (inv_tb * inv, inv_tb * frac, tb * inv, tb * frac);
-        }
         for ((plane, out_plane), slots) in src.channels.iter().zip(&mut out.channels).zip(&mut slots) {
             let out_row = &mut out_plane[r * out_w..][..out_w];
             let (u, l) = fetch(slots, top, bottom, plane, src.width, &plan);
             let (upper, lower) = (&slots[u], &slots[l]);
-            let [tl, tr, bl, br] = weights.each_ref().map(|w| &w[..simd]);
+            let (inv_frac, frac) = (&plan.inv_frac[..simd], &plan.frac[..simd]);
             let (ul, ur, ll, lr) =
                 (&upper.left[..simd], &upper.right[..simd], &lower.left[..simd], &lower.right[..simd]);
             for (i, o) in out_row[..simd].iter_mut().enumerate() {
-                *o = truncate_to_byte(tl[i] * ul[i] + tr[i] * ur[i] + bl[i] * ll[i] + br[i] * lr[i]);
+                // The corner weights as dlib forms them: vertical × horizontal, in `float`.
+                let (tl, tr) = (inv_tb * inv_frac[i], inv_tb * frac[i]);
+                let (bl, br) = (tb * inv_frac[i], tb * frac[i]);
+                *o = truncate_to_byte(tl * ul[i] + tr * ur[i] + bl * ll[i] + br * lr[i]);
             }
             let (upper_px, lower_px) =
                 (&plane[top * src.width..][..src.width], &plane[bottom * src.width..][..src.width]);
@@ -264,7 +268,9 @@ pub(crate) fn level_count(
         // dlib's `rectangle::width()` is unsigned: 0 for an empty rectangle.
         let (w, h) = if rect.is_empty() { (0, 0) } else { (rect.width() as u64, rect.height() as u64) };
         let (wide, tall) = (w >= min_width, h >= min_height);
-        if !(wide && tall && levels < max_levels) {
+        // With tiny minimum sizes dlib would go on to `max_levels` levels of empty images;
+        // those find nothing, so stop at the first level of at most one pixel across.
+        if !(wide && tall && levels < max_levels) || w <= 1 || h <= 1 {
             return levels as usize;
         }
     }
@@ -347,6 +353,7 @@ mod tests {
         assert_eq!(pyramid_up2_size(3, 2), Some((8, 5)));
         assert_eq!(level_count(640, 480, 64, 64, 1000), 12);
         assert_eq!(level_count(0, 0, 64, 64, 1000), 1);
+        assert_eq!(level_count(640, 480, 0, 0, u64::MAX), 34);
     }
 
     #[test]

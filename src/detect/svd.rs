@@ -129,16 +129,16 @@ fn bidiagonalise(u: &mut Mat, q: &mut [f64], e: &mut [f64]) -> (f64, f64) {
             g = householder_g(f, s);
             let h = f * g - s;
             *u.at_mut(i, i + 1) = f - g;
-            for j in l..n {
-                e[j] = u.at(i, j) / h;
+            for (j, ej) in e.iter_mut().enumerate().skip(l) {
+                *ej = u.at(i, j) / h;
             }
             for j in l..m {
                 let mut s = 0.0;
                 for k in l..n {
                     s += u.at(j, k) * u.at(i, k);
                 }
-                for k in l..n {
-                    *u.at_mut(j, k) += s * e[k];
+                for (k, &ek) in e.iter().enumerate().skip(l) {
+                    *u.at_mut(j, k) += s * ek;
                 }
             }
         }
@@ -387,27 +387,65 @@ pub(crate) fn matrix(rows: usize, cols: usize, data: &[f64]) -> Mat {
 mod tests {
     use super::*;
 
-    fn reconstruct(pairs: &[SeparablePair], rows: usize, cols: usize) -> Vec<f64> {
+    fn test_matrix(rows: usize, cols: usize) -> Mat {
+        let data: Vec<f64> =
+            (0..rows * cols).map(|i| ((i * 37 % 17) as f64 - 8.0) / 9.0 + (i % 3) as f64).collect();
+        matrix(rows, cols, &data)
+    }
+
+    /// `u · diag(q) · vᵀ`.
+    fn product(svd: &Svd, rows: usize, cols: usize) -> Vec<f64> {
         let mut out = vec![0.0; rows * cols];
-        for p in pairs {
-            for r in 0..rows {
-                for c in 0..cols {
-                    out[r * cols + c] += f64::from(p.col[r]) * f64::from(p.row[c]);
-                }
+        for r in 0..rows {
+            for c in 0..cols {
+                out[r * cols + c] =
+                    (0..svd.q.len()).map(|k| svd.u.at(r, k) * svd.q[k] * svd.v.at(c, k)).sum();
             }
         }
         out
     }
 
     #[test]
-    fn svd_reconstructs_square_and_rectangular_matrices() {
+    fn the_decomposition_reproduces_the_matrix() {
+        for (rows, cols, full_u) in
+            [(10, 10, false), (6, 4, false), (6, 4, true), (5, 1, false), (1, 1, false)]
+        {
+            let a = test_matrix(rows, cols);
+            let svd = golub_reinsch(&a, full_u);
+            assert!(svd.q.iter().all(|&q| q >= 0.0));
+            for (x, y) in a.data.iter().zip(product(&svd, rows, cols)) {
+                assert!((x - y).abs() < 1e-12, "{rows}x{cols}: {x} vs {y}");
+            }
+            // v is orthogonal.
+            for i in 0..cols {
+                for j in 0..cols {
+                    let dot: f64 = (0..cols).map(|k| svd.v.at(k, i) * svd.v.at(k, j)).sum();
+                    assert!((dot - f64::from(u8::from(i == j))).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pairs_rebuild_low_rank_filters_of_any_shape() {
         for (rows, cols) in [(10, 10), (6, 4), (4, 6), (1, 5), (5, 1)] {
-            let data: Vec<f64> =
-                (0..rows * cols).map(|i| ((i * 37 % 17) as f64 - 8.0) / 9.0 + (i % 3) as f64).collect();
+            // A sum of three rank-one terms of well separated sizes.
+            let mut data = vec![0.0; rows * cols];
+            for (k, weight) in [1.0, -0.5, 0.25].into_iter().enumerate() {
+                for r in 0..rows {
+                    for c in 0..cols {
+                        let (u, v) = (((r + k) % 3) as f64 + 0.5, ((c * (k + 1)) % 4) as f64 - 1.0);
+                        data[r * cols + c] += weight * u * v;
+                    }
+                }
+            }
             let pairs = separable_pairs(&matrix(rows, cols, &data));
-            let back = reconstruct(&pairs, rows, cols);
-            for (a, b) in data.iter().zip(&back) {
-                assert!((a - b).abs() < 1e-4, "{rows}x{cols}: {a} vs {b}");
+            assert!(pairs.len() <= 3.min(rows).min(cols));
+            for r in 0..rows {
+                for c in 0..cols {
+                    let back: f64 = pairs.iter().map(|p| f64::from(p.col[r]) * f64::from(p.row[c])).sum();
+                    assert!((back - data[r * cols + c]).abs() < 1e-5, "{rows}x{cols}");
+                }
             }
         }
     }
