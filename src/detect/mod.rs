@@ -207,13 +207,10 @@ pub fn box_around(landmarks: &Landmarks) -> FaceBox {
         });
     let side = 1.12 * (hi - lo).max_element();
     let centre = 0.5 * (lo + hi) - Vec2::new(0.5, 0.5 + 0.13 * side);
-    let half = 0.5 * side;
-    FaceBox {
-        left: (centre.x - half).round() as i64,
-        top: (centre.y - half).round() as i64,
-        right: (centre.x + half).round() as i64,
-        bottom: (centre.y + half).round() as i64,
-    }
+    // Corners rounded once and the side added, so the box stays square.
+    let (left, top) = ((centre.x - 0.5 * side).round() as i64, (centre.y - 0.5 * side).round() as i64);
+    let side_px = (side.round() as i64).max(1);
+    FaceBox { left, top, right: left + side_px - 1, bottom: top + side_px - 1 }
 }
 
 #[cfg(test)]

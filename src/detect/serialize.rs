@@ -168,53 +168,6 @@ impl<'a> Reader<'a> {
             Err(self.error(start, format!("{what} is {value}")))
         }
     }
-
-    /// A `bool`, which dlib writes as the character '0' or '1'.
-    pub(crate) fn bool(&mut self) -> Result<bool, FormatError> {
-        let start = self.pos;
-        match self.byte()? {
-            b'0' => Ok(false),
-            b'1' => Ok(true),
-            other => Err(self.error(start, format!("not a dlib bool (byte {other:#04x})"))),
-        }
-    }
-
-    /// A `std::string`: its length, then the bytes.
-    pub(crate) fn string(&mut self) -> Result<String, FormatError> {
-        let start = self.pos;
-        let n = self.len(self.remaining(), "string length")?;
-        let text = String::from_utf8_lossy(&self.bytes[self.pos..self.pos + n]).into_owned();
-        self.pos += n;
-        let _ = start;
-        Ok(text)
-    }
-
-    /// A `dlib::matrix<float>`: rows and columns (negative in the newer format), then the
-    /// elements row by row. Returns (rows, columns, elements).
-    pub(crate) fn matrix_f32(&mut self, what: &str) -> Result<(usize, usize, Vec<f32>), FormatError> {
-        let start = self.pos;
-        let (rows, cols) = (self.i64()?, self.i64()?);
-        // As dlib's matrix `deserialize`: the newer format negates both dimensions, so one
-        // negative dimension flips both signs and a mixed pair stays invalid.
-        let (rows, cols) = if rows < 0 || cols < 0 { (-rows, -cols) } else { (rows, cols) };
-        let (Ok(rows), Ok(cols)) = (u64::try_from(rows), u64::try_from(cols)) else {
-            return Err(self.error(start, format!("{what}: matrix dimensions {rows}×{cols}")));
-        };
-        // Every element takes at least four bytes (two compact integers of two bytes each, or
-        // one byte each for a zero mantissa and exponent: at least two).
-        let count = rows
-            .checked_mul(cols)
-            .and_then(|n| usize::try_from(n).ok())
-            .filter(|&n| n <= self.remaining() / 2)
-            .ok_or_else(|| {
-                self.error(start, format!("{what}: a {rows}×{cols} matrix is larger than the file allows"))
-            })?;
-        let mut elements = Vec::with_capacity(count);
-        for _ in 0..count {
-            elements.push(self.finite_f32(what)?);
-        }
-        Ok((rows as usize, cols as usize, elements))
-    }
 }
 
 /// `std::ldexp` for finite results: `x · 2^e`, scaling in steps so no intermediate overflows.
@@ -284,10 +237,7 @@ mod tests {
         assert!(Reader::new(&[0x09, 0, 0, 0, 0, 0, 0, 0, 0, 0]).u64().is_err());
         assert!(Reader::new(&[0x04, 0x01]).u64().is_err());
         assert!(Reader::new(&[0x81, 0x01]).u64().is_err());
-        // A 2^40 × 2^40 matrix in a 12-byte file.
-        let mut r = Reader::new(&[0x86, 0, 0, 0, 0, 0, 1, 0x86, 0, 0, 0, 0, 0, 1]);
-        assert!(r.matrix_f32("m").is_err());
-        // A string longer than the file.
-        assert!(Reader::new(&[0x01, 0x20, b'a']).string().is_err());
+        // A length longer than the file allows.
+        assert!(Reader::new(&[0x01, 0x20, b'a']).len(2, "length").is_err());
     }
 }
