@@ -43,7 +43,10 @@ impl FaceDetector {
     /// # Errors
     /// A [`FormatError`] naming the byte offset of the first thing that is wrong.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, FormatError> {
-        Ok(Self { model: model::read_model(bytes)? })
+        let model = model::read_model(bytes)?;
+        // Built once per process; here rather than in the first detection.
+        fhog::orientation_table();
+        Ok(Self { model })
     }
 
     /// The faces in `image`, as Python's `detector.run(image, upsample, 0.0)` finds them:

@@ -150,7 +150,7 @@ fn orientation_key(dx: f32, dy: f32) -> u32 {
 
 /// dlib's orientation bin of every gradient an 8-bit image can have, computed once (255 KiB):
 /// a lookup is much cheaper than 9 dot products per pixel.
-fn orientation_table() -> &'static [u8] {
+pub(crate) fn orientation_table() -> &'static [u8] {
     static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         (0..TABLE_SIDE * TABLE_SIDE)
@@ -193,12 +193,6 @@ fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> ColumnV
     votes
 }
 
-/// One image row's votes: the four bilinear amounts (upper-left, lower-left, upper-right,
-/// lower-right).
-struct RowVotes {
-    amounts: [Vec<f32>; 4],
-}
-
 /// Every pixel's gradient magnitude voted into the four nearest cells' histograms, in the
 /// row-major pixel order dlib uses (float sums depend on the order).
 fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) -> Histograms {
@@ -213,7 +207,6 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
     let n = visible_nc - 1;
     let mut grads = RowGradients { keys: vec![0; n], mags: vec![0.0; n] };
     let table = orientation_table();
-    let mut votes = RowVotes { amounts: std::array::from_fn(|_| vec![0.0; n]) };
     let stride = hist.cols * 18;
     for y in 1..visible_nr {
         let yp = ((y as f64 + 0.5) / cell_size as f64 - 0.5) as f32;
@@ -223,44 +216,30 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
         let (keys, mags) = (&mut grads.keys, &mut grads.mags);
         row_gradients(img, y, 1..simd_end, true, &mut keys[..split], &mut mags[..split]);
         row_gradients(img, y, simd_end..visible_nc, false, &mut keys[split..], &mut mags[split..]);
-        row_votes(&columns, &grads, vy0, vy1, split, &mut votes);
         // Row index of the upper cell in `hist`, which has a one-cell border.
         let row = (iyp as i64 + 1) as usize;
         let (upper, lower) = hist.bins.as_flattened_mut()[row * stride..][..2 * stride].split_at_mut(stride);
-        let [a, b, c, d] = votes.amounts.each_ref().map(|v| &v[..n]);
-        for (i, (&column, &key)) in columns.offset[..n].iter().zip(&grads.keys[..n]).enumerate() {
+        // One pixel's four bilinear votes: upper-left, lower-left, upper-right, lower-right.
+        let mut vote = |i: usize, amounts: [f32; 4]| {
             // Offsets are below `stride − 18` by construction; saying so drops the bounds checks.
-            let bin = u32::from(table[key as usize]);
-            let at = ((column + bin) as usize).min(stride - 19);
-            upper[at] += a[i];
-            lower[at] += b[i];
-            upper[at + 18] += c[i];
-            lower[at + 18] += d[i];
+            let bin = u32::from(table[grads.keys[i] as usize]);
+            let at = ((columns.offset[i] + bin) as usize).min(stride - 19);
+            upper[at] += amounts[0];
+            lower[at] += amounts[1];
+            upper[at + 18] += amounts[2];
+            lower[at + 18] += amounts[3];
+        };
+        let (left, right, mags) = (&columns.left[..n], &columns.right[..n], &grads.mags[..n]);
+        for i in 0..split {
+            let (l, r) = (left[i] * mags[i], right[i] * mags[i]);
+            vote(i, [vy1 * l, vy0 * l, vy1 * r, vy0 * r]);
+        }
+        for i in split..n {
+            let (l, r, v) = (left[i], right[i], mags[i]);
+            vote(i, [vy1 * l * v, vy0 * l * v, vy1 * r * v, vy0 * r * v]);
         }
     }
     hist
-}
-
-/// The votes of one row's pixels, from their gradients and the row's vertical weights.
-fn row_votes(
-    columns: &ColumnVotes,
-    grads: &RowGradients,
-    vy0: f32,
-    vy1: f32,
-    split: usize,
-    out: &mut RowVotes,
-) {
-    let n = grads.mags.len();
-    let (left, right, mags) = (&columns.left[..n], &columns.right[..n], &grads.mags[..n]);
-    let [a, b, c, d] = out.amounts.each_mut().map(|v| &mut v[..n]);
-    for i in 0..split {
-        let (l, r) = (left[i] * mags[i], right[i] * mags[i]);
-        (a[i], b[i], c[i], d[i]) = (vy1 * l, vy0 * l, vy1 * r, vy0 * r);
-    }
-    for i in split..n {
-        let (l, r, v) = (left[i], right[i], mags[i]);
-        (a[i], b[i], c[i], d[i]) = (vy1 * l * v, vy0 * l * v, vy1 * r * v, vy0 * r * v);
-    }
 }
 
 /// Each cell's energy: the sum over the 9 unsigned orientations of the squared bin sums.
