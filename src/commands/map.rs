@@ -1,19 +1,22 @@
-//! `yanimoji map`: landmarks (synth JSONL, a landmark file, or a `.pts` folder) → weights and head
-//! pose as JSON Lines, through the seed mapper.
+//! `yanimoji map`: landmarks (synth or detect JSONL, a landmark file, or a `.pts` folder) →
+//! weights and head pose as JSON Lines, through the seed mapper or the solver.
 
 use std::path::PathBuf;
 
-use anyhow::Context;
+use anyhow::{ensure, Context};
 use clap::{Args, ValueEnum};
+use glam::{Affine3A, Mat3, Vec3};
 use serde::Serialize;
 
 use yanimoji::blendshape::Weights;
+use yanimoji::camera::Camera;
 use yanimoji::face::Generator;
-use yanimoji::mapper::input::{self, InputKind};
-use yanimoji::mapper::solve::{Solve, SolveSettings};
-use yanimoji::mapper::{Calibration, Mapper, OneEuroParams, Profile, Seed, Smoothing};
+use yanimoji::mapper::input::{self, InputKind, Sequence};
+use yanimoji::mapper::solve::{image_camera, Solve, SolveSettings};
+use yanimoji::mapper::{Calibration, CalibrationWarning, Mapper, OneEuroParams, Profile, Seed, Smoothing};
 use yanimoji::output::atomic;
 
+use super::render_input::parse_size;
 use super::Outcome;
 
 /// Which mapper to run.
@@ -64,13 +67,22 @@ pub struct MapArgs {
     /// One Euro speed coefficient.
     #[arg(long, default_value_t = OneEuroParams::default().beta)]
     pub beta: f64,
-    /// Use this calibration (from --save-calibration) instead of the input's first second.
-    /// Required for a single frame, which has no neutral lead-in.
+    /// Use this calibration (from --save-calibration with the same --mapper) instead of the
+    /// input's first second. Required for a single frame through the seed mapper.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
-    /// Write the calibration made from the lead-in to this file.
+    /// Write the calibration made from the lead-in to this file (the solver's: identity, neutral
+    /// offsets, camera and avatar fingerprint, versioned JSON).
     #[arg(long)]
     pub save_calibration: Option<PathBuf>,
+    /// Solve: the camera's focal length in pixels [default: the input's synth camera, else the
+    /// image width].
+    #[arg(long)]
+    pub focal_px: Option<f32>,
+    /// Solve: the image the points are in, WIDTHxHEIGHT [default: the input's `image` (detect) or
+    /// `camera` (synth) size, else 640x480].
+    #[arg(long)]
+    pub image_size: Option<String>,
     /// The avatar whose landmark basis `--mapper solve` fits.
     #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
@@ -106,8 +118,10 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         None => Profile::fitted(),
     };
     let sequence = input::read(&args.input, args.fps)?.accept(args.calibration.is_none())?;
-    let single_solve = args.mapper == MapperChoice::Solve && sequence.kind == InputKind::SingleFrame;
+    let solving = args.mapper == MapperChoice::Solve;
+    let single_solve = solving && sequence.kind == InputKind::SingleFrame;
     let calibration = match &args.calibration {
+        Some(_) if solving => None,
         Some(path) => Some(Calibration::load(path)?),
         None if single_solve => None,
         None => {
@@ -135,30 +149,19 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
             ..OneEuroParams::default()
         }),
     };
-    let mut mapper: Box<dyn Mapper> = match args.mapper {
+    let mut solver = None;
+    let mut seed = None;
+    match args.mapper {
         MapperChoice::Seed => {
             let calibration = calibration.as_ref().context("the seed mapper is calibrated above")?;
-            Box::new(Seed::new(&profile, calibration, &smoothing)?)
+            seed = Some(Seed::new(&profile, calibration, &smoothing)?);
         }
-        MapperChoice::Solve => {
-            let avatar = yanimoji::avatar::load(&args.avatar)?;
-            let generator = Generator::from_avatar(&avatar)?;
-            let mut solve =
-                Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
-            if sequence.kind != InputKind::SingleFrame {
-                let t0 = sequence.frames.first().map_or(0.0, |f| f.t_s);
-                let lead_in: Vec<_> =
-                    sequence.frames.iter().take_while(|f| f.t_s < t0 + 1.0).map(|f| f.landmarks).collect();
-                let fit = solve.calibrate(&lead_in);
-                eprintln!(
-                    "solve calibration: {} frames, residual {:.2} px rms, identity {:?}",
-                    lead_in.len(),
-                    fit.rms_residual_px,
-                    fit.identity.to_array()
-                );
-            }
-            Box::new(solve)
-        }
+        MapperChoice::Solve => solver = Some(calibrated_solver(&args, &sequence)?),
+    }
+    let mapper: &mut dyn Mapper = match (&mut solver, &mut seed) {
+        (Some(solve), _) => solve,
+        (None, Some(seed)) => seed,
+        (None, None) => unreachable!("one mapper is built above"),
     };
     atomic::write_with(&args.out, |w| {
         for frame in &sequence.frames {
@@ -170,16 +173,30 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         }
         Ok(())
     })?;
-    if let (Some(path), Some(calibration)) = (&args.save_calibration, &calibration) {
-        atomic::write(path, calibration.to_json_string().as_bytes())?;
+    if let Some(path) = &args.save_calibration {
+        let text = match &solver {
+            Some(solve) => solve.calibration_json(),
+            None => calibration.as_ref().map(Calibration::to_json_string),
+        };
+        let text = text.with_context(|| {
+            format!(
+                "--save-calibration {}: no calibration was made (a single frame has no lead-in)",
+                path.display()
+            )
+        })?;
+        atomic::write(path, text.as_bytes())?;
     }
     for bad in &sequence.bad {
         eprintln!("warning: skipped {bad}");
     }
-    let calibrated_on = calibration.as_ref().map_or_else(
-        || "none: the avatar as built".to_string(),
-        |c| format!("{} frames at {:.2} fps", c.frames, c.fps),
-    );
+    let calibrated_on = match (&solver, &calibration, &args.calibration) {
+        (Some(_), _, Some(path)) => format!("from {}", path.display()),
+        (Some(solve), _, None) => solve
+            .calibration()
+            .map_or_else(|| "none: the avatar as built".to_string(), |c| format!("{} frames", c.frames)),
+        (None, Some(c), _) => format!("{} frames at {:.2} fps", c.frames, c.fps),
+        (None, None, _) => "none".to_string(),
+    };
     eprintln!(
         "mapped {} frame(s) from {} to {} (calibration: {calibrated_on}); skipped {} bad frame(s)",
         sequence.frames.len(),
@@ -188,4 +205,85 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         sequence.bad.len()
     );
     Ok(Outcome::Ok)
+}
+
+/// The solver for `--avatar` through the input's camera, calibrated from `--calibration` or on
+/// the input's first second (warning when that lead-in does not look neutral).
+fn calibrated_solver(args: &MapArgs, sequence: &Sequence) -> anyhow::Result<Solve> {
+    let avatar = yanimoji::avatar::load(&args.avatar)?;
+    let generator = Generator::from_avatar(&avatar)?;
+    let camera = solve_camera(args, sequence)?;
+    let mut solve = Solve::new(generator.model().clone(), &camera, SolveSettings::default());
+    if let Some(path) = &args.calibration {
+        solve.load_calibration(path)?;
+    } else if sequence.kind != InputKind::SingleFrame {
+        let t0 = sequence.frames.first().map_or(0.0, |f| f.t_s);
+        let lead_in: Vec<_> = sequence
+            .frames
+            .iter()
+            .take_while(|f| f.t_s < t0 + yanimoji::mapper::calibration::WINDOW_S)
+            .map(|f| f.landmarks)
+            .collect();
+        let fit = solve.calibrate(&lead_in);
+        eprintln!(
+            "solve calibration: {} frames, residual {:.2} px rms before the neutral offsets, identity {:?}",
+            lead_in.len(),
+            fit.rms_residual_px,
+            fit.identity.to_array()
+        );
+        if let Some((shape, weight)) = fit.not_neutral() {
+            let warning = CalibrationWarning::NotNeutral { shape, weight: weight as f32 };
+            eprintln!("warning: {}: {warning}", args.input.display());
+        }
+    }
+    Ok(solve)
+}
+
+/// The camera the points were seen through: `--image-size` and `--focal-px`, checked against what
+/// the input's lines say (`detect`'s image size, `synth`'s whole camera), the principal point at
+/// the image centre unless a synth camera says otherwise. Without either, 640x480.
+fn solve_camera(args: &MapArgs, sequence: &Sequence) -> anyhow::Result<Camera> {
+    let size = args.image_size.as_deref().map(|text| parse_size("--image-size", text)).transpose()?;
+    if let Some(focal) = args.focal_px {
+        ensure!(focal.is_finite() && focal > 0.0, "--focal-px {focal}: must be a positive number of pixels");
+    }
+    let input = args.input.display();
+    let Some(image) = sequence.image else {
+        let (width, height) = size.unwrap_or_else(|| {
+            eprintln!("note: {input} does not give its image size; assuming 640x480 (give --image-size WxH)");
+            (640, 480)
+        });
+        return Ok(image_camera(width, height, args.focal_px));
+    };
+    if let Some((width, height)) = size {
+        ensure!(
+            (width, height) == (image.width_px, image.height_px),
+            "{input}: --image-size {width}x{height}, but the input's frames are {}x{}",
+            image.width_px,
+            image.height_px
+        );
+    }
+    let Some((focal, principal)) = image.intrinsics else {
+        return Ok(image_camera(image.width_px, image.height_px, args.focal_px));
+    };
+    if let Some(flag) = args.focal_px {
+        ensure!(
+            (flag - focal).abs() <= 1e-4 * focal,
+            "{input}: --focal-px {flag}, but the input's camera has a {focal} px focal length"
+        );
+    }
+    let pose = match image.world_from_camera {
+        None => Affine3A::IDENTITY,
+        Some(rows) => {
+            let column = |j: usize| Vec3::new(rows[0][j], rows[1][j], rows[2][j]);
+            let rotation = Mat3::from_cols(column(0), column(1), column(2));
+            let off = (rotation.transpose() * rotation - Mat3::IDENTITY).to_cols_array();
+            ensure!(
+                off.iter().all(|v| v.abs() < 1e-3),
+                "{input}: the camera's world_from_camera is not a rotation and a translation"
+            );
+            Affine3A::from_mat3_translation(rotation, column(3))
+        }
+    };
+    Ok(Camera::from_intrinsics(focal, principal.into(), image.width_px, image.height_px, pose))
 }

@@ -45,6 +45,13 @@ pub enum CalibrationWarning {
         /// Its standard deviation in interocular distances.
         std_iod: f32,
     },
+    /// The solver reads the lead-in as an expression (see `solve::NOT_NEUTRAL_WEIGHT`).
+    NotNeutral {
+        /// The strongest shape.
+        shape: crate::blendshape::Blendshape,
+        /// Its weight.
+        weight: f32,
+    },
 }
 
 impl std::fmt::Display for CalibrationWarning {
@@ -55,6 +62,14 @@ impl std::fmt::Display for CalibrationWarning {
                 "the calibration lead-in is not still: landmark {point} moves with a standard deviation of \
                  {std_iod:.3} interocular distances (warning above {MOTION_WARNING_IOD}); the neutral reference \
                  may be wrong"
+            ),
+            Self::NotNeutral { shape, weight } => write!(
+                f,
+                "the calibration lead-in does not look neutral: it reads as {} at {weight:.2} (warning above \
+                 {}); the first second is taken as the neutral face, so that expression becomes zero and \
+                 everything after is measured from it",
+                shape.seed_name(),
+                crate::mapper::solve::NOT_NEUTRAL_WEIGHT
             ),
         }
     }
@@ -193,7 +208,15 @@ impl Calibration {
         let text = std::fs::read_to_string(path)
             .map_err(|source| CalibrationError::Io { path: path.to_path_buf(), source })?;
         let invalid = |problem: String| CalibrationError::Invalid { path: path.to_path_buf(), problem };
-        let calibration: Self = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        if value.get("format").and_then(serde_json::Value::as_str) == Some(super::solve::FORMAT) {
+            return Err(invalid(
+                "a solver calibration (saved by --mapper solve); --mapper seed needs one saved by \
+                 `map --mapper seed --save-calibration`"
+                    .into(),
+            ));
+        }
+        let calibration: Self = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
         if !(calibration.fps > 0.0 && calibration.fps.is_finite() && calibration.interocular_px > 0.0) {
             return Err(invalid("fps and interocular_px must be positive".into()));
         }

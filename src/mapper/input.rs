@@ -51,6 +51,33 @@ impl std::fmt::Display for BadFrame {
     }
 }
 
+/// What a frame's line says about the picture its points are in: `detect`'s `image` (`width`,
+/// `height`), or `synth`'s `camera` (`width_px`, `height_px` and its intrinsics and pose).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameImage {
+    /// Image width, pixels.
+    pub width_px: u32,
+    /// Image height, pixels.
+    pub height_px: u32,
+    /// A `synth` camera's focal length and principal point, pixels.
+    pub intrinsics: Option<(f32, [f32; 2])>,
+    /// A `synth` camera's pose: rows of its camera-to-world matrix `[R | t]`.
+    pub world_from_camera: Option<[[f32; 4]; 3]>,
+}
+
+impl std::fmt::Display for FrameImage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width_px, self.height_px)?;
+        if let Some((focal, [cx, cy])) = self.intrinsics {
+            write!(f, " (focal {focal} px, principal point ({cx}, {cy}))")?;
+        }
+        Ok(())
+    }
+}
+
+/// Largest image edge accepted from a line, pixels.
+const MAX_EDGE_PX: u64 = 1 << 16;
+
 /// A read sequence: its good frames in order and the bad ones set aside.
 #[derive(Clone, Debug)]
 pub struct Sequence {
@@ -62,6 +89,8 @@ pub struct Sequence {
     pub frames: Vec<Frame>,
     /// Bad frames.
     pub bad: Vec<BadFrame>,
+    /// The picture every good frame's points are in, when the lines say (they must agree).
+    pub image: Option<FrameImage>,
 }
 
 /// Why an input cannot be mapped.
@@ -96,6 +125,21 @@ pub enum InputError {
     /// No frame at all.
     #[error("{0}: no frames")]
     Empty(PathBuf),
+    /// Frames from pictures of different sizes or cameras: their pixels are not comparable.
+    #[error(
+        "{location}: this frame's image is {this}, the first frame's (line {first_line}) is {first}; a \
+         sequence must come from one camera"
+    )]
+    MixedImages {
+        /// `file:line` of the first frame that differs.
+        location: String,
+        /// The first frame's image.
+        first: String,
+        /// Its line.
+        first_line: usize,
+        /// This frame's image.
+        this: String,
+    },
 }
 
 /// Reads `path`: a folder of `.pts` files (timestamps `index / pts_fps`), JSON Lines (a `.jsonl`
@@ -113,7 +157,7 @@ pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
         let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
         let first_is_frame = serde_json::from_str::<Value>(first).is_ok_and(|v| v.get("landmarks").is_some());
         if first_is_frame || path.extension().is_some_and(|e| e == "jsonl") {
-            read_json_lines(path, &text)
+            read_json_lines(path, &text)?
         } else {
             let landmarks = read_file(path)?;
             Sequence {
@@ -121,6 +165,7 @@ pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
                 kind: InputKind::SingleFrame,
                 frames: vec![Frame { frame: 0, t_s: 0.0, landmarks }],
                 bad: Vec::new(),
+                image: None,
             }
         }
     };
@@ -130,13 +175,15 @@ pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
     Ok(sequence)
 }
 
-fn read_json_lines(path: &Path, text: &str) -> Sequence {
+fn read_json_lines(path: &Path, text: &str) -> Result<Sequence, InputError> {
     let mut frames: Vec<Frame> = Vec::new();
     let mut bad = Vec::new();
+    // The first good frame's image and line, and whether any good frame lacked one.
+    let mut image: Option<(Option<FrameImage>, usize)> = None;
     for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let location = format!("{}:{}", path.display(), i + 1);
         match parse_line(line, i as u64, path) {
-            Ok(frame) => match frames.last() {
+            Ok((frame, this)) => match frames.last() {
                 Some(last) if frame.t_s <= last.t_s => bad.push(BadFrame {
                     location,
                     problem: format!(
@@ -145,15 +192,76 @@ fn read_json_lines(path: &Path, text: &str) -> Sequence {
                     ),
                     good_before: frames.len(),
                 }),
-                _ => frames.push(frame),
+                _ => {
+                    match image {
+                        None => image = Some((this, i + 1)),
+                        Some((first, first_line)) if first != this => {
+                            let describe = |m: Option<FrameImage>| {
+                                m.map_or_else(|| "not given".to_owned(), |m| m.to_string())
+                            };
+                            return Err(InputError::MixedImages {
+                                location,
+                                first: describe(first),
+                                first_line,
+                                this: describe(this),
+                            });
+                        }
+                        Some(_) => {}
+                    }
+                    frames.push(frame);
+                }
             },
             Err(problem) => bad.push(BadFrame { location, problem, good_before: frames.len() }),
         }
     }
-    Sequence { source: path.to_path_buf(), kind: InputKind::JsonLines, frames, bad }
+    let image = image.and_then(|(m, _)| m);
+    Ok(Sequence { source: path.to_path_buf(), kind: InputKind::JsonLines, frames, bad, image })
 }
 
-fn parse_line(line: &str, position: u64, path: &Path) -> Result<Frame, String> {
+/// The line's `image` (from `detect`) or `camera` (from `synth`), if any.
+fn parse_image(value: &Value) -> Result<Option<FrameImage>, String> {
+    let edge = |v: &Value, key: &str, field: &str| -> Result<u32, String> {
+        v.get(key)
+            .and_then(Value::as_u64)
+            .filter(|&e| (1..=MAX_EDGE_PX).contains(&e))
+            .map(|e| e as u32)
+            .ok_or_else(|| format!("`{field}.{key}` is not an image edge of 1 to {MAX_EDGE_PX} pixels"))
+    };
+    let number = |v: &Value, key: &str| -> Result<f32, String> {
+        v.get(key)
+            .and_then(Value::as_f64)
+            .filter(|x| x.is_finite())
+            .map(|x| x as f32)
+            .ok_or_else(|| format!("`camera.{key}` is not a finite number"))
+    };
+    if let Some(image) = value.get("image") {
+        let (width_px, height_px) = (edge(image, "width", "image")?, edge(image, "height", "image")?);
+        return Ok(Some(FrameImage { width_px, height_px, intrinsics: None, world_from_camera: None }));
+    }
+    let Some(camera) = value.get("camera") else { return Ok(None) };
+    let (width_px, height_px) = (edge(camera, "width_px", "camera")?, edge(camera, "height_px", "camera")?);
+    let focal = number(camera, "focal_px")?;
+    if focal <= 0.0 {
+        return Err(format!("`camera.focal_px` {focal} is not positive"));
+    }
+    let principal: [f32; 2] =
+        serde_json::from_value(camera.get("principal_px").cloned().unwrap_or(Value::Null))
+            .map_err(|_| "`camera.principal_px` is not two numbers".to_owned())?;
+    let world_from_camera: Option<[[f32; 4]; 3]> = match camera.get("world_from_camera") {
+        None | Some(Value::Null) => None,
+        Some(rows) => Some(
+            serde_json::from_value(rows.clone())
+                .map_err(|_| "`camera.world_from_camera` is not three rows of four numbers".to_owned())?,
+        ),
+    };
+    let finite = principal.iter().chain(world_from_camera.iter().flatten().flatten()).all(|x| x.is_finite());
+    if !finite {
+        return Err("`camera` holds a value that is not a finite number".into());
+    }
+    Ok(Some(FrameImage { width_px, height_px, intrinsics: Some((focal, principal)), world_from_camera }))
+}
+
+fn parse_line(line: &str, position: u64, path: &Path) -> Result<(Frame, Option<FrameImage>), String> {
     let value: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
     let t_s = value
         .get("t")
@@ -176,7 +284,7 @@ fn parse_line(line: &str, position: u64, path: &Path) -> Result<Frame, String> {
         }
         LandmarksError::Io { source, .. } => source.to_string(),
     })?;
-    Ok(Frame { frame, t_s, landmarks })
+    Ok((Frame { frame, t_s, landmarks }, parse_image(&value)?))
 }
 
 fn read_pts_folder(dir: &Path, fps: f64) -> Result<Sequence, InputError> {
@@ -200,7 +308,7 @@ fn read_pts_folder(dir: &Path, fps: f64) -> Result<Sequence, InputError> {
             }),
         }
     }
-    Ok(Sequence { source: dir.to_path_buf(), kind: InputKind::PtsFolder, frames, bad })
+    Ok(Sequence { source: dir.to_path_buf(), kind: InputKind::PtsFolder, frames, bad, image: None })
 }
 
 impl Sequence {

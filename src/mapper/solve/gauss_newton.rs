@@ -84,6 +84,21 @@ impl Projector {
     pub(super) fn in_world_axes(&self, camera: DVec3) -> DVec3 {
         self.world_from_camera * camera
     }
+
+    /// The camera's axes in world space (its rotation).
+    pub(super) fn world_from_camera(&self) -> DMat3 {
+        self.world_from_camera
+    }
+
+    /// A camera-space point in world space.
+    pub(super) fn camera_to_world(&self, camera: DVec3) -> DVec3 {
+        self.world_from_camera * (camera - self.camera_offset)
+    }
+
+    /// The focal length and the principal point, pixels.
+    pub(super) fn intrinsics(&self) -> (f64, DVec2) {
+        (self.focal_px, self.principal_px)
+    }
 }
 
 /// A pose and the basis variables.
@@ -136,13 +151,21 @@ pub(super) fn cost(
         let camera = view.camera_from_model * (anchors[i] - basis.pivot) + view.origin;
         total += weights[i] * (projector.project_camera(camera).0 - observed[i]).length_squared();
     }
-    for (c, &x) in basis.columns.iter().zip(&est.x) {
-        total += c.ridge * (x - c.prior).powi(2) + c.l1 * (x - c.prior).abs();
-    }
-    total
+    total + penalty(basis, &est.x)
 }
 
-/// Fits `est` to `observed` (pixels) with per-landmark weights. Returns the final cost.
+/// The ridge and lasso terms of [`cost`] at `x`.
+pub(super) fn penalty(basis: &LinearBasis, x: &[f64]) -> f64 {
+    basis
+        .columns
+        .iter()
+        .zip(x)
+        .map(|(c, &x)| c.ridge * (x - c.prior).powi(2) + c.l1 * (x - c.prior).abs())
+        .sum()
+}
+
+/// Fits `est` to `observed` (pixels) with per-landmark weights. Returns the final cost;
+/// `work.converged` says whether the stopping rule, not the step limit, ended it.
 pub fn fit(
     basis: &LinearBasis,
     projector: &Projector,
@@ -157,6 +180,7 @@ pub fn fit(
     // The normal equations only change when a step is accepted; a rejected step just re-solves
     // them with more damping.
     let mut stale = true;
+    work.converged = false;
     for _ in 0..iterations.max_steps {
         if stale {
             accumulate(basis, projector, observed, weights, est, work);
@@ -194,6 +218,7 @@ pub fn fit(
             est.translation = trial.translation;
             damping = (damping * 0.3).max(1e-7);
             if largest < iterations.tolerance || improvement <= 1e-9 * current.max(1e-12) {
+                work.converged = true;
                 break;
             }
         } else {
@@ -202,6 +227,7 @@ pub fn fit(
             // does a rejected step below the tolerance: more damping only shrinks it further (the
             // old rule ran on with damping up to 1e4 and cost ~4 wasted steps of a cold frame's 9).
             if largest < iterations.tolerance || trial_cost - current <= 1e-9 * current.max(1e-12) {
+                work.converged = true;
                 break;
             }
             // Multiplicative damping only bites near 1: jump there rather than creep up.

@@ -2,13 +2,19 @@
 //! landmarks by minimising reprojection error against the avatar's landmark blendshape basis.
 
 pub mod basis;
+mod calibrate;
 mod cholesky;
 mod face_basis;
 pub mod gauss_newton;
 mod normal;
+mod saved;
 mod solver;
+#[cfg(test)]
+mod solver_tests;
 
-pub use solver::{Solve, SolveCalibration, SolveSettings};
+pub use calibrate::{SolveCalibration, NOT_NEUTRAL_WEIGHT};
+pub use saved::{avatar_fingerprint, image_camera, SolveFileError, FORMAT, VERSION};
+pub use solver::{Solve, SolveSettings};
 
 pub use basis::{Column, LinearBasis};
 pub use gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};

@@ -50,6 +50,8 @@ pub struct Workspace {
     pub(super) full_step: Vec<f64>,
     /// Spare variable buffer for trial estimates.
     pub(super) trial: Vec<f64>,
+    /// Whether the last fit stopped by its convergence rule rather than its step limit.
+    pub(super) converged: bool,
 }
 
 #[cfg(test)]
