@@ -9,11 +9,11 @@ use std::sync::OnceLock;
 use yanimoji::blendshape::Blendshape;
 use yanimoji::face::{FaceParams, Generator, Identity};
 use yanimoji::mapper::features::measure;
-use yanimoji::mapper::fit::{self, FitSample, FitSettings, Fitted, GAMMA};
+use yanimoji::mapper::fit::{self, FitSample, Fitted, GAMMA};
 use yanimoji::mapper::profile::{Role, FITTED_JSON, RULE_OUTPUTS};
 use yanimoji::mapper::seed::{combine, finish, ramped};
 use yanimoji::mapper::{Calibration, Profile, Seed, Smoothing};
-use yanimoji::report::fit_set::{fit_profile, fit_samples, FitSpec};
+use yanimoji::report::fit_set::{fit_frames, fit_on, fit_profile, fit_samples, FitSpec};
 use yanimoji::Weights;
 
 fn avatar_path() -> PathBuf {
@@ -30,8 +30,8 @@ fn generator() -> &'static Generator {
 fn shipped() -> &'static (Vec<FitSample>, Fitted) {
     static SHIPPED: OnceLock<(Vec<FitSample>, Fitted)> = OnceLock::new();
     SHIPPED.get_or_init(|| {
-        let samples = fit_samples(generator(), &FitSpec::default()).unwrap();
-        let fitted = fit::fit(&Profile::default(), &samples, &FitSettings::default()).unwrap();
+        let spec = FitSpec::default();
+        let (fitted, samples) = fit_on(&fit_frames(generator(), &spec).unwrap(), &spec).unwrap();
         (samples, fitted)
     })
 }
@@ -55,7 +55,8 @@ fn the_fit_lowers_the_slack_on_its_samples_and_on_unseen_ones() {
     assert!((fitted.slack_start - default).abs() < 1e-12);
     assert!(after < 0.9 * default, "fitted {after} vs default {default}");
     // Other identities and expressions (another seed): the gain is not memorised.
-    let unseen = fit_samples(generator(), &FitSpec { samples: 900, seed: 77, ..FitSpec::default() }).unwrap();
+    let frames = fit_frames(generator(), &FitSpec { samples: 900, seed: 77, ..FitSpec::default() }).unwrap();
+    let unseen = fit_samples(&frames, &fitted.profile, false).unwrap();
     let (default, after) =
         (fit::slack(&Profile::default(), &unseen).unwrap(), fit::slack(&fitted.profile, &unseen).unwrap());
     assert!(after < 0.9 * default, "unseen: fitted {after} vs default {default}");

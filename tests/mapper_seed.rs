@@ -79,7 +79,9 @@ fn the_bindings_hold_exactly() {
     let brows = face::moved(&brows, &[22, 23, 24, 25, 26], Vec3::new(0.0, -3.0, 0.0));
     let narrow = face::moved(&brows, &[48, 49, 59, 60], Vec3::new(5.0, 0.0, 0.0));
     let narrow = face::moved(&narrow, &[54, 53, 55, 64], Vec3::new(-5.0, 0.0, 0.0));
-    let wide_eyes = face::moved(&narrow, &[37, 38, 43, 44], Vec3::new(0.0, -2.0, 0.0));
+    // §3.7: a funnel narrows and opens the mouth.
+    let open = face::moved(&narrow, &[65, 66, 67], Vec3::new(0.0, 8.0, 0.0));
+    let wide_eyes = face::moved(&open, &[37, 38, 43, 44], Vec3::new(0.0, -2.0, 0.0));
     let w = map(&wide_eyes).weights;
     assert!(w[B::BrowsUL] > 0.0 && w[B::BrowsUR] > w[B::BrowsUL], "{w:?}");
     assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeOpenL] > 0.0 && w[B::EyeOpenR] > 0.0, "{w:?}");
@@ -176,11 +178,42 @@ fn held_outputs_stay_zero_and_the_bias_moves_only_rule_outputs() {
     let seed = Seed::new(&profile, &face::calibration(), &Smoothing::None).unwrap();
     let w = seed.map_features(&yanimoji::mapper::features::measure(&face::frontal())).weights;
     for (shape, v) in w.iter() {
-        match role(shape) {
-            Role::Rule => assert!((v - 0.1).abs() < 1e-6, "{shape} = {v}"),
-            Role::Held => assert_eq!(v, 0.0, "{shape}"),
-            Role::Bound => {}
+        match (role(shape), shape) {
+            // §3.6 after eq. 33: the smile reads C > 0, so the frown is excluded, exactly.
+            (Role::Rule, B::MouthFrownL | B::MouthFrownR) => assert_eq!(v, 0.0, "{shape}"),
+            (Role::Rule, _) => assert!((v - 0.1).abs() < 1e-6, "{shape} = {v}"),
+            (Role::Held, _) => assert_eq!(v, 0.0, "{shape}"),
+            (Role::Bound, _) => {}
         }
     }
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);
+}
+
+#[test]
+fn the_smile_frown_exclusion_holds_whatever_the_bias() {
+    // A dropped image-right corner frowns the subject's left; with a widened corner the smile is
+    // detected and the frown is 0 exactly, with the bias C added before (eq. 33) or not.
+    let drop = face::corner_image_right(&face::neutral(), 0.0, -5.0);
+    let wide_drop = face::corner_image_right(&face::neutral(), 6.0, -5.0);
+    for bias in [-0.05, 0.0, 0.1] {
+        let mut profile = Profile::default();
+        profile.bias = bias;
+        let seed = Seed::new(&profile, &face::calibration(), &Smoothing::None).unwrap();
+        let at = |p: &[Vec3; 68]| {
+            seed.map_features(&yanimoji::mapper::features::measure(&face::project(p, 0.0, 0.0, 0.0))).weights
+        };
+        let (frown, both) = (at(&drop), at(&wide_drop));
+        assert!(both[B::MouthSmileL] > 0.0, "C = {bias}: {both:?}");
+        assert_eq!(both[B::MouthFrownL], 0.0, "C = {bias}: an excluded frown reads {}", both[B::MouthFrownL]);
+        if frown[B::MouthSmileL] == 0.0 {
+            assert!(frown[B::MouthFrownL] > 0.3, "C = {bias}: {frown:?}");
+        } else {
+            assert_eq!(
+                frown[B::MouthFrownL],
+                0.0,
+                "C = {bias}: smile {} beside a frown",
+                frown[B::MouthSmileL]
+            );
+        }
+    }
 }

@@ -27,6 +27,18 @@ pub struct FitArgs {
     /// The avatar the samples are generated from.
     #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
     pub avatar: PathBuf,
+    /// Yaw of the samples drawn uniformly within ±this, degrees (0: frontal samples).
+    #[arg(long, default_value_t = FitSpec::default().max_yaw_deg)]
+    pub max_yaw: f32,
+    /// Pitch of the samples drawn uniformly within ±this, degrees.
+    #[arg(long, default_value_t = FitSpec::default().max_pitch_deg)]
+    pub max_pitch: f32,
+    /// Roll of the samples drawn uniformly within ±this, degrees.
+    #[arg(long, default_value_t = FitSpec::default().max_roll_deg)]
+    pub max_roll: f32,
+    /// Fit the seed exactly as written, without our pose compensation.
+    #[arg(long)]
+    pub seed_strict: bool,
     /// Write the unfitted geometric starting point (`Profile::default`) instead, for before/after
     /// comparisons; nothing is generated.
     #[arg(long)]
@@ -44,6 +56,13 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
             args.samples
         );
     }
+    for (flag, v) in
+        [("--max-yaw", args.max_yaw), ("--max-pitch", args.max_pitch), ("--max-roll", args.max_roll)]
+    {
+        if !(v.is_finite() && (0.0..80.0).contains(&v)) {
+            bail!("{flag} must be a finite number in [0, 80), got {v}");
+        }
+    }
     if args.unfitted {
         atomic::write(&args.out, Profile::default().to_json_string().as_bytes())?;
         println!("fit: the unfitted default profile → {}", args.out.display());
@@ -53,11 +72,19 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar)
         .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
-    let spec = FitSpec { samples: args.samples, seed: args.seed, ..FitSpec::default() };
+    let spec = FitSpec {
+        samples: args.samples,
+        seed: args.seed,
+        max_yaw_deg: args.max_yaw,
+        max_pitch_deg: args.max_pitch,
+        max_roll_deg: args.max_roll,
+        strict: args.seed_strict,
+        ..FitSpec::default()
+    };
     let fitted = fit_set::fit_profile(&generator, &spec)?;
     atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
     println!(
-        "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}) < γ; {:.1} s → {}",
+        "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}) < γ; yaw gain {}, pitch gain {}; {:.1} s → {}",
         fitted.samples,
         fitted.controls,
         args.samples.div_ceil(spec.samples_per_identity),
@@ -67,6 +94,8 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         fitted.profile.bias,
         fitted.control_max,
         fitted.control_worst,
+        fitted.profile.rotation.yaw_gain,
+        fitted.profile.rotation.pitch_gain,
         started.elapsed().as_secs_f64(),
         args.out.display()
     );

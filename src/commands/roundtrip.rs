@@ -35,6 +35,9 @@ pub struct RoundtripArgs {
     /// A seed-mapper profile JSON (θ and C); the shipped fitted profile otherwise.
     #[arg(long)]
     pub profile: Option<PathBuf>,
+    /// Seed mapper: the algorithm exactly as written, without our pose compensation.
+    #[arg(long)]
+    pub seed_strict: bool,
     /// Number of samples.
     #[arg(long, default_value_t = 1000)]
     pub count: usize,
@@ -99,10 +102,13 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         bail!("--max-yaw and --max-pitch must stay below 80° (the face turns away from the camera)");
     }
     let mapper = match args.mapper {
-        MapperName::Seed => MapperChoice::Seed(Box::new(match &args.profile {
-            Some(path) => Profile::load(path)?,
-            None => Profile::fitted(),
-        })),
+        MapperName::Seed => MapperChoice::Seed {
+            profile: Box::new(match &args.profile {
+                Some(path) => Profile::load(path)?,
+                None => Profile::fitted(),
+            }),
+            strict: args.seed_strict,
+        },
         MapperName::Solve => {
             let defaults = SolveSettings::default();
             MapperChoice::Solve(SolveSettings {

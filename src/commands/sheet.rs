@@ -122,7 +122,9 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
             }
         }
         let mapper = match args.mapper {
-            MapperName::Seed => MapperChoice::Seed(Box::new(yanimoji::mapper::Profile::fitted())),
+            MapperName::Seed => {
+                MapperChoice::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false }
+            }
             MapperName::Solve => MapperChoice::Solve(SolveSettings::default()),
         };
         let spec = RoundTripSpec {

@@ -8,6 +8,8 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::features::{measure, Feature, Features, FEATURE_COUNT};
+use super::frontal::TEMPLATE;
+use super::profile::RotationParams;
 use crate::landmarks::{Landmarks, COUNT};
 
 /// Seed §2.3: the first second after the camera opens is the calibration window.
@@ -17,6 +19,10 @@ pub const WINDOW_S: f64 = 1.0;
 /// (36–45) gives a warning. 0.05 is about 4–5 px on a 200 px face: detector jitter of ~1 px stays
 /// well below it, a blink, a smile or a few degrees of head turn go above.
 pub const MOTION_WARNING_IOD: f32 = 0.05;
+
+/// A lead-in whose mean head pose, read by eq. 14–16 against the generic face ([`TEMPLATE`]),
+/// turns more than this in yaw or pitch gives a warning (§2.3 wants "a straight-frontal" face).
+pub const FRONTAL_WARNING_DEG: f32 = 10.0;
 
 /// The saved neutral face (the seed's `self.someValue`s).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,6 +39,10 @@ pub struct Calibration {
     /// The mean of every measure over the lead-in.
     #[serde(with = "named_features")]
     pub neutral: Features,
+    /// The mean position of every landmark over the lead-in, pixels (for pose compensation;
+    /// absent from calibration files written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f32; 2]>>,
 }
 
 /// A lead-in that is usable but suspicious.
@@ -45,6 +55,13 @@ pub enum CalibrationWarning {
         /// Its standard deviation in interocular distances.
         std_iod: f32,
     },
+    /// The lead-in's mean pose is not frontal (beyond [`FRONTAL_WARNING_DEG`]).
+    NotFrontal {
+        /// Mean yaw, degrees.
+        yaw_deg: f32,
+        /// Mean pitch, degrees.
+        pitch_deg: f32,
+    },
 }
 
 impl std::fmt::Display for CalibrationWarning {
@@ -55,6 +72,12 @@ impl std::fmt::Display for CalibrationWarning {
                 "the calibration lead-in is not still: landmark {point} moves with a standard deviation of \
                  {std_iod:.3} interocular distances (warning above {MOTION_WARNING_IOD}); the neutral reference \
                  may be wrong"
+            ),
+            Self::NotFrontal { yaw_deg, pitch_deg } => write!(
+                f,
+                "the calibration lead-in does not face the camera: yaw {yaw_deg:.1}°, pitch {pitch_deg:.1}° \
+                 against a generic frontal face (warning beyond ±{FRONTAL_WARNING_DEG}°); the seed measures \
+                 every expression against this face, so turned faces read as expressions"
             ),
         }
     }
@@ -164,17 +187,21 @@ impl Calibration {
             }
         }
         let lead_in_motion_iod = (worst_std / interocular.max(1e-9)) as f32;
-        let warnings = if lead_in_motion_iod > MOTION_WARNING_IOD {
-            vec![CalibrationWarning::Moving { point: worst, std_iod: lead_in_motion_iod }]
-        } else {
-            Vec::new()
-        };
+        let mut warnings = Vec::new();
+        if lead_in_motion_iod > MOTION_WARNING_IOD {
+            warnings.push(CalibrationWarning::Moving { point: worst, std_iod: lead_in_motion_iod });
+        }
+        let (yaw_deg, pitch_deg) = absolute_yaw_pitch(&neutral);
+        if yaw_deg.abs() > FRONTAL_WARNING_DEG || pitch_deg.abs() > FRONTAL_WARNING_DEG {
+            warnings.push(CalibrationWarning::NotFrontal { yaw_deg, pitch_deg });
+        }
         let calibration = Calibration {
             fps: (n - 1) as f64 / (t_last - t0),
             frames: n,
             interocular_px: interocular as f32,
             lead_in_motion_iod,
             neutral,
+            points: Some(point_sum.iter().map(|p| [(p.x / nf) as f32, (p.y / nf) as f32]).collect()),
         };
         Ok(Calibrated { calibration, warnings })
     }
@@ -197,8 +224,27 @@ impl Calibration {
         if !(calibration.fps > 0.0 && calibration.fps.is_finite() && calibration.interocular_px > 0.0) {
             return Err(invalid("fps and interocular_px must be positive".into()));
         }
+        if let Some(points) = &calibration.points {
+            if points.len() != COUNT || points.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(invalid(format!("points must be {COUNT} finite [x, y] pairs")));
+            }
+        }
         Ok(calibration)
     }
+}
+
+/// Eq. 14 and eq. 16 of `f` against the generic face's frontal values instead of a calibration
+/// (which is frontal by definition), through the default gains: (yaw, pitch) in degrees.
+#[must_use]
+pub fn absolute_yaw_pitch(f: &Features) -> (f32, f32) {
+    let points: [Vec2; COUNT] = std::array::from_fn(|i| Vec2::new(TEMPLATE[i][0], TEMPLATE[i][1]) * 100.0);
+    let frontal = measure(&Landmarks::new(points).expect("finite"));
+    let gains = RotationParams::default();
+    let yaw =
+        (gains.yaw_gain * (f[Feature::HorizontalRotation] - frontal[Feature::HorizontalRotation])).atan();
+    let pitch =
+        (gains.pitch_gain * (f[Feature::VerticalRotation] / frontal[Feature::VerticalRotation] - 1.0)).atan();
+    (yaw.to_degrees(), pitch.to_degrees())
 }
 
 /// `Features` as a JSON object of measure names, in storage order; all must be present and finite.

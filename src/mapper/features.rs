@@ -188,22 +188,23 @@ pub fn measure(lm: &Landmarks) -> Features {
     f[Feature::MouthWidthRatioImageLeft] = half_width(p(48)) / (left_canthus.distance(n.forehead) + EPSILON);
     f[Feature::MouthWidthRatioImageRight] =
         half_width(p(54)) / (right_canthus.distance(n.forehead) + EPSILON);
-    // §3.6 eq. 23–24: angle between the corner→mouth-middle vector and the mouth line; the sign of
-    // the sine (which eq. 24's square root drops) says whether the middle is above the corner, i.e.
-    // the corner has dropped (positive, frown) or risen (negative).
-    let corner_drop = |corner: Vec2, other: Vec2| {
-        let to_middle = mouth_middle - corner;
-        let mouth = other - corner;
-        let cos = (to_middle.dot(mouth) / (to_middle.length() * mouth.length() + EPSILON)).clamp(-1.0, 1.0);
+    // §3.6 eq. 23–24: the angle of the corner→mouth-middle vector V "from the horizontal line",
+    // the face's horizontal (the canthus line), with the sign eq. 24's square root drops: positive
+    // when V points up, i.e. the corner has dropped (frown). Against the face's horizontal, not the
+    // corner-to-corner line: that line tilts when the other corner moves, and both corners then read
+    // the same angle, so the sides could not be told apart.
+    let corner_drop = |corner: Vec2| {
+        let v = mouth_middle - corner;
+        let cos = (v.dot(across) / (v.length() + EPSILON)).abs().min(1.0);
         let sin = (1.0 - cos * cos).sqrt();
-        if to_middle.dot(down) < 0.0 {
+        if v.dot(down) < 0.0 {
             sin
         } else {
             -sin
         }
     };
-    f[Feature::CornerDropImageLeft] = corner_drop(p(48), p(54));
-    f[Feature::CornerDropImageRight] = corner_drop(p(54), p(48));
+    f[Feature::CornerDropImageLeft] = corner_drop(p(48));
+    f[Feature::CornerDropImageRight] = corner_drop(p(54));
     // §3.7 eq. 25: inner-lip gap 62–66 over the face length (eq. 14's denominator).
     f[Feature::MouthAbsolutePercent] = mouth_height / face_length;
 

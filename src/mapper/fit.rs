@@ -16,10 +16,12 @@
 
 use rayon::prelude::*;
 
-use super::profile::{role, Profile, ProfileError, Role, RULE_OUTPUTS};
+use super::features::{Feature, Features};
+use super::profile::{role, Profile, ProfileError, Role, RotationParams, RULE_OUTPUTS};
 use super::rel::{Ramp, RelParams};
 use super::seed::{finish, ramped, RuleInputs};
 use crate::blendshape::{Blendshape, Weights};
+use crate::pose::HeadPose;
 
 /// Seed §4 eq. 31: "γ is recommended to be set smaller than 1e−1".
 pub const GAMMA: f32 = 0.1;
@@ -39,6 +41,76 @@ pub struct FitSample {
     pub truth: Weights,
     /// Part of the zero-control set (every truth weight below γ), eq. 31.
     pub control: bool,
+}
+
+/// One sample's head-rotation ratios against its calibration (eq. 16: `h − h₀`; eq. 14:
+/// `v/v₀ − 1`) and the true yaw and pitch, for the rotation gains.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseSample {
+    /// eq. 16's ratio less its neutral value.
+    pub horizontal: f32,
+    /// eq. 14's ratio over its neutral value, less 1.
+    pub vertical: f32,
+    /// True yaw, degrees.
+    pub yaw_deg: f32,
+    /// True pitch, degrees.
+    pub pitch_deg: f32,
+}
+
+impl PoseSample {
+    /// From a frame's measures `f`, its calibration's `neutral` and the true pose.
+    #[must_use]
+    pub fn new(neutral: &Features, f: &Features, truth: &HeadPose) -> Self {
+        Self {
+            horizontal: f[Feature::HorizontalRotation] - neutral[Feature::HorizontalRotation],
+            vertical: f[Feature::VerticalRotation] / neutral[Feature::VerticalRotation] - 1.0,
+            yaw_deg: truth.yaw,
+            pitch_deg: truth.pitch,
+        }
+    }
+}
+
+/// Seed §4 eq. 28 for the rotation (§3.5): the yaw and pitch gains that minimise the total
+/// absolute angle error on `samples`, each by a log-spaced scan of [0.05, 20] and golden-section
+/// refinement; the range is kept. Samples without rotation leave the gains as in `start`.
+#[must_use]
+pub fn fit_rotation(samples: &[PoseSample], start: RotationParams) -> RotationParams {
+    let gain = |ratio: fn(&PoseSample) -> (f32, f32), current: f32| -> f32 {
+        let cost = |g: f64| -> f64 {
+            samples
+                .iter()
+                .map(|s| {
+                    let (x, truth) = ratio(s);
+                    ((g * f64::from(x)).atan().to_degrees() - f64::from(truth)).abs()
+                })
+                .sum()
+        };
+        if samples.iter().all(|s| ratio(s).1 == 0.0) {
+            return current;
+        }
+        let (lo, hi) = (0.05_f64.ln(), 20.0_f64.ln());
+        let n = 48;
+        let step = (hi - lo) / f64::from(n - 1);
+        let best =
+            (0..n).map(|k| lo + f64::from(k) * step).min_by(|a, b| cost(a.exp()).total_cmp(&cost(b.exp())));
+        let best = best.expect("a non-empty grid");
+        let (mut a, mut b) = (best - step, best + step);
+        let ratio_g = 0.5 * (5.0_f64.sqrt() - 1.0);
+        for _ in 0..32 {
+            let (c, d) = (b - ratio_g * (b - a), a + ratio_g * (b - a));
+            if cost(c.exp()) <= cost(d.exp()) {
+                b = d;
+            } else {
+                a = c;
+            }
+        }
+        quantise((0.5 * (a + b)).exp())
+    };
+    RotationParams {
+        yaw_gain: gain(|s| (s.horizontal, s.yaw_deg), start.yaw_gain),
+        pitch_gain: gain(|s| (s.vertical, s.pitch_deg), start.pitch_gain),
+        ..start
+    }
 }
 
 /// How hard the optimiser searches.
@@ -170,7 +242,8 @@ impl Search<'_> {
     /// exclusion only lowers frown, so this output alone decides), then the total slack.
     fn score(&self, shape: Blendshape, params: RelParams) -> Score {
         let Ok(ramp) = params.ramp() else { return Score::WORST };
-        let i = shape.index();
+        let (a, b) = (shape, paired(shape));
+        let (i, j) = (a.index(), b.index());
         // Fixed chunks combined in order: the same score on any thread count.
         let parts: Vec<(f64, f32)> = self
             .samples
@@ -179,9 +252,10 @@ impl Search<'_> {
             .map(|(samples, raw)| {
                 samples.iter().zip(raw).fold((0.0, 0.0_f32), |(total, control_max), (s, r)| {
                     let mut w = *r;
-                    w[shape] = ramp.apply(s.inputs[i]);
+                    w[a] = ramp.apply(s.inputs[i]);
+                    w[b] = ramp.apply(s.inputs[j]);
                     let total = total + residual(&finish(w, 0.0), &s.truth, &self.scored);
-                    (total, if s.control { control_max.max(w[shape]) } else { control_max })
+                    (total, if s.control { control_max.max(w[a]).max(w[b]) } else { control_max })
                 })
             })
             .collect();
@@ -243,14 +317,20 @@ impl Search<'_> {
             }
         }
         if let Some(v) = best.1 {
-            let params = set(base, v);
-            self.params[shape.index()] = Some(params);
-            let ramp = params.ramp().expect("scored candidates are valid");
-            for (s, r) in self.samples.iter().zip(&mut self.raw) {
-                r[shape] = ramp.apply(s.inputs[shape.index()]);
-            }
+            self.set(shape, set(base, v));
         }
         best.0
+    }
+
+    /// Takes `params` for `shape` and its pair.
+    fn set(&mut self, shape: Blendshape, params: RelParams) {
+        let ramp = params.ramp().expect("scored candidates are valid");
+        for b in [shape, paired(shape)] {
+            self.params[b.index()] = Some(params);
+            for (s, r) in self.samples.iter().zip(&mut self.raw) {
+                r[b] = ramp.apply(s.inputs[b.index()]);
+            }
+        }
     }
 }
 
@@ -300,15 +380,19 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
         gamma: settings.gamma,
     };
     for _ in 0..settings.passes {
-        for &(shape, max_hi, ignore_hi) in &boxes {
+        // A mirror pair is searched once, from its `_L` (or Left) member.
+        for &(shape, max_hi, ignore_hi) in boxes.iter().filter(|(b, _, _)| paired(*b).index() >= b.index()) {
             let i = shape.index();
             // Without a full response on the samples, twice the largest change seen bounds it.
-            let seen = samples.iter().map(|s| s.inputs[i]).fold(0.0_f32, f32::max);
+            let seen = samples
+                .iter()
+                .map(|s| s.inputs[i].max(s.inputs[paired(shape).index()]))
+                .fold(0.0_f32, f32::max);
             let p = search.params[i].expect("rule output");
             let mut score = search.score(shape, p);
             // Eq. 31 before coverage: an output that fires on the zero-control set inside its box
-            // (LipsTogether on the bundled avatar) is searched without the box, so one rule does
-            // not force the global C down for all.
+            // (on posed samples: LipsTogether, LipsLowerDown, MouthSmile) is searched without the
+            // box, so one rule does not force the global C down for all.
             let relaxed = score.violation > 0.0 || !max_hi.is_finite();
             let span = if relaxed { 2.0 * f64::from(seen.max(p.max)).max(1e-3) } else { max_hi };
             let min_gap = span * 1e-3;
@@ -348,14 +432,46 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
     })
 }
 
+/// The rule output that shares `shape`'s θ: its mirror (the face and the fit set are left–right
+/// symmetric, so a pair fitted apart only differs by the chance of which posed samples bound it);
+/// `shape` itself for centre outputs.
+fn paired(shape: Blendshape) -> Blendshape {
+    let m = shape.mirror();
+    if role(m) == Role::Rule {
+        m
+    } else {
+        shape
+    }
+}
+
+/// The §3.9 partner an output's own shape comes with in the fit's sweeps (made consistent there).
+fn partner(shape: Blendshape) -> Option<Blendshape> {
+    use Blendshape as B;
+    match shape {
+        B::BrowsUL | B::BrowsUR => Some(B::BrowsUC),
+        B::LipsFunnel => Some(B::LipsPucker),
+        B::EyeOpenL => Some(B::EyeUpL),
+        B::EyeOpenR => Some(B::EyeUpR),
+        _ => None,
+    }
+}
+
 /// The median of `shape`'s measure per unit weight over the samples where its own shape is at
-/// least half on and no other rule output's is: what a full-strength expression reads.
+/// least half on and no other shape is (its §3.9 partner aside): what a full-strength expression
+/// reads. Pooled with its mirror's, which shares θ.
 fn full_response(samples: &[FitSample], shape: Blendshape) -> Option<f64> {
-    let i = shape.index();
-    let mut per_unit: Vec<f64> = samples
+    let alone = |s: &FitSample, shape: Blendshape| {
+        s.truth.iter().all(|(b, w)| w == 0.0 || b == shape || Some(b) == partner(shape))
+    };
+    let pair = [shape, paired(shape)];
+    let mut per_unit: Vec<f64> = pair[..if pair[1] == shape { 1 } else { 2 }]
         .iter()
-        .filter(|s| s.truth[shape] >= 0.5 && RULE_OUTPUTS.iter().all(|&o| o == shape || s.truth[o] == 0.0))
-        .map(|s| f64::from(s.inputs[i] / s.truth[shape]))
+        .flat_map(|&b| {
+            samples
+                .iter()
+                .filter(move |s| s.truth[b] >= 0.5 && alone(s, b))
+                .map(move |s| f64::from(s.inputs[b.index()] / s.truth[b]))
+        })
         .collect();
     if per_unit.is_empty() {
         return None;
@@ -365,9 +481,12 @@ fn full_response(samples: &[FitSample], shape: Blendshape) -> Option<f64> {
     (full > 0.0).then_some(full)
 }
 
-/// Eq. 32: C* = argmin over the zero-control set of Σ |g(x) − y'| on a 0.001 grid in [−0.1, 0.1]
-/// (ties to the smaller |C|), then lowered until every control output is below γ (eq. 31).
-/// Returns C*, the largest control output under it and which output that is.
+/// Eq. 31–32: each zero-control output is 0 up to its slack γ (eq. 31), so C* minimises the
+/// control set's slack beyond γ, Σ max(0, g(x) − γ), on a 0.001 grid in [−0.1, 0.1], ties to the
+/// smaller |C|; then it is lowered until every control output is below γ. So C* = 0 when θ* already
+/// holds the controls below γ (the mean residual the fit used before pulled C down on posed
+/// controls, whose outputs sit a little above their tiny truths). Returns C*, the largest control
+/// output under it and which output that is.
 fn fit_bias(
     profile: &Profile,
     controls: &[FitSample],
@@ -376,8 +495,13 @@ fn fit_bias(
     let ramps = ramps_of(profile)?;
     let scored = scored();
     let raw: Vec<Weights> = controls.iter().map(|s| ramped(&ramps, &s.inputs)).collect();
-    let total = |bias: f32| -> f64 {
-        controls.iter().zip(&raw).map(|(s, r)| residual(&finish(*r, bias), &s.truth, &scored)).sum()
+    let beyond = |bias: f32| -> f64 {
+        raw.iter()
+            .map(|r| {
+                let w = finish(*r, bias);
+                scored.iter().map(|&b| f64::from((w[b] - gamma).max(0.0))).sum::<f64>()
+            })
+            .sum()
     };
     let worst = |bias: f32| -> (f32, Blendshape) {
         raw.iter()
@@ -388,10 +512,10 @@ fn fit_bias(
             .fold((0.0, Blendshape::JawOpen), |a, b| if b.0 > a.0 { b } else { a })
     };
     // Milli-units, outward from 0, so a tie keeps the smaller offset.
-    let mut best = (total(0.0), 0_i32);
+    let mut best = (beyond(0.0), 0_i32);
     for k in 1..=100 {
         for m in [-k, k] {
-            let t = total(m as f32 * 1e-3);
+            let t = beyond(m as f32 * 1e-3);
             if t < best.0 {
                 best = (t, m);
             }

@@ -10,6 +10,8 @@
 pub mod calibration;
 pub mod features;
 pub mod fit;
+pub mod fit_frontal;
+pub mod frontal;
 pub mod input;
 pub mod profile;
 pub mod rel;

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::frontal::FrontalParams;
 use super::rel::{RelParams, RelParamsError};
 use crate::blendshape::Blendshape;
 
@@ -49,7 +50,7 @@ const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
         (MouthSmileR, RelParams::linear(0.03, 0.30)),
         (MouthFrownL, RelParams::linear(0.02, 0.20)),
         (MouthFrownR, RelParams::linear(0.02, 0.20)),
-        (LipsFunnel, RelParams::linear(0.03, 0.30)),
+        (LipsFunnel, RelParams::linear(0.01, 0.06)),
         (MouthLeft, RelParams::linear(0.01, 0.08)),
         (MouthRight, RelParams::linear(0.01, 0.08)),
         (SneerL, RelParams::linear(0.03, 0.15)),
@@ -109,6 +110,8 @@ pub struct Profile {
     pub bias: f32,
     /// §3.5 rotation scaling.
     pub rotation: RotationParams,
+    /// Our pose compensation's camera distance and depths (not the seed's; see `frontal`).
+    pub frontal: FrontalParams,
     rules: [Option<RelParams>; Blendshape::COUNT],
 }
 
@@ -150,7 +153,7 @@ impl Default for Profile {
         for (shape, params) in DEFAULT_RULES {
             rules[shape.index()] = Some(params);
         }
-        Self { bias: 0.0, rotation: RotationParams::default(), rules }
+        Self { bias: 0.0, rotation: RotationParams::default(), frontal: FrontalParams::default(), rules }
     }
 }
 
@@ -159,6 +162,8 @@ impl Default for Profile {
 struct ProfileFile {
     bias: f32,
     rotation: RotationParams,
+    #[serde(default)]
+    frontal: FrontalParams,
     outputs: BTreeMap<String, RelParams>,
 }
 
@@ -199,11 +204,13 @@ impl Profile {
         Blendshape::ALL.iter().filter_map(|&b| self.rules[b.index()].map(|p| (b, p)))
     }
 
-    /// The JSON text: `{"bias", "rotation": {…}, "outputs": {"JawOpen": {"ignore", "max", "amplifier"}, …}}`.
+    /// The JSON text: `{"bias", "rotation": {…}, "frontal": {"camera_distance", "depth": [68]},
+    /// "outputs": {"JawOpen": {"ignore", "max", "amplifier"}, …}}`.
     #[must_use]
     pub fn to_json_string(&self) -> String {
         let outputs = self.rules().map(|(b, p)| (b.seed_name().to_string(), p)).collect();
-        let file = ProfileFile { bias: self.bias, rotation: self.rotation, outputs };
+        let file =
+            ProfileFile { bias: self.bias, rotation: self.rotation, frontal: self.frontal.clone(), outputs };
         serde_json::to_string_pretty(&file).expect("a profile always serialises") + "\n"
     }
 
@@ -222,7 +229,13 @@ impl Profile {
         {
             return Err(invalid("bias and rotation gains must be finite, range_deg > 0".into()));
         }
-        let mut profile = Self { bias: file.bias, rotation: file.rotation, rules: [None; Blendshape::COUNT] };
+        file.frontal.check().map_err(invalid)?;
+        let mut profile = Self {
+            bias: file.bias,
+            rotation: file.rotation,
+            frontal: file.frontal,
+            rules: [None; Blendshape::COUNT],
+        };
         for (name, params) in &file.outputs {
             let shape =
                 Blendshape::from_name(name).ok_or_else(|| invalid(format!("unknown output `{name}`")))?;

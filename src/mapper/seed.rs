@@ -1,18 +1,32 @@
 //! `mapper::Seed`: the 2018 YAnimoji rules (§3.5–§3.9) turning one frame's measures into the 51
 //! weights and a head pose, against a calibration and a profile.
 
+use glam::Vec2;
+
 use super::calibration::Calibration;
 use super::features::{measure, Feature, Features};
+use super::frontal::{self, NeutralFace, RigidFit};
 use super::profile::{Profile, ProfileError, RotationParams, RULE_OUTPUTS};
 use super::rel::Ramp;
 use super::smooth::{Smoother, Smoothing, SmoothingError};
 use super::{Mapper, MapperOutput};
 use crate::blendshape::{Blendshape, Weights};
-use crate::landmarks::Landmarks;
+use crate::landmarks::{Landmarks, COUNT};
 use crate::pose::HeadPose;
 
 use Blendshape as B;
 use Feature as F;
+
+/// §3.7 funnel, our combination of eq. 25 with eq. 18 (see [`Seed::rule_inputs`]): the narrowing
+/// (relative, of the mouth–canthus ratio) that an opening of the jaw itself brings per unit of
+/// opening (eq. 25). Measured on the fit set's identities (seed 2018, frontal sweeps): jaw opening
+/// 0.04 median, 0.08 at the 90th percentile; funnel 0.40–0.51; pucker opens nothing.
+pub const JAW_NARROWING: f32 = 0.1;
+
+/// §3.7 funnel: how much opening one unit of the mouth's own narrowing (beyond
+/// [`JAW_NARROWING`]) vouches for. A funnel's own narrowing is 0.3–0.4 of its opening, so 3 lets
+/// its whole opening through.
+pub const FUNNEL_WIDTH_GAIN: f32 = 3.0;
 
 /// Why a seed mapper could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -36,6 +50,8 @@ pub struct Seed {
     // Per-eye lid spans (neutral upper + lower lid distance), inverted once (blink/wide/squint).
     inv_eye_span_image_left: f32,
     inv_eye_span_image_right: f32,
+    // Pose compensation (our extension, `frontal`); `None` for the seed as written.
+    frontal: Option<NeutralFace>,
     smoother: Smoother,
 }
 
@@ -64,8 +80,48 @@ impl Seed {
             rotation: profile.rotation,
             inv_eye_span_image_left: span(F::UpperLidImageLeft, F::LowerLidImageLeft),
             inv_eye_span_image_right: span(F::UpperLidImageRight, F::LowerLidImageRight),
+            frontal: calibration.points.as_ref().filter(|p| p.len() == COUNT).map(|points| {
+                let points: [Vec2; COUNT] = std::array::from_fn(|i| Vec2::from(points[i]));
+                NeutralFace::new(&points, &profile.frontal)
+            }),
             smoother: Smoother::new(smoothing)?,
         })
+    }
+
+    /// The seed exactly as written: no pose compensation (`--seed-strict`).
+    #[must_use]
+    pub fn strict(mut self) -> Self {
+        self.frontal = None;
+        self
+    }
+
+    /// Whether frames are turned back to frontal before measuring: not [`Seed::strict`], and the
+    /// calibration has its neutral points (files written before they were saved do not).
+    #[must_use]
+    pub fn compensates_pose(&self) -> bool {
+        self.frontal.is_some()
+    }
+
+    /// The rigid fit of a frame (pose compensation), `None` for the seed as written.
+    #[must_use]
+    pub fn rigid_fit(&self, lm: &Landmarks) -> Option<(RigidFit, &NeutralFace)> {
+        let face = self.frontal.as_ref()?;
+        Some((frontal::fit_rigid(lm, face, &self.pose(&measure(lm))), face))
+    }
+
+    /// Measures one frame (unsmoothed). With pose compensation the head rotation ratios are the
+    /// frame's own and every other measure is read off the frame turned back to frontal.
+    #[must_use]
+    pub fn measure(&self, lm: &Landmarks) -> Features {
+        let raw = measure(lm);
+        let Some(face) = &self.frontal else { return raw };
+        let fit = frontal::fit_rigid(lm, face, &self.pose(&raw));
+        let Some(frontal) = frontal::frontalise(lm, face, &fit) else { return raw };
+        let mut f = measure(&frontal);
+        for k in [F::VerticalRotation, F::FrontRotationRad, F::HorizontalRotation] {
+            f[k] = raw[k];
+        }
+        f
     }
 
     /// Maps already measured (and smoothed) features; pure.
@@ -93,11 +149,17 @@ impl Seed {
         set(B::MouthFrownR, f[F::CornerDropImageLeft] - n[F::CornerDropImageLeft]);
         set(B::MouthFrownL, f[F::CornerDropImageRight] - n[F::CornerDropImageRight]);
 
-        // §3.7: funnel = the mouth–canthus ratio (eq. 18) shrinking against its initial value, i.e.
-        // rel(initial, current); jaw opening = eq. 25's mouth height over face length, against its
-        // (near-zero) neutral, hence a difference.
-        set(B::LipsFunnel, ratio(n[F::MouthCanthusRatio], f[F::MouthCanthusRatio]));
-        set(B::JawOpen, f[F::MouthAbsolutePercent] - n[F::MouthAbsolutePercent]);
+        // §3.7: jaw opening is eq. 25's mouth height over face length, against its (near-zero)
+        // neutral, hence a difference. "Scaled into [0, 1]" it is also the degree of funneling,
+        // which the mouth–canthus ratio (eq. 18) shrinking detects: funnel = lips forward and
+        // open, the opening as far as the mouth's own narrowing (beyond what the jaw brings)
+        // vouches for it. A pucker narrows without opening, a jaw opening opens without
+        // narrowing: neither reads as funnel.
+        let opening = f[F::MouthAbsolutePercent] - n[F::MouthAbsolutePercent];
+        let narrowing = ratio(n[F::MouthCanthusRatio], f[F::MouthCanthusRatio]);
+        let own_narrowing = narrowing - JAW_NARROWING * opening.max(0.0);
+        set(B::LipsFunnel, opening.min(FUNNEL_WIDTH_GAIN * own_narrowing));
+        set(B::JawOpen, opening);
 
         // §3.8: brow height over nose length against neutral; up = rel(current, initial). BrowsD
         // (seed silent) is the same measure going down, rel(initial, current). Image-left brow
@@ -153,7 +215,8 @@ impl Seed {
 
     /// §3.5 eq. 14–16: the rotation ratios against their neutral values, turned into angles by the
     /// profile's gains, scaled into [0, 1] over `range_deg` and mapped back to degrees.
-    fn pose(&self, f: &Features) -> HeadPose {
+    #[must_use]
+    pub fn pose(&self, f: &Features) -> HeadPose {
         let n = &self.neutral;
         let rot = &self.rotation;
         let half = 0.5 * rot.range_deg;
@@ -198,22 +261,23 @@ pub fn ramped(ramps: &[Ramp; Blendshape::COUNT], inputs: &RuleInputs) -> Weights
     w
 }
 
-/// From the ramped rule outputs to the 51 weights: the smile/frown exclusion (§3.6), the bias C
-/// (§4 eq. 33) and the bindings (§3.9). No `powf`, so `fit` can rerun it per candidate θ.
+/// From the ramped rule outputs to the 51 weights: the bias C (§4 eq. 33), the smile/frown
+/// exclusion (§3.6) and the bindings (§3.9). No `powf`, so `fit` can rerun it per candidate θ.
 #[must_use]
 pub fn finish(mut w: Weights, bias: f32) -> Weights {
-    // §3.6: frown is only valid where no smile is detected, per side.
-    if w[B::MouthSmileR] > 0.0 {
-        w[B::MouthFrownR] = 0.0;
-    }
-    if w[B::MouthSmileL] > 0.0 {
-        w[B::MouthFrownL] = 0.0;
-    }
     // §4 eq. 33: g(x) = f(x|θ) + C on every rule output, kept in [0, 1]; held outputs stay 0.
     if bias != 0.0 {
         for &shape in &RULE_OUTPUTS {
             w[shape] = (w[shape] + bias).clamp(0.0, 1.0);
         }
+    }
+    // §3.6: frown is only valid where no smile is detected, per side. After the bias, so that an
+    // excluded frown is exactly 0 whatever C is (before it, C > 0 would put C back).
+    if w[B::MouthSmileR] > 0.0 {
+        w[B::MouthFrownR] = 0.0;
+    }
+    if w[B::MouthSmileL] > 0.0 {
+        w[B::MouthFrownL] = 0.0;
     }
     // §3.9 bindings, after the bias so that they hold exactly.
     w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
@@ -225,7 +289,7 @@ pub fn finish(mut w: Weights, bias: f32) -> Weights {
 
 impl Mapper for Seed {
     fn map(&mut self, t_s: f64, landmarks: &Landmarks) -> MapperOutput {
-        let mut f = measure(landmarks);
+        let mut f = self.measure(landmarks);
         self.smoother.apply(t_s, &mut f);
         self.map_features(&f)
     }

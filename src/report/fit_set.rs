@@ -1,17 +1,22 @@
-//! The seed fit's training set (seed §4): generated frontal, noise-free samples with ground truth,
-//! each identity calibrated on its own one-second neutral lead-in exactly as the round trip does,
-//! and the fit run on them (the library side of `yanimoji fit`).
+//! The seed fit's training set (seed §4): generated noise-free samples with ground truth over the
+//! seed's head-rotation range, each identity calibrated on its own one-second neutral, frontal
+//! lead-in exactly as the round trip does, and the fit run on them (the library side of `yanimoji fit`).
 
 use rayon::prelude::*;
 
-use super::roundtrip::{calibrate_seed, group_identity, lead_in, RoundTripError, RoundTripSpec};
+use super::roundtrip::{group_identity, lead_in, RoundTripError, RoundTripSpec};
 use crate::blendshape::{Blendshape, Weights};
 use crate::face::rng;
 use crate::face::{FaceParams, Generator, RandomExpression};
+use glam::Vec2;
+
+use crate::landmarks::{Landmarks, COUNT};
 use crate::mapper::features::measure;
-use crate::mapper::fit::{self, FitError, FitSample, FitSettings, Fitted, GAMMA};
+use crate::mapper::fit::{self, FitError, FitSample, FitSettings, Fitted, PoseSample, GAMMA};
+use crate::mapper::fit_frontal::{fit_frontal, DepthGroup};
 use crate::mapper::profile::RULE_OUTPUTS;
-use crate::mapper::Profile;
+use crate::mapper::{Calibration, Profile, Seed, Smoothing};
+use crate::pose::HeadPose;
 
 /// What to fit on.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,14 +27,39 @@ pub struct FitSpec {
     pub seed: u64,
     /// Samples sharing one random identity and its calibration.
     pub samples_per_identity: usize,
+    /// Yaw drawn uniformly in ±this, degrees.
+    pub max_yaw_deg: f32,
+    /// Pitch drawn uniformly in ±this, degrees.
+    pub max_pitch_deg: f32,
+    /// Roll drawn uniformly in ±this, degrees.
+    pub max_roll_deg: f32,
+    /// Fit the seed exactly as written (no pose compensation).
+    pub strict: bool,
 }
 
 impl Default for FitSpec {
     fn default() -> Self {
         // 3000 samples: 125 identities, ≈ 34 sweep samples per rule output; the release fit takes
-        // ≈ 2 s on 2 cores, so the shipped-profile test can re-fit it. Seed 2018 (the seed's year), not the round trip's default 1, so the identities the
-        // fit sees are not the ones `roundtrip` measures.
-        Self { samples: 3000, seed: 2018, samples_per_identity: 24 }
+        // a few seconds on 2 cores, so the shipped-profile test can re-fit it. Seed 2018 (the seed's
+        // year), not the round trip's default 1, so the identities the fit sees are not the ones
+        // `roundtrip` measures. Poses over the seed's whole range (§3.5: ±30°), roll as the round trip.
+        Self {
+            samples: 3000,
+            seed: 2018,
+            samples_per_identity: 24,
+            max_yaw_deg: 30.0,
+            max_pitch_deg: 30.0,
+            max_roll_deg: 10.0,
+            strict: false,
+        }
+    }
+}
+
+impl FitSpec {
+    /// Whether the samples turn the head (so the rotation gains can be fitted).
+    #[must_use]
+    pub fn posed(&self) -> bool {
+        self.max_yaw_deg > 0.0 || self.max_pitch_deg > 0.0
     }
 }
 
@@ -44,7 +74,28 @@ pub enum FitSetError {
     Fit(#[from] FitError),
 }
 
+/// One generated fit frame with its truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitFrame {
+    /// What the mapper sees.
+    pub landmarks: Landmarks,
+    /// The weights that made it (y').
+    pub truth: Weights,
+    /// The head pose that made it.
+    pub pose: HeadPose,
+    /// Part of the zero-control set (eq. 31).
+    pub control: bool,
+}
+
+/// The generated fit set: per identity, its lead-in calibration and its frames, in sample order.
+#[derive(Clone, Debug)]
+pub struct FitFrames {
+    /// `(calibration, frames)` per identity.
+    pub groups: Vec<(Calibration, Vec<FitFrame>)>,
+}
+
 const LEVEL_STREAM: u64 = 24;
+const POSE_STREAM: u64 = 25;
 const RANDOM_OFFSET: u64 = 1 << 32;
 const CONTROL_OFFSET: u64 = 2 << 32;
 
@@ -80,33 +131,41 @@ pub fn sample_truth(seed: u64, index: usize) -> (Weights, bool) {
     }
 }
 
-/// Generates the fit samples: frontal, noise-free, anchored contour, a new random identity every
-/// `samples_per_identity` samples with its own round-trip lead-in calibration.
+fn sample_pose(spec: &FitSpec, index: usize) -> HeadPose {
+    let u = |k: u64| rng::unit(spec.seed, POSE_STREAM, index as u64 * 4 + k) as f32 * 2.0 - 1.0;
+    HeadPose::from_degrees(u(0) * spec.max_yaw_deg, u(1) * spec.max_pitch_deg, u(2) * spec.max_roll_deg)
+}
+
+/// Generates the fit frames: noise-free, anchored contour, poses within the spec's bounds, a new
+/// random identity every `samples_per_identity` samples with its own (frontal) round-trip lead-in
+/// calibration.
 ///
 /// # Errors
 /// A point off the camera, or a calibration failure.
-pub fn fit_samples(generator: &Generator, spec: &FitSpec) -> Result<Vec<FitSample>, RoundTripError> {
+pub fn fit_frames(generator: &Generator, spec: &FitSpec) -> Result<FitFrames, RoundTripError> {
     let per = spec.samples_per_identity.max(1);
     let round_trip = RoundTripSpec {
         count: spec.samples,
         seed: spec.seed,
-        max_yaw_deg: 0.0,
-        max_pitch_deg: 0.0,
-        max_roll_deg: 0.0,
         samples_per_identity: per,
         ..RoundTripSpec::default()
     };
     let groups: Vec<usize> = (0..spec.samples.div_ceil(per)).collect();
-    let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = groups
+    let groups: Result<Vec<(Calibration, Vec<FitFrame>)>, RoundTripError> = groups
         .par_iter()
         .map(|&g| {
             let identity = group_identity(&round_trip, g);
-            let seed = calibrate_seed(&Profile::default(), &lead_in(generator, &round_trip, g, identity)?)?;
-            (g * per..((g + 1) * per).min(spec.samples))
+            let lead_in = lead_in(generator, &round_trip, g, identity)?;
+            let calibration = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?
+                .calibration;
+            let frames = (g * per..((g + 1) * per).min(spec.samples))
                 .map(|i| {
                     let (truth, control) = sample_truth(spec.seed, i);
+                    let pose = sample_pose(spec, i);
                     let params = FaceParams {
                         weights: truth,
+                        pose,
                         identity,
                         seed: spec.seed,
                         sample: (1 << 40) + i as u64,
@@ -118,20 +177,105 @@ pub fn fit_samples(generator: &Generator, spec: &FitSpec) -> Result<Vec<FitSampl
                             crate::face::GenerateError::OffCamera(p) => p,
                         },
                     })?;
-                    let inputs = seed.rule_inputs(&measure(&sample.landmarks));
-                    Ok(FitSample { inputs, truth, control })
+                    Ok(FitFrame { landmarks: sample.landmarks, truth, pose, control })
                 })
-                .collect()
+                .collect::<Result<Vec<_>, RoundTripError>>()?;
+            Ok((calibration, frames))
+        })
+        .collect();
+    Ok(FitFrames { groups: groups? })
+}
+
+/// Each frame's rule inputs as a seed mapper with `profile`'s rotation gains measures them
+/// (pose compensation, unless `strict`, depends on the gains; θ and C do not enter).
+///
+/// # Errors
+/// The profile is unusable.
+pub fn fit_samples(
+    frames: &FitFrames,
+    profile: &Profile,
+    strict: bool,
+) -> Result<Vec<FitSample>, RoundTripError> {
+    let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = frames
+        .groups
+        .par_iter()
+        .map(|(calibration, frames)| {
+            let seed = Seed::new(profile, calibration, &Smoothing::None)
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+            let seed = if strict { seed.strict() } else { seed };
+            Ok(frames
+                .iter()
+                .map(|f| FitSample {
+                    inputs: seed.rule_inputs(&seed.measure(&f.landmarks)),
+                    truth: f.truth,
+                    control: f.control,
+                })
+                .collect())
         })
         .collect();
     Ok(per_group?.into_iter().flatten().collect())
 }
 
-/// Generates the fit set and fits θ and C from the built-in geometric default.
+/// Each frame's head-rotation ratios against its calibration, with the true pose (for the gains).
+#[must_use]
+pub fn pose_samples(frames: &FitFrames) -> Vec<PoseSample> {
+    frames
+        .groups
+        .iter()
+        .flat_map(|(calibration, frames)| {
+            frames.iter().map(|f| PoseSample::new(&calibration.neutral, &measure(&f.landmarks), &f.pose))
+        })
+        .collect()
+}
+
+/// The zero-control frames of every identity, with the seed's eq. 14–16 pose under `profile`'s
+/// gains, for the pose compensation's depths.
 ///
 /// # Errors
-/// See [`fit_samples`] and [`fit::fit`].
+/// The profile is unusable, or a calibration has no neutral points.
+pub fn depth_groups(frames: &FitFrames, profile: &Profile) -> Result<Vec<DepthGroup>, RoundTripError> {
+    frames
+        .groups
+        .iter()
+        .map(|(calibration, frames)| {
+            let seed = Seed::new(profile, calibration, &Smoothing::None)
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+            let points = calibration.points.as_ref().filter(|p| p.len() == COUNT);
+            let points = points.ok_or_else(|| RoundTripError::Seed("a calibration without points".into()))?;
+            Ok(DepthGroup {
+                points: std::array::from_fn(|i| Vec2::from(points[i])),
+                frames: frames
+                    .iter()
+                    .filter(|f| f.control)
+                    .map(|f| (f.landmarks, seed.pose(&measure(&f.landmarks))))
+                    .collect(),
+            })
+        })
+        .collect()
+}
+
+/// Fits on `frames`, from the built-in geometric default: the rotation gains (when the spec's
+/// samples are posed), the pose compensation's depths and camera distance (posed and not strict),
+/// then θ and C on the rule inputs measured with those. Returns the fit and the samples it used.
+///
+/// # Errors
+/// See [`fit::fit`]; a calibration without neutral points.
+pub fn fit_on(frames: &FitFrames, spec: &FitSpec) -> Result<(Fitted, Vec<FitSample>), FitSetError> {
+    let mut start = Profile::default();
+    if spec.posed() {
+        start.rotation = fit::fit_rotation(&pose_samples(frames), start.rotation);
+        if !spec.strict {
+            start.frontal = fit_frontal(&depth_groups(frames, &start)?, &start.frontal);
+        }
+    }
+    let samples = fit_samples(frames, &start, spec.strict)?;
+    Ok((fit::fit(&start, &samples, &FitSettings::default())?, samples))
+}
+
+/// Generates the fit set and fits on it ([`fit_on`]).
+///
+/// # Errors
+/// See [`fit_frames`] and [`fit_on`].
 pub fn fit_profile(generator: &Generator, spec: &FitSpec) -> Result<Fitted, FitSetError> {
-    let samples = fit_samples(generator, spec)?;
-    Ok(fit::fit(&Profile::default(), &samples, &FitSettings::default())?)
+    Ok(fit_on(&fit_frames(generator, spec)?, spec)?.0)
 }

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::stats::{blendshape_stats, BlendshapeStats, Summary};
+use super::stats::{blendshape_stats, BlendshapeStats, Summary, Tally};
 use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::{Blendshape, Weights};
 use crate::face::rng;
@@ -60,8 +60,13 @@ impl Default for RoundTripSpec {
 /// Which mapper to measure.
 #[derive(Clone, Debug)]
 pub enum MapperChoice {
-    /// The 2018 algorithm with this profile.
-    Seed(Box<Profile>),
+    /// The 2018 algorithm with this profile; `strict`: without our pose compensation.
+    Seed {
+        /// θ and C.
+        profile: Box<Profile>,
+        /// The seed exactly as written (`--seed-strict`).
+        strict: bool,
+    },
     /// The model-based solver.
     Solve(SolveSettings),
 }
@@ -71,7 +76,7 @@ impl MapperChoice {
     #[must_use]
     pub fn name(&self) -> &'static str {
         match self {
-            MapperChoice::Seed(_) => "seed",
+            MapperChoice::Seed { .. } => "seed",
             MapperChoice::Solve(_) => "solve",
         }
     }
@@ -188,15 +193,21 @@ pub fn lead_in(
         .collect()
 }
 
-/// A seed mapper with `profile`, calibrated on `lead_in`, unsmoothed (samples are single frames).
+/// A seed mapper with `profile`, calibrated on `lead_in`, unsmoothed (samples are single frames);
+/// `strict`: without pose compensation.
 ///
 /// # Errors
 /// The lead-in cannot calibrate, or the profile is unusable.
-pub fn calibrate_seed(profile: &Profile, lead_in: &[(f64, Landmarks)]) -> Result<Seed, RoundTripError> {
+pub fn calibrate_seed(
+    profile: &Profile,
+    strict: bool,
+    lead_in: &[(f64, Landmarks)],
+) -> Result<Seed, RoundTripError> {
     let calibrated = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))
         .map_err(|e| RoundTripError::Seed(e.to_string()))?;
-    Seed::new(profile, &calibrated.calibration, &Smoothing::None)
-        .map_err(|e| RoundTripError::Seed(e.to_string()))
+    let seed = Seed::new(profile, &calibrated.calibration, &Smoothing::None)
+        .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+    Ok(if strict { seed.strict() } else { seed })
 }
 
 /// A mapper calibrated on one identity's lead-in.
@@ -224,7 +235,9 @@ fn calibrate(
     lead_in: &[(f64, Landmarks)],
 ) -> Result<Calibrated, RoundTripError> {
     Ok(match mapper {
-        MapperChoice::Seed(profile) => Calibrated::Seed(Box::new(calibrate_seed(profile, lead_in)?)),
+        MapperChoice::Seed { profile, strict } => {
+            Calibrated::Seed(Box::new(calibrate_seed(profile, *strict, lead_in)?))
+        }
         MapperChoice::Solve(settings) => {
             let mut solve = Solve::new(generator.model().clone(), generator.camera(), *settings);
             let frames: Vec<Landmarks> = lead_in.iter().map(|(_, l)| *l).collect();
@@ -280,12 +293,17 @@ pub fn summarise(
     classes: &[ObservabilityClass; Blendshape::COUNT],
     samples: Vec<SampleResult>,
 ) -> RoundTrip {
+    let mut strong_moderate = Tally::default();
     let blendshapes: Vec<BlendshapeStats> = Blendshape::ALL
         .iter()
         .map(|&b| {
             let pairs: Vec<(f32, f32)> =
                 samples.iter().map(|s| (s.params.weights[b], s.weights[b])).collect();
-            blendshape_stats(b, classes[b.index()], &pairs)
+            let row = blendshape_stats(b, classes[b.index()], &pairs);
+            if matches!(row.observability, 'S' | 'M') {
+                strong_moderate = strong_moderate.plus(Tally::of(&pairs));
+            }
+            row
         })
         .collect();
     let mean_of = |rows: &mut dyn Iterator<Item = &BlendshapeStats>| {
@@ -294,6 +312,7 @@ pub fn summarise(
     };
     let mae_strong_moderate =
         mean_of(&mut blendshapes.iter().filter(|r| matches!(r.observability, 'S' | 'M')));
+    let mae_zero = strong_moderate.mae_zero();
     let mae_all = mean_of(&mut blendshapes.iter());
     let n = samples.len().max(1) as f64;
     let mut per_axis = [0.0_f64; 3];
@@ -305,6 +324,11 @@ pub fn summarise(
     }
     let summary = Summary {
         mae_strong_moderate,
+        mae_zero,
+        skill: if mae_zero > 0.0 { 1.0 - mae_strong_moderate / mae_zero } else { 0.0 },
+        mae_active: strong_moderate.mae_active().unwrap_or(0.0),
+        false_positive_rate: strong_moderate.false_positive_rate().unwrap_or(0.0),
+        activation: strong_moderate.detection_rate().unwrap_or(0.0),
         mae_all,
         pose_mae_deg: (per_axis.iter().sum::<f64>() / 3.0) as f32,
         pose_mae_yaw_pitch_roll_deg: per_axis.map(|v| v as f32),

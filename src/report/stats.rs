@@ -31,6 +31,12 @@ pub struct BlendshapeStats {
     pub activation_accuracy: Option<f32>,
     /// Samples where the truth was active.
     pub active_samples: usize,
+    /// The MAE of the all-zero predictor on the same samples (the mean truth).
+    pub mae_zero: f32,
+    /// MAE over the samples whose truth is active (> 0.2); `None` when there are none.
+    pub mae_active: Option<f32>,
+    /// Share of the samples with truth 0 whose recovered weight exceeds 0.2; `None` when none.
+    pub false_positive_rate: Option<f32>,
 }
 
 /// The headline numbers.
@@ -38,12 +44,125 @@ pub struct BlendshapeStats {
 pub struct Summary {
     /// MAE over all samples of the strong and moderate blendshapes.
     pub mae_strong_moderate: f32,
+    /// The same measure for the all-zero predictor on the same samples: what predicting
+    /// "nothing moves" scores, since most (sample, shape) pairs are 0.
+    pub mae_zero: f32,
+    /// `1 − mae_strong_moderate / mae_zero`: above 0 the mapper beats predicting all zero.
+    pub skill: f32,
+    /// MAE over the (sample, S or M shape) pairs whose truth is active (> 0.2).
+    pub mae_active: f32,
+    /// Share of the (sample, S or M shape) pairs with truth 0 whose recovered weight exceeds 0.2.
+    pub false_positive_rate: f32,
+    /// The active half of the activation accuracy over the (sample, S or M shape) pairs: the
+    /// share of active pairs (truth > 0.2) recovered above 0.1. The zero half is
+    /// `1 − false_positive_rate`; pooled, the zeros (≈ 95 % of pairs) would swamp it.
+    pub activation: f32,
     /// MAE over all samples of all 51.
     pub mae_all: f32,
     /// Mean of |Δyaw|, |Δpitch|, |Δroll| in degrees.
     pub pose_mae_deg: f32,
     /// The same for yaw, pitch and roll separately.
     pub pose_mae_yaw_pitch_roll_deg: [f32; 3],
+}
+
+/// Counts over (truth, recovered) pairs, poolable across blendshapes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tally {
+    /// Pairs.
+    pub pairs: usize,
+    /// Σ |truth − recovered|.
+    pub error_sum: f64,
+    /// Σ truth (the all-zero predictor's error).
+    pub truth_sum: f64,
+    /// Pairs with an active truth (> [`ACTIVE_TRUTH`]).
+    pub active: usize,
+    /// Σ |truth − recovered| over the active pairs.
+    pub active_error_sum: f64,
+    /// Active pairs recovered above [`DETECTED`].
+    pub detected: usize,
+    /// Pairs with truth 0.
+    pub zero: usize,
+    /// Zero-truth pairs recovered above [`FALSE_ACTIVATION`].
+    pub false_activations: usize,
+}
+
+impl Tally {
+    /// Counts `pairs`.
+    #[must_use]
+    pub fn of(pairs: &[(f32, f32)]) -> Self {
+        let mut t = Self::default();
+        for &(truth, recovered) in pairs {
+            let error = f64::from((truth - recovered).abs());
+            t.pairs += 1;
+            t.error_sum += error;
+            t.truth_sum += f64::from(truth);
+            if truth > ACTIVE_TRUTH {
+                t.active += 1;
+                t.active_error_sum += error;
+                t.detected += usize::from(recovered > DETECTED);
+            } else if truth == 0.0 {
+                t.zero += 1;
+                t.false_activations += usize::from(recovered > FALSE_ACTIVATION);
+            }
+        }
+        t
+    }
+
+    /// The sum of two tallies.
+    #[must_use]
+    pub fn plus(self, o: Self) -> Self {
+        Self {
+            pairs: self.pairs + o.pairs,
+            error_sum: self.error_sum + o.error_sum,
+            truth_sum: self.truth_sum + o.truth_sum,
+            active: self.active + o.active,
+            active_error_sum: self.active_error_sum + o.active_error_sum,
+            detected: self.detected + o.detected,
+            zero: self.zero + o.zero,
+            false_activations: self.false_activations + o.false_activations,
+        }
+    }
+
+    fn ratio(num: f64, den: usize) -> Option<f32> {
+        (den > 0).then(|| (num / den as f64) as f32)
+    }
+
+    /// Mean absolute error.
+    #[must_use]
+    pub fn mae(&self) -> f32 {
+        Self::ratio(self.error_sum, self.pairs).unwrap_or(0.0)
+    }
+
+    /// The all-zero predictor's mean absolute error.
+    #[must_use]
+    pub fn mae_zero(&self) -> f32 {
+        Self::ratio(self.truth_sum, self.pairs).unwrap_or(0.0)
+    }
+
+    /// MAE over the active pairs.
+    #[must_use]
+    pub fn mae_active(&self) -> Option<f32> {
+        Self::ratio(self.active_error_sum, self.active)
+    }
+
+    /// Share of zero-truth pairs falsely activated.
+    #[must_use]
+    pub fn false_positive_rate(&self) -> Option<f32> {
+        Self::ratio(self.false_activations as f64, self.zero)
+    }
+
+    /// Share of the active pairs detected.
+    #[must_use]
+    pub fn detection_rate(&self) -> Option<f32> {
+        Self::ratio(self.detected as f64, self.active)
+    }
+
+    /// Decisive pairs classified right (active detected, zero not activated).
+    #[must_use]
+    pub fn activation_accuracy(&self) -> Option<f32> {
+        let right = self.detected + self.zero - self.false_activations;
+        Self::ratio(right as f64, self.active + self.zero)
+    }
 }
 
 /// The statistics of one blendshape from `(truth, recovered)` pairs.
@@ -53,29 +172,19 @@ pub fn blendshape_stats(
     class: ObservabilityClass,
     pairs: &[(f32, f32)],
 ) -> BlendshapeStats {
-    let n = pairs.len().max(1) as f64;
-    let errors = pairs.iter().map(|(t, r)| f64::from((t - r).abs()));
-    let mae = (errors.clone().sum::<f64>() / n) as f32;
-    let max_error = errors.fold(0.0, f64::max) as f32;
-    let (mut right, mut decisive, mut active) = (0usize, 0usize, 0usize);
-    for &(t, r) in pairs {
-        if t > ACTIVE_TRUTH {
-            active += 1;
-            decisive += 1;
-            right += usize::from(r > DETECTED);
-        } else if t == 0.0 {
-            decisive += 1;
-            right += usize::from(r <= FALSE_ACTIVATION);
-        }
-    }
+    let t = Tally::of(pairs);
+    let max_error = pairs.iter().map(|(t, r)| (t - r).abs()).fold(0.0, f32::max);
     BlendshapeStats {
         name: shape.seed_name().to_owned(),
         observability: class.letter(),
-        mae,
+        mae: t.mae(),
         max_error,
         pearson: pearson(pairs),
-        activation_accuracy: (decisive > 0).then(|| right as f32 / decisive as f32),
-        active_samples: active,
+        activation_accuracy: t.activation_accuracy(),
+        active_samples: t.active,
+        mae_zero: t.mae_zero(),
+        mae_active: t.mae_active(),
+        false_positive_rate: t.false_positive_rate(),
     }
 }
 

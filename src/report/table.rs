@@ -27,20 +27,32 @@ pub fn ordered(report: &RoundTrip) -> Vec<&BlendshapeStats> {
 pub fn text(report: &RoundTrip) -> String {
     let mut out = format!(
         "round trip: mapper {}, {} samples (classes from the avatar's observability table)\n\
-         {:<2} {:<16} {:>7} {:>7} {:>7} {:>8} {:>7}\n",
-        report.mapper, report.count, "", "blendshape", "MAE", "max", "r", "act.acc", "active"
+         {:<2} {:<16} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>7}\n",
+        report.mapper,
+        report.count,
+        "",
+        "blendshape",
+        "MAE",
+        "max",
+        "r",
+        "act.acc",
+        "active",
+        "MAE>0.2",
+        "FP rate"
     );
     for r in ordered(report) {
         let _ = writeln!(
             out,
-            "{:<2} {:<16} {:>7.4} {:>7.3} {:>7} {:>8} {:>7}",
+            "{:<2} {:<16} {:>7.4} {:>7.3} {:>7} {:>8} {:>7} {:>7} {:>7}",
             r.observability,
             r.name,
             r.mae,
             r.max_error,
             opt(r.pearson, 3),
             opt(r.activation_accuracy, 3),
-            r.active_samples
+            r.active_samples,
+            opt(r.mae_active, 3),
+            opt(r.false_positive_rate, 3)
         );
     }
     let s = &report.summary;
@@ -51,6 +63,11 @@ pub fn text(report: &RoundTrip) -> String {
         out,
         "summary: mae_strong_moderate {:.4}, mae_all {:.4}, pose_mae_deg {:.3}",
         s.mae_strong_moderate, s.mae_all, s.pose_mae_deg
+    );
+    let _ = writeln!(
+        out,
+        "S+M: mae_zero {:.4}, skill {:.3}, mae_active {:.3}, false_positive_rate {:.3}, activation {:.3}",
+        s.mae_zero, s.skill, s.mae_active, s.false_positive_rate, s.activation
     );
     out
 }
