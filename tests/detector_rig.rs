@@ -8,8 +8,9 @@ use std::sync::OnceLock;
 use yanimoji::avatar::observability::ObservabilityClass;
 use yanimoji::blendshape::Blendshape;
 use yanimoji::detect::{self, LandmarkDetector};
-use yanimoji::mapper::solve::SolveSettings;
+use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
+use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 
 fn detector() -> &'static LandmarkDetector {
@@ -51,6 +52,28 @@ fn a_round_trip_through_the_detector_maps_detected_points_and_reports_them() {
     }
     let text = report::table::text(&result);
     assert!(text.contains("detected vs generated points over 8 frames"), "{text}");
+
+    // Saved and replayed, the same pictures give the same report without rendering, for either
+    // mapper; another spec's run refuses them.
+    let saved = result.detections.as_ref().expect("a detector run records its detections");
+    let saved = SavedDetections::from_json_lines(&saved.to_json_lines()).unwrap();
+    let replayed =
+        report::run_from(generator, &classes, &spec, &mapper, LandmarkSource::Saved(&saved, None)).unwrap();
+    assert_eq!(serde_json::to_string(&replayed).unwrap(), serde_json::to_string(&result).unwrap());
+    let other = RoundTripSpec { seed: 12, ..spec };
+    let refused = report::run_from(generator, &classes, &other, &mapper, LandmarkSource::Saved(&saved, None));
+    assert!(refused.is_err_and(|e| e.to_string().contains("--seed")));
+    // With the shipped profile of how dlib sees the bundled avatar, the solver builds and maps.
+    let profile = std::sync::Arc::new(DetectorProfile::shipped());
+    let profiled = report::run_from(
+        generator,
+        &classes,
+        &spec,
+        &MapperChoice::Solve(SolveSettings::detected()),
+        LandmarkSource::Saved(&saved, Some(&profile)),
+    )
+    .unwrap();
+    assert_eq!(profiled.count, result.count);
 }
 
 #[test]

@@ -4,6 +4,7 @@ pub mod avatar;
 pub mod avatar_info;
 pub mod detect;
 pub mod fit;
+pub mod fit_detector;
 pub mod golden;
 pub mod install;
 pub mod map;
@@ -34,6 +35,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Synth(args) => synth::run(args),
         Command::Roundtrip(args) => roundtrip::run(args),
         Command::Fit(args) => fit::run(args),
+        Command::FitDetector(args) => fit_detector::run(args),
         Command::Sheet(args) => sheet::run(args),
         Command::Golden(command) => golden::run(command),
         Command::Completions { shell } => install::completions(shell),

@@ -2,6 +2,7 @@
 //! blendshape as a table (stdout), JSON, CSV and a PNG chart.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
@@ -10,10 +11,11 @@ use yanimoji::avatar::{self, observability};
 use yanimoji::blendshape::Blendshape;
 use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
-use yanimoji::mapper::solve::SolveSettings;
+use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
 use yanimoji::mapper::Profile;
 use yanimoji::output::atomic;
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
+use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 
 use super::synth::{ContourChoice, IdentityChoice};
@@ -95,6 +97,18 @@ pub struct RoundtripArgs {
     /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// With `--landmarks detector`: also write every picture's detected points here, to replay
+    /// with `--detections` or fit on with `fit-detector`.
+    #[arg(long)]
+    pub save_detections: Option<PathBuf>,
+    /// Replay the detections saved by an earlier run with the same `--count`, `--seed`, pose
+    /// bounds and `--identity` instead of rendering (implies `--landmarks detector`).
+    #[arg(long, conflicts_with = "save_detections")]
+    pub detections: Option<PathBuf>,
+    /// Solve through the detector: how the detector sees the avatar (`fit-detector`), or `none`
+    /// for the anchors as they are [default: the shipped profile, for the bundled avatar].
+    #[arg(long)]
+    pub detector_profile: Option<String>,
 }
 
 /// `--landmarks`.
@@ -111,7 +125,11 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     if args.count == 0 {
         bail!("--count must be at least 1");
     }
-    if args.landmarks == LandmarkChoice::Detector && args.noise_px != 0.0 {
+    let landmarks = if args.detections.is_some() { LandmarkChoice::Detector } else { args.landmarks };
+    if args.save_detections.is_some() && landmarks != LandmarkChoice::Detector {
+        bail!("--save-detections needs --landmarks detector");
+    }
+    if landmarks == LandmarkChoice::Detector && args.noise_px != 0.0 {
         bail!("--noise-px with --landmarks detector: the detector's points carry their own error");
     }
     for (flag, v) in [
@@ -136,7 +154,11 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             strict: args.seed_strict,
         },
         MapperName::Solve => {
-            let defaults = SolveSettings::default();
+            let defaults = if landmarks == LandmarkChoice::Detector {
+                SolveSettings::detected()
+            } else {
+                SolveSettings::default()
+            };
             MapperChoice::Solve(SolveSettings {
                 ridge_px2: args.ridge_px2.unwrap_or(defaults.ridge_px2),
                 lasso_px2: args.lasso_px2.unwrap_or(defaults.lasso_px2),
@@ -155,19 +177,37 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             classes[b.index()] = row.class;
         }
     }
-    let by_detector = args.classes.unwrap_or(args.landmarks) == LandmarkChoice::Detector;
-    let detector = if args.landmarks == LandmarkChoice::Detector || by_detector {
+    let saved = match &args.detections {
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+            Some(
+                SavedDetections::from_json_lines(&text)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+            )
+        }
+        None => None,
+    };
+    let by_detector = args.classes.unwrap_or(landmarks) == LandmarkChoice::Detector;
+    let detector = if saved.is_none() && (landmarks == LandmarkChoice::Detector || by_detector) {
         let model = detect::locate_model(args.model.as_deref())?;
         Some(LandmarkDetector::new(detect::load_predictor(&model)?, 1))
     } else {
         None
     };
     let rig = detector.as_ref().map(|d| DetectorRig::new(&avatar, &generator, d));
-    if let (true, Some(rig)) = (by_detector, &rig) {
+    if let (true, Some(saved)) = (by_detector, &saved) {
+        classes = saved.classes;
+    } else if let (true, Some(rig)) = (by_detector, &rig) {
         let rows = detected_observability(rig)
             .with_context(|| format!("{}: no face found on the neutral render", args.avatar.display()))?;
         classes = detected_classes(&rows);
     }
+    let profile = match (args.mapper, landmarks) {
+        (MapperName::Solve, LandmarkChoice::Detector) => detector_profile(args.detector_profile.as_deref())?,
+        _ => None,
+    };
+    let rig = rig.map(|r| r.with_profile(profile.clone()));
     let spec = RoundTripSpec {
         count: args.count,
         seed: args.seed,
@@ -179,11 +219,18 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         contour: args.contour.into(),
         ..RoundTripSpec::default()
     };
-    let source = match (&rig, args.landmarks) {
-        (Some(rig), LandmarkChoice::Detector) => LandmarkSource::Detector(rig),
+    let source = match (&saved, &rig, landmarks) {
+        (Some(saved), _, _) => LandmarkSource::Saved(saved, profile.as_ref()),
+        (None, Some(rig), LandmarkChoice::Detector) => LandmarkSource::Detector(rig),
         _ => LandmarkSource::Anchors,
     };
-    let mut result = report::run_from(&generator, &classes, &spec, &mapper, source)?;
+    let mut result =
+        report::run_from(&generator, &classes, &spec, &mapper, source).map_err(|e| {
+            match &args.detections {
+                Some(path) => anyhow::anyhow!("{}: {e}", path.display()),
+                None => e.into(),
+            }
+        })?;
     result.classes = if by_detector { "detector" } else { "anchors" }.to_owned();
     print!("{}", report::table::text(&result));
     if let Some(path) = &args.json {
@@ -194,9 +241,21 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.csv {
         atomic::write(path, report::table::csv(&result).as_bytes())?;
     }
+    if let (Some(path), Some(detections)) = (&args.save_detections, &result.detections) {
+        atomic::write(path, detections.to_json_lines().as_bytes())?;
+    }
     if let Some(path) = &args.plot {
         let png = report::plot::chart(&result).encode_png().context("encoding the plot")?;
         atomic::write(path, &png)?;
     }
     Ok(Outcome::Ok)
+}
+
+/// `--detector-profile`: a file, `none`, or (absent) the shipped profile.
+fn detector_profile(choice: Option<&str>) -> anyhow::Result<Option<Arc<DetectorProfile>>> {
+    Ok(match choice {
+        Some("none") => None,
+        Some(path) => Some(Arc::new(DetectorProfile::load(std::path::Path::new(path))?)),
+        None => Some(Arc::new(DetectorProfile::shipped())),
+    })
 }

@@ -12,6 +12,7 @@ use crate::blendshape::{Blendshape, Weights};
 use crate::detect::LandmarkDetector;
 use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
+use crate::mapper::solve::DetectorProfile;
 use crate::output::png::{encode_pixel, Tonemap};
 use crate::render::{render, Scene, Settings};
 
@@ -29,6 +30,7 @@ pub struct DetectorRig<'a> {
     generator: &'a Generator,
     detector: &'a LandmarkDetector,
     settings: Settings,
+    profile: Option<std::sync::Arc<DetectorProfile>>,
 }
 
 impl<'a> DetectorRig<'a> {
@@ -36,7 +38,20 @@ impl<'a> DetectorRig<'a> {
     #[must_use]
     pub fn new(avatar: &'a Avatar, generator: &'a Generator, detector: &'a LandmarkDetector) -> Self {
         let settings = Settings { samples_per_pixel: DETECTOR_SPP, threads: Some(1), ..Settings::default() };
-        Self { avatar, generator, detector, settings }
+        Self { avatar, generator, detector, settings, profile: None }
+    }
+
+    /// The same rig, telling the solver how this detector sees the avatar.
+    #[must_use]
+    pub fn with_profile(mut self, profile: Option<std::sync::Arc<DetectorProfile>>) -> Self {
+        self.profile = profile;
+        self
+    }
+
+    /// The detector's profile, for the solver, if the rig has one.
+    #[must_use]
+    pub fn profile(&self) -> Option<&std::sync::Arc<DetectorProfile>> {
+        self.profile.as_ref()
     }
 
     /// The picture of `params` (weights, identity, pose; the generator's camera unless the params

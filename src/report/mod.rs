@@ -1,6 +1,8 @@
 //! Reports that measure the mapper against the generator's ground truth.
 
 pub mod detected;
+pub mod detections;
+pub mod detector_fit;
 pub mod fit_set;
 pub mod plot;
 pub mod roundtrip;

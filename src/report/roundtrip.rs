@@ -6,13 +6,15 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::detected::{DetectorRig, Disagreement, DisagreementSum};
+use super::detections::SavedDetections;
 use super::stats::{blendshape_stats, BlendshapeStats, Summary, Tally};
 use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::{Blendshape, Weights};
+use crate::camera::Camera;
 use crate::face::rng;
 use crate::face::{Contour, FaceParams, Generator, Identity, Noise, RandomExpression};
 use crate::landmarks::Landmarks;
-use crate::mapper::solve::{Solve, SolveSettings};
+use crate::mapper::solve::{avatar_fingerprint, DetectorProfile, Solve, SolveSettings};
 use crate::mapper::{Calibration, Mapper, Profile, Seed, Smoothing};
 use crate::pose::HeadPose;
 
@@ -39,6 +41,9 @@ pub struct RoundTripSpec {
     pub contour: Contour,
     /// Frame rate of the lead-in; it lasts one second.
     pub fps: f64,
+    /// The camera every lead-in and sample is seen through (and the solver told of); `None` is
+    /// the generator's.
+    pub camera: Option<Camera>,
 }
 
 impl Default for RoundTripSpec {
@@ -54,6 +59,7 @@ impl Default for RoundTripSpec {
             samples_per_identity: 20,
             contour: Contour::Anchored,
             fps: 30.0,
+            camera: None,
         }
     }
 }
@@ -115,6 +121,9 @@ pub struct RoundTrip {
     /// The samples (not serialised; for plots and sheets).
     #[serde(skip)]
     pub samples: Vec<SampleResult>,
+    /// Through a detector: every picture's points, to save and replay (not serialised here).
+    #[serde(skip)]
+    pub detections: Option<SavedDetections>,
 }
 
 /// Where a round trip's landmarks come from.
@@ -124,6 +133,20 @@ pub enum LandmarkSource<'a> {
     Anchors,
     /// Each frame rendered and run through a real detector.
     Detector(&'a DetectorRig<'a>),
+    /// A detector's points saved by an earlier run of the same spec (`RoundTrip::detections`),
+    /// with the profile of that detector for the solver, if any.
+    Saved(&'a SavedDetections, Option<&'a std::sync::Arc<DetectorProfile>>),
+}
+
+impl LandmarkSource<'_> {
+    /// The detector profile the solver is built with, if any.
+    fn profile(&self) -> Option<&std::sync::Arc<DetectorProfile>> {
+        match self {
+            LandmarkSource::Anchors => None,
+            LandmarkSource::Detector(rig) => rig.profile(),
+            LandmarkSource::Saved(_, profile) => *profile,
+        }
+    }
 }
 
 /// What the detector did in a round trip.
@@ -151,11 +174,20 @@ pub enum RoundTripError {
     /// The seed mapper could not be calibrated or built.
     #[error("seed mapper: {0}")]
     Seed(String),
+    /// The solver could not be built (a detector profile for another avatar).
+    #[error("solve: {0}")]
+    Solve(String),
+    /// Saved detections that are not this run's pictures.
+    #[error("saved detections: {0}")]
+    Saved(String),
 }
 
 const POSE_STREAM: u64 = 16;
 
-fn sample_params(spec: &RoundTripSpec, identity: Identity, index: usize) -> FaceParams {
+/// Sample `index` of `spec`: its random sparse expression, pose (uniform within the bounds) and
+/// noise, for `identity`.
+#[must_use]
+pub fn sample_params(spec: &RoundTripSpec, identity: Identity, index: usize) -> FaceParams {
     let u = |k: u64| rng::unit(spec.seed, POSE_STREAM, index as u64 * 4 + k) as f32 * 2.0 - 1.0;
     FaceParams {
         weights: RandomExpression::default().draw(spec.seed, index as u64),
@@ -169,7 +201,7 @@ fn sample_params(spec: &RoundTripSpec, identity: Identity, index: usize) -> Face
         contour: spec.contour,
         seed: spec.seed,
         sample: (1 << 40) + index as u64,
-        camera: None,
+        camera: spec.camera,
     }
 }
 
@@ -209,6 +241,7 @@ pub fn lead_in(
                 contour: spec.contour,
                 seed: spec.seed,
                 sample: ((group as u64) << 20) + k as u64,
+                camera: spec.camera,
                 ..FaceParams::default()
             };
             let sample = generator
@@ -257,7 +290,9 @@ impl Calibrated {
 
 fn calibrate(
     generator: &Generator,
+    spec: &RoundTripSpec,
     mapper: &MapperChoice,
+    source: LandmarkSource<'_>,
     lead_in: &[(f64, Landmarks)],
 ) -> Result<Calibrated, RoundTripError> {
     Ok(match mapper {
@@ -265,7 +300,13 @@ fn calibrate(
             Calibrated::Seed(Box::new(calibrate_seed(profile, *strict, lead_in)?))
         }
         MapperChoice::Solve(settings) => {
-            let mut solve = Solve::new(generator.model().clone(), generator.camera(), *settings);
+            let camera = spec.camera.unwrap_or(*generator.camera());
+            let model = generator.model().clone();
+            let mut solve = match source.profile() {
+                Some(profile) => Solve::with_detector_profile(model, &camera, *settings, profile.clone())
+                    .map_err(RoundTripError::Solve)?,
+                None => Solve::new(model, &camera, *settings),
+            };
             let frames: Vec<Landmarks> = lead_in.iter().map(|(_, l)| *l).collect();
             solve.calibrate(&frames);
             Calibrated::Solve(Box::new(solve))
@@ -294,6 +335,9 @@ struct GroupResult {
     sample_misses: usize,
     lead_in_missed: bool,
     disagreement: DisagreementSum,
+    /// Through a detector: the lead-in's points and each sample's, for `RoundTrip::detections`.
+    lead_in_points: Option<Landmarks>,
+    sample_points: Vec<(usize, Option<Landmarks>)>,
 }
 
 /// Runs the round trip with landmarks from `source`. Through a detector, each identity's lead-in
@@ -311,6 +355,12 @@ pub fn run_from(
     let per = spec.samples_per_identity.max(1);
     let groups: Vec<usize> = (0..spec.count.div_ceil(per)).collect();
     let lead_in_frames = lead_in_frames(spec);
+    if let LandmarkSource::Saved(saved, _) = source {
+        if let Some(problem) = saved.mismatch(spec, &avatar_fingerprint(generator.model())) {
+            return Err(RoundTripError::Saved(problem));
+        }
+    }
+    let detecting = !matches!(source, LandmarkSource::Anchors);
     let results: Result<Vec<GroupResult>, RoundTripError> = groups
         .par_iter()
         .map(|&g| {
@@ -318,9 +368,15 @@ pub fn run_from(
             let mut lead_in = lead_in(generator, spec, g, identity)?;
             let mut out = GroupResult::default();
             let mut scene = None;
-            if let LandmarkSource::Detector(rig) = source {
-                let params = FaceParams { identity, ..FaceParams::default() };
-                let Some(detected) = rig.detect(&mut scene, &params) else {
+            if detecting {
+                let params = FaceParams { identity, camera: spec.camera, ..FaceParams::default() };
+                let found = match source {
+                    LandmarkSource::Detector(rig) => rig.detect(&mut scene, &params),
+                    LandmarkSource::Saved(saved, _) => saved.lead_ins[g],
+                    LandmarkSource::Anchors => unreachable!("detecting"),
+                };
+                out.lead_in_points = found;
+                let Some(detected) = found else {
                     out.lead_in_missed = true;
                     out.sample_misses = ((g + 1) * per).min(spec.count) - g * per;
                     return Ok(out);
@@ -330,7 +386,7 @@ pub fn run_from(
                     frame.1 = detected;
                 }
             }
-            let mut mapper = calibrate(generator, mapper, &lead_in)?;
+            let mut mapper = calibrate(generator, spec, mapper, source, &lead_in)?;
             let t = lead_in_frames as f64 / spec.fps;
             for i in g * per..((g + 1) * per).min(spec.count) {
                 let params = sample_params(spec, identity, i);
@@ -340,19 +396,21 @@ pub fn run_from(
                         crate::face::GenerateError::OffCamera(p) => p,
                     },
                 })?;
-                let landmarks = match source {
-                    LandmarkSource::Anchors => sample.landmarks,
-                    LandmarkSource::Detector(rig) => match rig.detect(&mut scene, &params) {
-                        Some(detected) => {
-                            out.disagreement.add(&detected, &sample.landmarks);
-                            detected
-                        }
-                        None => {
-                            out.sample_misses += 1;
-                            continue;
-                        }
-                    },
+                let found = match source {
+                    LandmarkSource::Anchors => Some(sample.landmarks),
+                    LandmarkSource::Detector(rig) => rig.detect(&mut scene, &params),
+                    LandmarkSource::Saved(saved, _) => saved.samples[i],
                 };
+                if detecting {
+                    out.sample_points.push((i, found));
+                }
+                let Some(landmarks) = found else {
+                    out.sample_misses += 1;
+                    continue;
+                };
+                if detecting {
+                    out.disagreement.add(&landmarks, &sample.landmarks);
+                }
                 let (weights, pose) = mapper.map(t, &landmarks);
                 out.samples.push(SampleResult { params, landmarks, weights, pose });
             }
@@ -360,7 +418,17 @@ pub fn run_from(
         })
         .collect();
     let results = results?;
-    let detector = matches!(source, LandmarkSource::Detector(_)).then(|| {
+    let detections = detecting.then(|| {
+        let mut saved = SavedDetections::new(spec, avatar_fingerprint(generator.model()), *classes);
+        for (g, r) in results.iter().enumerate() {
+            saved.lead_ins[g] = r.lead_in_points;
+            for &(i, points) in &r.sample_points {
+                saved.samples[i] = points;
+            }
+        }
+        saved
+    });
+    let detector = detecting.then(|| {
         let mut sum = DisagreementSum::default();
         for r in &results {
             sum.merge(&r.disagreement);
@@ -374,6 +442,7 @@ pub fn run_from(
     let samples: Vec<SampleResult> = results.into_iter().flat_map(|r| r.samples).collect();
     let mut report = summarise(mapper.name(), classes, samples);
     report.detector = detector;
+    report.detections = detections;
     Ok(report)
 }
 
@@ -428,6 +497,7 @@ pub fn summarise(
         mapper: mapper.to_owned(),
         count: samples.len(),
         classes: "anchors".to_owned(),
+        detections: None,
         blendshapes,
         summary,
         detector: None,

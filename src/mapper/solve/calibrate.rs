@@ -73,7 +73,7 @@ impl Solve {
     /// Never: an empty `frames` calibrates on a zero frame.
     pub fn calibrate(&mut self, frames: &[Landmarks]) -> SolveCalibration {
         let mean = mean_points(frames);
-        let identity_basis = identity_basis(&self.model);
+        let identity_basis = identity_basis(&self.model, self.profile.as_deref());
         let mut est = Estimate::initial(&identity_basis);
         (est.rotation, est.translation) = initial_pose(&identity_basis, &self.projector, &mean);
         let cost = fit(
@@ -87,9 +87,13 @@ impl Solve {
         );
         let identity =
             Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
-        let (basis, shapes) = expression_basis(&self.model, &identity, &self.settings);
-        let neutral =
-            Estimate { rotation: est.rotation, translation: est.translation, x: vec![0.0; shapes.len()] };
+        let (basis, shapes) =
+            expression_basis(&self.model, &identity, &self.settings, self.profile.as_deref());
+        let neutral = Estimate {
+            rotation: est.rotation,
+            translation: est.translation,
+            x: vec![0.0; basis.columns.len()],
+        };
         let mut read = neutral.clone();
         fit(
             &basis,
@@ -118,7 +122,8 @@ impl Solve {
     /// Takes `calibration` (from [`Solve::calibrate`], here or in an earlier run): the identity's
     /// expression basis with the neutral offsets added, and the lead-in's pose as the cold start.
     pub fn restore(&mut self, calibration: &SolveCalibration) {
-        let (mut basis, shapes) = expression_basis(&self.model, &calibration.identity, &self.settings);
+        let (mut basis, shapes) =
+            expression_basis(&self.model, &calibration.identity, &self.settings, self.profile.as_deref());
         for (anchor, offset) in basis.neutral.iter_mut().zip(&calibration.neutral_offsets_m) {
             *anchor += *offset;
         }
@@ -127,7 +132,7 @@ impl Solve {
         self.calibrated = Estimate {
             rotation: calibration.rotation,
             translation: calibration.translation,
-            x: vec![0.0; shapes.len()],
+            x: vec![0.0; basis.columns.len()],
         };
         self.basis = basis;
         self.shapes = shapes;

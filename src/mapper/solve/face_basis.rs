@@ -5,6 +5,7 @@
 use glam::{DVec3, Vec3};
 
 use super::basis::{Column, LinearBasis};
+use super::detector::DetectorProfile;
 use super::solver::SolveSettings;
 use crate::blendshape::Blendshape;
 use crate::face::identity::{Identity, SIGMA};
@@ -30,11 +31,24 @@ fn dvec(v: Vec3) -> DVec3 {
     v.as_dvec3()
 }
 
-/// The basis of the seven identity parameters over the neutral anchors, with the generator's
-/// prior (σ per parameter, bounds at ±4σ): what calibration fits to the mean lead-in frame.
-pub(super) fn identity_basis(model: &FaceModel) -> LinearBasis {
+/// The avatar's neutral anchors in model space, moved to where `profile`'s detector finds them.
+fn neutral_points(model: &FaceModel, profile: Option<&DetectorProfile>) -> [Vec3; 68] {
+    let mut points = *model.neutral_anchors();
+    if let Some(profile) = profile {
+        for (p, d) in points.iter_mut().zip(&profile.neutral_m) {
+            *p += d.as_vec3();
+        }
+    }
+    points
+}
+
+/// The basis of the seven identity parameters over the neutral anchors (as `profile`'s detector
+/// sees them), with the generator's prior (σ per parameter, bounds at ±4σ): what calibration fits
+/// to the mean lead-in frame.
+pub(super) fn identity_basis(model: &FaceModel, profile: Option<&DetectorProfile>) -> LinearBasis {
     let frame = model.frame();
-    let neutral = model.neutral_anchors().map(dvec);
+    let points = neutral_points(model, profile);
+    let neutral = points.map(dvec);
     let sigma = SIGMA.to_array();
     // The identity warp is linear in its seven parameters, so each is an exact column.
     let columns: Vec<Column> = (0..7)
@@ -42,7 +56,7 @@ pub(super) fn identity_basis(model: &FaceModel) -> LinearBasis {
             let mut unit = [0.0_f32; 7];
             unit[j] = 1.0;
             let warp = Identity::from_array(unit).warp(frame);
-            let deltas = model.neutral_anchors().map(|p| dvec(warp.displacement(p)));
+            let deltas = points.map(|p| dvec(warp.displacement(p)));
             let s = f64::from(sigma[j]);
             Column { deltas, lo: -4.0 * s, hi: 4.0 * s, ridge: 1.0 / (s * s), prior: 0.0, l1: 0.0 }
         })
@@ -52,14 +66,16 @@ pub(super) fn identity_basis(model: &FaceModel) -> LinearBasis {
 
 /// The identity-warped landmark basis of every blendshape that moves a landmark: warped neutral
 /// anchors, and deltas carried through the warp's Jacobian at each neutral anchor (exact to first
-/// order in the delta; the warps bend on the scale of centimetres).
+/// order in the delta; the warps bend on the scale of centimetres). With a detector profile, both
+/// as that detector sees them.
 pub(super) fn expression_basis(
     model: &FaceModel,
     identity: &Identity,
     settings: &SolveSettings,
+    profile: Option<&DetectorProfile>,
 ) -> (LinearBasis, Vec<Blendshape>) {
     let warp = identity.warp(model.frame());
-    let neutral_model = model.neutral_anchors();
+    let neutral_model = neutral_points(model, profile);
     let jacobians: Vec<_> = neutral_model.iter().map(|&p| warp.jacobian(p)).collect();
     let neutral = neutral_model.map(|p| dvec(warp.apply(p)));
     let mut columns = Vec::new();
@@ -69,9 +85,11 @@ pub(super) fn expression_basis(
         if raw.iter().all(|d| d.length() < 1e-6) {
             continue;
         }
+        let correction = profile.and_then(|p| p.shape(shape));
         let mut deltas = [DVec3::ZERO; 68];
         for (i, d) in deltas.iter_mut().enumerate() {
-            *d = dvec(jacobians[i] * raw[i]);
+            let seen = raw[i] + correction.map_or(Vec3::ZERO, |c| c[i].as_vec3());
+            *d = dvec(jacobians[i] * seen);
         }
         let extra = if CONFUSABLE_WEAKER.contains(&shape) { settings.confusable_ridge_px2 } else { 0.0 };
         columns.push(Column {
@@ -83,6 +101,9 @@ pub(super) fn expression_basis(
             l1: settings.lasso_px2,
         });
         shapes.push(shape);
+    }
+    if let Some(profile) = profile {
+        columns.extend(error_mode_columns(&neutral, profile, settings));
     }
     (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
 }
@@ -111,4 +132,34 @@ pub(super) fn rigid_landmark_weights(basis: &LinearBasis, weights: &[f64; 68]) -
     } else {
         rigid
     }
+}
+
+/// The detector's correlated errors as nuisance unknowns after the shapes: each mode's image-space
+/// vector laid in the face's plane (image x along the model's +X, image y down along −Y), one
+/// unit = one interocular distance along the unit vector, pulled to 0 by a ridge of
+/// `mode_ridge_px2 / sd²` and bounded at ±4 sd. An error the detector typically makes then costs
+/// less as a mode than as an expression.
+fn error_mode_columns(
+    neutral: &[DVec3; 68],
+    profile: &DetectorProfile,
+    settings: &SolveSettings,
+) -> Vec<Column> {
+    let iod_m = (neutral[45] - neutral[36]).length();
+    profile
+        .modes
+        .iter()
+        .take(settings.error_modes)
+        .map(|mode| {
+            let deltas = mode.vector.map(|v| DVec3::new(v.x, -v.y, 0.0) * iod_m);
+            let sd = mode.sd_iod;
+            Column {
+                deltas,
+                lo: -4.0 * sd,
+                hi: 4.0 * sd,
+                ridge: settings.mode_ridge_px2 / (sd * sd),
+                prior: 0.0,
+                l1: 0.0,
+            }
+        })
+        .collect()
 }

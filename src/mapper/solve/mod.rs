@@ -4,6 +4,7 @@
 pub mod basis;
 mod calibrate;
 mod cholesky;
+mod detector;
 mod face_basis;
 pub mod gauss_newton;
 mod normal;
@@ -13,6 +14,7 @@ mod solver;
 mod solver_tests;
 
 pub use calibrate::{SolveCalibration, NOT_NEUTRAL_WEIGHT};
+pub use detector::{DetectorProfile, DetectorProfileError, ErrorMode};
 pub use saved::{avatar_fingerprint, image_camera, SolveFileError, FORMAT, VERSION};
 pub use solver::{Solve, SolveSettings};
 

@@ -4,9 +4,13 @@
 use glam::DQuat;
 
 use super::basis::LinearBasis;
+use std::sync::Arc;
+
 use super::calibrate::{to_head_pose, SolveCalibration};
+use super::detector::DetectorProfile;
 use super::face_basis::{expression_basis, rigid_face, rigid_landmark_weights};
 use super::gauss_newton::{fit, penalty, Estimate, Iterations, Projector, Workspace};
+use super::saved::avatar_fingerprint;
 use crate::blendshape::{Blendshape, Weights};
 use crate::camera::Camera;
 use crate::face::identity::Identity;
@@ -43,6 +47,21 @@ pub struct SolveSettings {
     /// The weighted squared residual (px²) a warm frame may reach above `jump_ratio` times the
     /// previous frame's before it is re-solved cold.
     pub jump_floor_px2: f64,
+    /// With a detector profile: how many of its correlated error modes the fit may use.
+    pub error_modes: usize,
+    /// With a detector profile: the ridge on a mode coefficient, px², divided by the mode's
+    /// variance (IOD²).
+    pub mode_ridge_px2: f64,
+}
+
+impl SolveSettings {
+    /// The settings for a detector's points with its profile: a stronger lasso and the profile's
+    /// error modes, chosen by cross-validation on the fitting round trips (fit on one, scored on
+    /// the other; see the README's "Through the detector").
+    #[must_use]
+    pub fn detected() -> Self {
+        Self { lasso_px2: 40.0, error_modes: 40, ..Self::default() }
+    }
 }
 
 impl Default for SolveSettings {
@@ -58,6 +77,8 @@ impl Default for SolveSettings {
             tolerance: 2e-4,
             jump_ratio: 2.0,
             jump_floor_px2: 5.0,
+            error_modes: 12,
+            mode_ridge_px2: 1.0,
         }
     }
 }
@@ -86,19 +107,51 @@ pub struct Solve {
     pub(super) calibration: Option<SolveCalibration>,
     /// Warm frames re-solved cold, and of those the ones where the cold fit was kept.
     pub(super) restarts: (u64, u64),
+    /// How the landmark detector sees this avatar, when the points come from one.
+    pub(super) profile: Option<Arc<DetectorProfile>>,
 }
 
 impl Solve {
     /// A solver for the avatar's face model seen through `camera`, uncalibrated (neutral identity).
     #[must_use]
     pub fn new(model: FaceModel, camera: &Camera, settings: SolveSettings) -> Self {
-        let mut landmark_weights = [1.0; 68];
+        Self::build(model, camera, settings, None)
+    }
+
+    /// A solver for points from the detector `profile` describes: the bases as that detector sees
+    /// the avatar, each landmark weighted by the inverse variance of its point.
+    ///
+    /// # Errors
+    /// The profile was measured on another avatar.
+    pub fn with_detector_profile(
+        model: FaceModel,
+        camera: &Camera,
+        settings: SolveSettings,
+        profile: Arc<DetectorProfile>,
+    ) -> Result<Self, String> {
+        let here = avatar_fingerprint(&model);
+        if profile.avatar != here {
+            return Err(format!(
+                "the detector profile was measured on another avatar (landmark model {}, this avatar's is {here})",
+                profile.avatar
+            ));
+        }
+        Ok(Self::build(model, camera, settings, Some(profile)))
+    }
+
+    fn build(
+        model: FaceModel,
+        camera: &Camera,
+        settings: SolveSettings,
+        profile: Option<Arc<DetectorProfile>>,
+    ) -> Self {
+        let mut landmark_weights = profile.as_ref().map_or([1.0; 68], |p| p.landmark_weights());
         for (i, w) in landmark_weights.iter_mut().enumerate().take(17) {
             if i != 8 {
-                *w = settings.jaw_outline_weight;
+                *w *= settings.jaw_outline_weight;
             }
         }
-        let (basis, shapes) = expression_basis(&model, &Identity::NEUTRAL, &settings);
+        let (basis, shapes) = expression_basis(&model, &Identity::NEUTRAL, &settings, profile.as_deref());
         let calibrated = Estimate::initial(&basis);
         let rigid = rigid_face(&basis);
         let rigid_weights = rigid_landmark_weights(&basis, &landmark_weights);
@@ -118,7 +171,14 @@ impl Solve {
             work: Workspace::default(),
             calibration: None,
             restarts: (0, 0),
+            profile,
         }
+    }
+
+    /// The detector profile, if the solver has one.
+    #[must_use]
+    pub fn detector_profile(&self) -> Option<&DetectorProfile> {
+        self.profile.as_deref()
     }
 
     /// The calibration result, once [`Solve::calibrate`] or [`Solve::restore`] ran.

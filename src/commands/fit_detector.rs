@@ -1,0 +1,106 @@
+//! `yanimoji fit-detector`: fit the detector profile `--mapper solve` uses on detected points
+//! (how the detector sees the avatar: neutral offsets, shape corrections, spread, correlated
+//! errors) from round trips' saved detections (`roundtrip --landmarks detector --save-detections`).
+//! The shipped profile is `src/mapper/detector_profile.json`.
+
+use std::path::PathBuf;
+
+use anyhow::{ensure, Context};
+use clap::Args;
+
+use yanimoji::avatar;
+use yanimoji::face::Generator;
+use yanimoji::mapper::solve::avatar_fingerprint;
+use yanimoji::output::atomic;
+use yanimoji::report::detections::SavedDetections;
+use yanimoji::report::detector_fit::{fit_profile, FitRidges};
+
+use super::Outcome;
+
+/// Flags of `fit-detector`.
+#[derive(Debug, Args)]
+pub struct FitDetectorArgs {
+    /// Where to write the profile JSON.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Saved round-trip detections to fit on (repeatable). Round trips reported on must use
+    /// other seeds.
+    #[arg(long, required = true)]
+    pub detections: Vec<PathBuf>,
+    /// The avatar the detections were made on.
+    #[arg(long, default_value = yanimoji::avatar::BUNDLED_PATH)]
+    pub avatar: PathBuf,
+    /// Ridge on the neutral offsets, in observations.
+    #[arg(long, default_value_t = FitRidges::default().neutral)]
+    pub ridge_neutral: f64,
+    /// Ridge on the blendshape corrections, in observations.
+    #[arg(long, default_value_t = FitRidges::default().shapes)]
+    pub ridge_shapes: f64,
+    /// Ridge on each face's own offset, in observations.
+    #[arg(long, default_value_t = FitRidges::default().face)]
+    pub ridge_face: f64,
+    /// Correlated error modes to keep.
+    #[arg(long, default_value_t = FitRidges::default().modes)]
+    pub modes: usize,
+}
+
+/// Runs `fit-detector`.
+pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
+    for (flag, v) in [
+        ("--ridge-neutral", args.ridge_neutral),
+        ("--ridge-shapes", args.ridge_shapes),
+        ("--ridge-face", args.ridge_face),
+    ] {
+        ensure!(v.is_finite() && v > 0.0, "{flag} {v}: must be a positive number");
+    }
+    ensure!(args.modes <= 136, "--modes {}: 68 points have 136 coordinates", args.modes);
+    let avatar = avatar::load(&args.avatar)?;
+    let generator = Generator::from_avatar(&avatar)
+        .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
+    let here = avatar_fingerprint(generator.model());
+    let (mut lead_ins, mut samples, mut sources) = (Vec::new(), Vec::new(), Vec::new());
+    for path in &args.detections {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        let saved = SavedDetections::from_json_lines(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        ensure!(
+            saved.avatar == here,
+            "{}: detections of another avatar (landmark model {}, {} is {here})",
+            path.display(),
+            saved.avatar,
+            args.avatar.display()
+        );
+        let (l, s) = saved.training(lead_ins.len());
+        lead_ins.extend(l);
+        samples.extend(s);
+        let k = saved.key;
+        sources.push(format!(
+            "seed {} count {} |yaw| <= {} |pitch| <= {} |roll| <= {}",
+            k.seed, k.count, k.max_yaw_deg, k.max_pitch_deg, k.max_roll_deg
+        ));
+    }
+    ensure!(!lead_ins.is_empty(), "no face was found on any lead-in picture: nothing to fit");
+    let ridges = FitRidges {
+        neutral: args.ridge_neutral,
+        shapes: args.ridge_shapes,
+        face: args.ridge_face,
+        modes: args.modes,
+    };
+    let detector = "dlib 68-point shape predictor and frontal face detector (upsample 1) on the renders of \
+                    `roundtrip --landmarks detector`";
+    let mut profile = fit_profile(&generator, &lead_ins, &samples, ridges, detector);
+    profile.fit = format!("{}; round trips: {}", profile.fit, sources.join("; "));
+    atomic::write(&args.out, profile.to_json_string().as_bytes())?;
+    let mut sigma = profile.sigma_iod.to_vec();
+    sigma.sort_by(f64::total_cmp);
+    println!(
+        "fit-detector: {} samples of {} faces; {} error modes; residual sd median {:.4} IOD → {}",
+        samples.len(),
+        lead_ins.len(),
+        profile.modes.len(),
+        sigma[34],
+        args.out.display()
+    );
+    Ok(Outcome::Ok)
+}

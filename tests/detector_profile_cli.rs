@@ -1,0 +1,95 @@
+//! The detector profile end to end, on saved round-trip detections (`tests/fixtures/detect/
+//! roundtrip/`, written by `roundtrip --landmarks detector --save-detections`): `fit-detector`
+//! reproduces the shipped profile from the fitting seeds, and on the held-out seed the solver with
+//! it beats the solver without it. No rendering, no dlib model needed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn yanimoji(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().unwrap()
+}
+
+fn saved(seed: u32) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("tests/fixtures/detect/roundtrip/seed{seed}.jsonl"));
+    path.to_str().unwrap().to_owned()
+}
+
+fn temp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("yanimoji-profile-{name}-{}", std::process::id()))
+}
+
+fn held_out(profile: &str) -> serde_json::Value {
+    let json = temp(&format!("held-out-{}", u8::from(profile == "none")));
+    let out = yanimoji(&[
+        "roundtrip",
+        "--mapper",
+        "solve",
+        "--detections",
+        &saved(104),
+        "--count",
+        "500",
+        "--seed",
+        "104",
+        "--max-yaw",
+        "25",
+        "--max-pitch",
+        "25",
+        "--detector-profile",
+        profile,
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let _ = std::fs::remove_file(json);
+    report["summary"].clone()
+}
+
+#[test]
+fn fit_detector_on_the_fitting_seeds_reproduces_the_shipped_profile() {
+    let out_path = temp("fit.json");
+    let out = yanimoji(&[
+        "fit-detector",
+        "--detections",
+        &saved(101),
+        "--detections",
+        &saved(102),
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let fitted = std::fs::read_to_string(&out_path).unwrap();
+    let _ = std::fs::remove_file(&out_path);
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("src/mapper/detector_profile.json"),
+    )
+    .unwrap();
+    assert!(
+        fitted == shipped,
+        "src/mapper/detector_profile.json is not what fit-detector makes of seeds 101 and 102"
+    );
+}
+
+#[test]
+fn on_the_held_out_seed_the_profile_removes_false_expressions_and_most_of_the_pose_error() {
+    let without = held_out("none");
+    let profile_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/mapper/detector_profile.json");
+    let profiled = held_out(profile_path.to_str().unwrap());
+    let f = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap();
+    // Without the profile the solver explains the detector's errors as expressions.
+    assert!(f(&without, "skill") < -1.0, "{without}");
+    assert!(f(&without, "false_positive_rate") > 0.1, "{without}");
+    assert!(f(&profiled, "skill") > 0.0, "{profiled}");
+    assert!(f(&profiled, "false_positive_rate") < 0.02, "{profiled}");
+    assert!(f(&profiled, "pose_mae_deg") < 0.5 * f(&without, "pose_mae_deg"), "{profiled} vs {without}");
+}
+
+#[test]
+fn saved_detections_of_another_round_trip_are_refused_naming_the_file() {
+    let out = yanimoji(&["roundtrip", "--detections", &saved(101), "--count", "200", "--seed", "7"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("seed101.jsonl") && err.contains("--seed"), "{err}");
+}
