@@ -33,7 +33,9 @@ pub enum Command {
     Roundtrip(commands::roundtrip::RoundtripArgs),
     /// Fit the seed mapper's profile (θ and bias C, seed §4) on generated samples.
     Fit(commands::fit::FitArgs),
-    /// Fit the solver's detector profile: render, detect, and measure how the detector sees the avatar.
+    /// Score `map` output against a `synth` file's truth: the round-trip table and summary.
+    Score(commands::score::ScoreArgs),
+    /// Fit the solver's detector profile from saved round-trip detections: how the detector sees the avatar.
     FitDetector(commands::fit_detector::FitDetectorArgs),
     /// Render an expression sheet (every blendshape, the presets, or a round trip).
     Sheet(commands::sheet::SheetArgs),

@@ -11,6 +11,7 @@ pub mod map;
 pub mod render;
 mod render_input;
 pub mod roundtrip;
+pub mod score;
 pub mod sheet;
 pub mod synth;
 
@@ -36,6 +37,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Roundtrip(args) => roundtrip::run(args),
         Command::Fit(args) => fit::run(args),
         Command::FitDetector(args) => fit_detector::run(args),
+        Command::Score(args) => score::run(&args),
         Command::Sheet(args) => sheet::run(args),
         Command::Golden(command) => golden::run(command),
         Command::Completions { shell } => install::completions(shell),
