@@ -1,9 +1,11 @@
 //! Speed of `mapper::Solve` on the bundled avatar: one frame fitted cold (from the calibrated
-//! pose, independent random frames) and warm (from the previous frame of a generated sequence). Target: ≥ 20k frames/s on one core.
+//! pose, independent random frames) and warm (from the previous frame of a generated sequence),
+//! without and with the shipped detector profile (its 40 error modes add 40 dense columns).
+//! Target: ≥ 20k frames/s on one core, warm.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use yanimoji::face::{FaceParams, Generator, Identity, RandomExpression, Sequence, SequenceSpec};
-use yanimoji::mapper::solve::{Solve, SolveSettings};
+use yanimoji::mapper::solve::{DetectorProfile, Solve, SolveSettings};
 use yanimoji::mapper::Mapper;
 use yanimoji::pose::HeadPose;
 
@@ -35,14 +37,20 @@ fn bench(c: &mut Criterion) {
             generator.generate(&params).unwrap().landmarks
         })
         .collect();
-    let mut solve = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
-    solve.calibrate(&lead_in);
-    let mut group = c.benchmark_group("solve");
-    group.throughput(Throughput::Elements(frames.len() as u64));
-    group.bench_function("cold_64_frames", |b| {
-        b.iter(|| frames.iter().map(|f| solve.solve_single(f).weights.as_array()[19]).sum::<f32>())
-    });
-    group.finish();
+    let profile = std::sync::Arc::new(DetectorProfile::shipped());
+    let solvers = [
+        ("", Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default())),
+        (
+            "_profile",
+            Solve::with_detector_profile(
+                generator.model().clone(),
+                generator.camera(),
+                SolveSettings::detected(),
+                profile,
+            )
+            .expect("the shipped profile is the bundled avatar's"),
+        ),
+    ];
     // Warm starts only help where frames follow each other: a generated 30 fps sequence.
     let sequence = Sequence::new(SequenceSpec { frames: 94, seed: 4, ..SequenceSpec::default() }).unwrap();
     let smooth: Vec<_> = sequence
@@ -53,19 +61,26 @@ fn bench(c: &mut Criterion) {
             generator.generate(&params).unwrap().landmarks
         })
         .collect();
-    let mut group = c.benchmark_group("solve");
-    group.throughput(Throughput::Elements(smooth.len() as u64));
-    group.bench_function("warm_64_sequence_frames", |b| {
-        b.iter(|| {
-            solve.reset();
-            smooth
-                .iter()
-                .enumerate()
-                .map(|(i, f)| solve.map(i as f64 / 30.0, f).weights.as_array()[19])
-                .sum::<f32>()
-        })
-    });
-    group.finish();
+    for (suffix, mut solve) in solvers {
+        solve.calibrate(&lead_in);
+        let mut group = c.benchmark_group("solve");
+        group.throughput(Throughput::Elements(frames.len() as u64));
+        group.bench_function(format!("cold_64_frames{suffix}"), |b| {
+            b.iter(|| frames.iter().map(|f| solve.solve_single(f).weights.as_array()[19]).sum::<f32>())
+        });
+        group.throughput(Throughput::Elements(smooth.len() as u64));
+        group.bench_function(format!("warm_64_sequence_frames{suffix}"), |b| {
+            b.iter(|| {
+                solve.reset();
+                smooth
+                    .iter()
+                    .enumerate()
+                    .map(|(i, f)| solve.map(i as f64 / 30.0, f).weights.as_array()[19])
+                    .sum::<f32>()
+            })
+        });
+        group.finish();
+    }
 }
 
 criterion_group!(benches, bench);
