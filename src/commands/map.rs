@@ -1,5 +1,6 @@
-//! `yanimoji map`: landmarks (synth or detect JSONL, a landmark file, or a `.pts` folder) →
-//! weights and head pose as JSON Lines, through the seed mapper or the solver.
+//! `yanimoji map`: landmarks (synth or detect JSONL, an OpenFace CSV, a landmark file, or a `.pts`
+//! folder) → weights and head pose as JSON Lines, a Live Link Face CSV or ARKit JSON, through the
+//! seed mapper or the solver.
 
 use std::path::PathBuf;
 
@@ -15,6 +16,7 @@ use yanimoji::mapper::input::{self, InputKind, Sequence};
 use yanimoji::mapper::solve::{image_camera, Solve, SolveSettings};
 use yanimoji::mapper::{Calibration, CalibrationWarning, Mapper, OneEuroParams, Profile, Seed, Smoothing};
 use yanimoji::output::atomic;
+use yanimoji::output::curves::{arkit_json, livelink, CurveFrame};
 
 use super::render_input::parse_size;
 use super::Outcome;
@@ -40,15 +42,34 @@ pub enum SmoothChoice {
     OneEuro,
 }
 
+/// The output's layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OutputFormat {
+    /// JSON Lines, one frame a line, seed names: {"frame","t","weights":{name:w},"pose":{"yaw","pitch","roll"}} (degrees).
+    Jsonl,
+    /// Live Link Face's CSV (Timecode, BlendShapeCount, 52 ARKit curves, head and eye angles in radians).
+    LivelinkCsv,
+    /// One JSON document: {"frames":[{"frame","t","blendShapes":{arkitName:w},"headRotation":{yaw,pitch,roll}}]} (radians).
+    ArkitJson,
+}
+
 /// Flags of `yanimoji map`.
 #[derive(Debug, Args)]
 pub struct MapArgs {
-    /// Input: synth JSON Lines, a face_recognition JSON / .pts file (one frame), or a folder of .pts files.
+    /// Input: synth JSON Lines, an OpenFace 2.0 FeatureExtraction CSV, a face_recognition JSON /
+    /// .pts file (one frame), or a folder of .pts files.
     #[arg(long = "in")]
     pub input: PathBuf,
-    /// Output JSON Lines: {"frame","t","weights":{name:w},"pose":{"yaw","pitch","roll"}} per frame.
+    /// Output file, in the layout --format says.
     #[arg(long)]
     pub out: PathBuf,
+    /// Output layout.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Jsonl)]
+    pub format: OutputFormat,
+    /// livelink-csv: the timecode's frame rate [default: the input's, from its median frame
+    /// interval, rounded; 60 for a single frame].
+    #[arg(long)]
+    pub timecode_fps: Option<u32>,
     /// The mapper.
     #[arg(long, value_enum, default_value_t = MapperChoice::Seed)]
     pub mapper: MapperChoice,
@@ -163,15 +184,23 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         (None, Some(seed)) => seed,
         (None, None) => unreachable!("one mapper is built above"),
     };
-    atomic::write_with(&args.out, |w| {
-        for frame in &sequence.frames {
+    let mapped: Vec<CurveFrame> = sequence
+        .frames
+        .iter()
+        .map(|frame| {
             let out = mapper.map(frame.t_s, &frame.landmarks);
-            let pose = Pose { yaw: out.pose.yaw, pitch: out.pose.pitch, roll: out.pose.roll };
-            let line = OutputLine { frame: frame.frame, t: frame.t_s, weights: &out.weights, pose };
-            serde_json::to_writer(&mut *w, &line)?;
-            w.write_all(b"\n")?;
-        }
-        Ok(())
+            CurveFrame { frame: frame.frame, t_s: frame.t_s, weights: out.weights, pose: out.pose }
+        })
+        .collect();
+    let fps = match args.timecode_fps {
+        Some(0) => anyhow::bail!("--timecode-fps 0: the rate must be at least 1 frame a second"),
+        Some(fps) => fps,
+        None => input_rate(&mapped),
+    };
+    atomic::write_with(&args.out, |w| match args.format {
+        OutputFormat::Jsonl => write_jsonl(w, &mapped),
+        OutputFormat::LivelinkCsv => livelink::write(w, &mapped, fps),
+        OutputFormat::ArkitJson => arkit_json::write(w, &mapped),
     })?;
     if let Some(path) = &args.save_calibration {
         let text = match &solver {
@@ -189,6 +218,9 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
     for bad in &sequence.bad {
         eprintln!("warning: skipped {bad}");
     }
+    for lost in &sequence.skipped {
+        eprintln!("warning: skipped {lost}");
+    }
     let calibrated_on = match (&solver, &calibration, &args.calibration) {
         (Some(_), _, Some(path)) => format!("from {}", path.display()),
         (Some(solve), _, None) => solve
@@ -198,13 +230,39 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         (None, None, _) => "none".to_string(),
     };
     eprintln!(
-        "mapped {} frame(s) from {} to {} (calibration: {calibrated_on}); skipped {} bad frame(s)",
+        "mapped {} frame(s) from {} to {} (calibration: {calibrated_on}); skipped {} bad frame(s){}",
         sequence.frames.len(),
         args.input.display(),
         args.out.display(),
-        sequence.bad.len()
+        sequence.bad.len(),
+        match sequence.skipped.len() {
+            0 => String::new(),
+            n => format!(" and {n} the tracker lost"),
+        }
     );
     Ok(Outcome::Ok)
+}
+
+/// Today's JSON Lines: one frame a line, seed names, degrees.
+fn write_jsonl(w: &mut dyn std::io::Write, frames: &[CurveFrame]) -> std::io::Result<()> {
+    for f in frames {
+        let pose = Pose { yaw: f.pose.yaw, pitch: f.pose.pitch, roll: f.pose.roll };
+        let line = OutputLine { frame: f.frame, t: f.t_s, weights: &f.weights, pose };
+        serde_json::to_writer(&mut *w, &line)?;
+        w.write_all(b"\n")?;
+    }
+    Ok(())
+}
+
+/// The frames' rate in whole frames a second: one over the median interval, rounded, at least 1;
+/// 60 (Live Link Face's usual rate) when there is no interval.
+fn input_rate(frames: &[CurveFrame]) -> u32 {
+    let mut intervals: Vec<f64> = frames.windows(2).map(|p| p[1].t_s - p[0].t_s).collect();
+    intervals.sort_by(f64::total_cmp);
+    match intervals.get(intervals.len() / 2) {
+        Some(&dt) if dt > 0.0 => (1.0 / dt).round().clamp(1.0, 100_000.0) as u32,
+        _ => 60,
+    }
 }
 
 /// The solver for `--avatar` through the input's camera, calibrated from `--calibration` or on

@@ -1,4 +1,4 @@
-//! Landmark sequences for the mapper: `synth` JSON Lines, a single landmark file
+//! Landmark sequences for the mapper: `synth` JSON Lines, an OpenFace CSV, a single landmark file
 //! (`face_recognition` JSON, JSON array or `.pts`), or a folder of `.pts` files; every problem is
 //! located by file and line, and bad frames are kept aside for the caller's policy.
 
@@ -21,6 +21,8 @@ pub enum InputKind {
     SingleFrame,
     /// A folder of `.pts` files, one frame each, in name order.
     PtsFolder,
+    /// An OpenFace 2.0 `FeatureExtraction` CSV, one frame per row.
+    OpenFace,
 }
 
 /// One good frame.
@@ -89,6 +91,9 @@ pub struct Sequence {
     pub frames: Vec<Frame>,
     /// Bad frames.
     pub bad: Vec<BadFrame>,
+    /// Frames the tracker itself reported as lost (OpenFace's `success` 0): left out, with a
+    /// warning, and never counted as bad input.
+    pub skipped: Vec<BadFrame>,
     /// The picture every good frame's points are in, when the lines say (they must agree).
     pub image: Option<FrameImage>,
 }
@@ -125,6 +130,14 @@ pub enum InputError {
     /// No frame at all.
     #[error("{0}: no frames")]
     Empty(PathBuf),
+    /// The file is not in the layout its name or first line promise.
+    #[error("{path}: {problem}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with its line.
+        problem: String,
+    },
     /// Frames from pictures of different sizes or cameras: their pixels are not comparable.
     #[error(
         "{location}: this frame's image is {this}, the first frame's (line {first_line}) is {first}; a \
@@ -142,8 +155,9 @@ pub enum InputError {
     },
 }
 
-/// Reads `path`: a folder of `.pts` files (timestamps `index / pts_fps`), JSON Lines (a `.jsonl`
-/// name, or a first line that is an object with `landmarks`), or else one landmark file.
+/// Reads `path`: a folder of `.pts` files (timestamps `index / pts_fps`), an OpenFace CSV (a
+/// `.csv` name, or a first line that is OpenFace's header), JSON Lines (a `.jsonl` name, or a
+/// first line that is an object with `landmarks`), or else one landmark file.
 ///
 /// # Errors
 /// The path cannot be read, a single landmark file is wrong, or there are no frames. Bad frames of
@@ -156,7 +170,10 @@ pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
         let text = std::fs::read_to_string(path).map_err(io)?;
         let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
         let first_is_frame = serde_json::from_str::<Value>(first).is_ok_and(|v| v.get("landmarks").is_some());
-        if first_is_frame || path.extension().is_some_and(|e| e == "jsonl") {
+        let csv_name = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        if csv_name || super::openface::is_header(first) {
+            super::openface::read(path, &text)?
+        } else if first_is_frame || path.extension().is_some_and(|e| e == "jsonl") {
             read_json_lines(path, &text)?
         } else {
             let landmarks = read_file(path)?;
@@ -165,6 +182,7 @@ pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
                 kind: InputKind::SingleFrame,
                 frames: vec![Frame { frame: 0, t_s: 0.0, landmarks }],
                 bad: Vec::new(),
+                skipped: Vec::new(),
                 image: None,
             }
         }
@@ -215,7 +233,14 @@ fn read_json_lines(path: &Path, text: &str) -> Result<Sequence, InputError> {
         }
     }
     let image = image.and_then(|(m, _)| m);
-    Ok(Sequence { source: path.to_path_buf(), kind: InputKind::JsonLines, frames, bad, image })
+    Ok(Sequence {
+        source: path.to_path_buf(),
+        kind: InputKind::JsonLines,
+        frames,
+        bad,
+        skipped: Vec::new(),
+        image,
+    })
 }
 
 /// The line's `image` (from `detect`) or `camera` (from `synth`), if any.
@@ -308,7 +333,14 @@ fn read_pts_folder(dir: &Path, fps: f64) -> Result<Sequence, InputError> {
             }),
         }
     }
-    Ok(Sequence { source: dir.to_path_buf(), kind: InputKind::PtsFolder, frames, bad, image: None })
+    Ok(Sequence {
+        source: dir.to_path_buf(),
+        kind: InputKind::PtsFolder,
+        frames,
+        bad,
+        skipped: Vec::new(),
+        image: None,
+    })
 }
 
 impl Sequence {

@@ -13,6 +13,7 @@ pub mod fit;
 pub mod fit_frontal;
 pub mod frontal;
 pub mod input;
+pub mod openface;
 pub mod profile;
 pub mod rel;
 pub mod seed;

@@ -1,6 +1,8 @@
-//! Writing results: atomic file replacement shared by every writer, and text labels for pictures.
+//! Writing results: atomic file replacement shared by every writer, weight curves for animation
+//! tools, images, and text labels for pictures.
 
 pub mod atomic;
+pub mod curves;
 pub mod exr;
 pub mod png;
 pub mod text;
