@@ -31,6 +31,8 @@ pub enum Command {
     Synth(commands::synth::SynthArgs),
     /// Generate samples with known truth, map them, and report the error per blendshape.
     Roundtrip(commands::roundtrip::RoundtripArgs),
+    /// Write the avatar with a take (map's weights or synth's truth, and the head pose) as a glTF animation.
+    Animate(commands::animate::AnimateArgs),
     /// Fit the seed mapper's profile (θ and bias C, seed §4) on generated samples.
     Fit(commands::fit::FitArgs),
     /// Render an expression sheet (every blendshape, the presets, or a round trip).

@@ -4,6 +4,7 @@
 //! default scene are flattened into one vertex and triangle list (`Topology`), each `Part`
 //! remembering its vertex range, node transform and morph deltas.
 
+pub mod animate;
 pub mod build;
 mod container;
 mod load;

@@ -1,5 +1,6 @@
 //! One file per subcommand: flags → library calls → files. Nothing in the library depends on this.
 
+pub mod animate;
 pub mod avatar;
 pub mod avatar_info;
 pub mod detect;
@@ -27,6 +28,7 @@ pub enum Outcome {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
+        Command::Animate(args) => animate::run(args),
         Command::Avatar(command) => avatar::run(command),
         Command::Render(args) => render::run(*args),
         Command::Detect(args) => detect::run(args),

@@ -51,6 +51,23 @@ pub(super) fn open(path: &Path) -> Result<Source, String> {
     Ok(Source { document, buffers, base_dir })
 }
 
+/// The JSON and BIN chunks of the `.glb` at `path` (the bundled avatar's own copy when
+/// [`BUNDLED_PATH`] is asked for and absent); `Err` names the problem, not the file.
+pub(crate) fn read_glb(path: &Path) -> Result<(Vec<u8>, Option<Vec<u8>>), String> {
+    let bytes = match std::fs::read(path) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && path == Path::new(BUNDLED_PATH) => {
+            BUNDLED_GLB.to_vec()
+        }
+        Err(e) => return Err(format!("cannot read the file: {e}")),
+    };
+    if !bytes.starts_with(b"glTF") {
+        return Err("not a .glb file (a .gltf avatar can be packed into one, e.g. with gltf-pipeline)".into());
+    }
+    let (json, bin) = split_glb(&bytes)?;
+    Ok((json.to_vec(), bin.map(<[u8]>::to_vec)))
+}
+
 fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
     let b = bytes.get(at..at.checked_add(4)?)?;
     Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))

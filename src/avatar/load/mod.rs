@@ -11,6 +11,8 @@ mod scene;
 
 use std::path::Path;
 
+pub(crate) use container::read_glb;
+
 use glam::Vec3;
 
 use super::morph::anchor_basis;
