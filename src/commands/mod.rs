@@ -10,6 +10,7 @@ pub mod install;
 pub mod map;
 pub mod render;
 mod render_input;
+mod render_preview;
 pub mod roundtrip;
 pub mod sheet;
 pub mod synth;

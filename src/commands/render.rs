@@ -15,6 +15,7 @@ use super::render_input::{
     check_directory, check_weights_fit, missing_blendshapes, output_format, parse_size, parse_vec3,
     parse_weights, read_sequence, resolve_shard, weights_from_json, Format, SequenceFrame,
 };
+use super::render_preview::{frame_rate, Preview};
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
 use yanimoji::camera::Camera;
@@ -121,9 +122,19 @@ pub struct RenderArgs {
     /// Slurm's count).
     #[arg(long, requires = "shard")]
     pub shard_count: Option<usize>,
-    /// Output file (.png or .exr), or a directory with --sequence.
+    /// With --sequence: an animated preview of every frame, APNG (.png, .apng) or GIF (.gif).
+    #[arg(long, requires = "sequence", conflicts_with = "shard")]
+    pub animation: Option<PathBuf>,
+    /// With --sequence: a video of every frame (H.264 through `ffmpeg` on PATH), e.g. take.mp4.
+    #[arg(long, requires = "sequence", conflicts_with = "shard")]
+    pub video: Option<PathBuf>,
+    /// Frame rate of --animation and --video [default: from the lines' `t`, else 30].
     #[arg(long)]
-    pub out: PathBuf,
+    pub animation_fps: Option<f64>,
+    /// Output file (.png or .exr), or a directory with --sequence (optional there when
+    /// --animation or --video is given).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// `--integrator` values.
@@ -318,17 +329,20 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         .map(|text| resolve_shard(text, args.shard_count, &|name| std::env::var(name).ok()))
         .transpose()?;
     let sequence_out = args.sequence.is_some();
-    let format = if sequence_out {
-        check_directory(&args.out, "--out")?;
-        Format::Png
-    } else {
-        check_directory(args.out.parent().unwrap_or(Path::new(".")), "--out")?;
-        ensure!(
-            !args.out.is_dir(),
-            "--out {}: is a directory (give a .png or .exr file)",
-            args.out.display()
-        );
-        output_format(&args.out)?
+    let previews = args.animation.is_some() || args.video.is_some();
+    let format = match &args.out {
+        Some(out) if sequence_out => {
+            check_directory(out, "--out")?;
+            Format::Png
+        }
+        Some(out) => {
+            check_directory(out.parent().unwrap_or(Path::new(".")), "--out")?;
+            ensure!(!out.is_dir(), "--out {}: is a directory (give a .png or .exr file)", out.display());
+            output_format(out)?
+        }
+        None if sequence_out && previews => Format::Png,
+        None if sequence_out => bail!("--sequence needs --out DIR, --animation FILE or --video FILE"),
+        None => bail!("--out FILE is required (a .png or .exr)"),
     };
     // The weights, and the flag they came from (for messages).
     let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
@@ -349,6 +363,18 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         },
     };
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
+    let mut preview = match &frames {
+        Some(frames) => {
+            let times: Vec<Option<f64>> = frames.iter().map(|f| f.t_s).collect();
+            let fps = frame_rate(args.animation_fps, &times)?;
+            let tonemap = match args.tonemap {
+                TonemapArg::None => Tonemap::None,
+                TonemapArg::Filmic => Tonemap::Filmic,
+            };
+            Preview::new(args.animation.as_deref(), args.video.as_deref(), fps, args.transparent, tonemap)?
+        }
+        None => Preview::new(None, None, 30.0, false, Tonemap::None)?,
+    };
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
     match &frames {
         Some(frames) => warn_of_missing_targets(&avatar, frames),
@@ -390,7 +416,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         let scene =
             Scene::build(job.avatar.topology(), &posed, job.avatar.materials(), job.avatar.textures());
         let film = render_with_progress(&scene, &job, &job.camera, "render")?;
-        job.write(&film, &args.out, format)?;
+        let out = args.out.as_deref().context("--out is checked above")?;
+        job.write(&film, out, format)?;
         return Ok(Outcome::Ok);
     };
     let (k, n) = shard.unwrap_or((0, 1));
@@ -424,7 +451,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         }
         let scene = scene.as_ref().expect("built above");
         let film = render_with_progress(scene, &job, &camera, &format!("frame {index}"))?;
-        job.write(&film, &args.out.join(format!("frame_{index:05}.png")), format)?;
+        if let Some(dir) = &args.out {
+            job.write(&film, &dir.join(format!("frame_{index:05}.png")), format)?;
+        }
+        preview.push(&film)?;
     }
+    preview.finish()?;
     Ok(Outcome::Ok)
 }

@@ -208,6 +208,8 @@ pub(super) fn check_directory(dir: &Path, what: &str) -> anyhow::Result<()> {
 #[derive(serde::Deserialize)]
 struct SequenceLine {
     #[serde(default)]
+    t: Option<f64>,
+    #[serde(default)]
     weights: Option<serde_json::Value>,
     #[serde(default)]
     truth: Option<serde_json::Value>,
@@ -222,6 +224,8 @@ struct SequenceLine {
 /// One frame of a `--sequence`: what to morph, how to pose and warp it, and (for `synth` output)
 /// the camera its landmarks were projected with.
 pub(super) struct SequenceFrame {
+    /// The line's `t` in seconds, when given and finite.
+    pub t_s: Option<f64>,
     pub weights: MorphWeights,
     pub pose: HeadPose,
     pub identity: Identity,
@@ -264,7 +268,8 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
                 .to_camera(glam::Affine3A::IDENTITY)
                 .map_err(|problem| anyhow::anyhow!("{}: {problem}", at()))?;
         }
-        frames.push(SequenceFrame { weights: weights.into(), pose, identity, camera: line.camera });
+        let t_s = line.t.filter(|t| t.is_finite());
+        frames.push(SequenceFrame { t_s, weights: weights.into(), pose, identity, camera: line.camera });
     }
     ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
     Ok(frames)
