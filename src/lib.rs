@@ -29,6 +29,7 @@ pub mod compare;
 pub mod detect;
 pub mod face;
 pub mod golden;
+pub mod input;
 pub mod landmarks;
 pub mod mapper;
 pub mod output;

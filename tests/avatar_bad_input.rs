@@ -229,3 +229,74 @@ fn non_affine_matrix_and_no_scene() {
     });
     expect_error(&gltf.write_glb(&dir, "noscene.glb"), "no scene");
 }
+
+/// A one-triangle .gltf whose buffer lives at `uri`.
+fn with_buffer_uri(dir: &Path, name: &str, uri: &str) -> std::path::PathBuf {
+    let (text, _) = triangle(|_, _| {}).gltf_external(uri);
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn uris_outside_the_gltf_folder_are_refused() {
+    let dir = temp_dir("bad-uri-escape");
+    let inner = dir.join("inner");
+    std::fs::create_dir_all(&inner).unwrap();
+    let (_, bin) = triangle(|_, _| {}).gltf_external("x.bin");
+    std::fs::write(dir.join("outside.bin"), &bin).unwrap();
+    expect_error(&with_buffer_uri(&inner, "up.gltf", "../outside.bin"), "leaves the glTF's folder");
+    expect_error(&with_buffer_uri(&inner, "abs.gltf", "/dev/zero"), "absolute path");
+    let outside = dir.join("outside.bin").display().to_string();
+    expect_error(&with_buffer_uri(&inner, "file.gltf", &format!("file://{outside}")), "absolute path");
+}
+
+#[test]
+fn special_files_are_refused_without_blocking() {
+    let dir = temp_dir("bad-special");
+    let fifo = dir.join("pipe.bin");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    // Reading the FIFO would block forever; it must be refused from its metadata.
+    expect_error(&with_buffer_uri(&dir, "fifo.gltf", "pipe.bin"), "FIFO");
+    let avatar_fifo = dir.join("avatar.glb");
+    assert!(std::process::Command::new("mkfifo").arg(&avatar_fifo).status().unwrap().success());
+    expect_error(&avatar_fifo, "not a regular file");
+    if Path::new("/dev/zero").exists() {
+        std::os::unix::fs::symlink("/dev/zero", dir.join("zero.bin")).unwrap();
+        expect_error(&with_buffer_uri(&dir, "zero.gltf", "zero.bin"), "character device");
+    }
+}
+
+/// CRC-32 (IEEE) for patching PNG chunks.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+        }
+    }
+    !crc
+}
+
+#[test]
+fn a_texture_declaring_too_many_texels_is_refused_before_decoding() {
+    let dir = temp_dir("bad-texture-bomb");
+    let mut png = Vec::new();
+    image::RgbaImage::new(1, 1)
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    // IHDR starts at byte 8: length (4), "IHDR" (4), width (4), height (4), ..., CRC after 13 bytes.
+    png[16..20].copy_from_slice(&11_000u32.to_be_bytes());
+    png[20..24].copy_from_slice(&11_000u32.to_be_bytes());
+    let crc = crc32(&png[12..29]);
+    png[29..33].copy_from_slice(&crc.to_be_bytes());
+    let gltf = triangle(|g, _| {
+        let view = g.view(&png);
+        g.push("images", json!({"bufferView": view, "mimeType": "image/png"}));
+        g.push("textures", json!({"source": 0}));
+        g.push("materials", json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}));
+        g.json["meshes"][0]["primitives"][0]["material"] = json!(0);
+    });
+    expect_error(&gltf.write_glb(&dir, "bomb.glb"), "11000");
+}

@@ -107,11 +107,9 @@ impl Weights {
         let mut weights = Self::NEUTRAL;
         for (name, v) in object {
             let shape: Blendshape = name.parse()?;
-            let w = v
-                .as_f64()
-                .filter(|w| w.is_finite())
+            let w = crate::input::number::json_f32(v)
                 .ok_or_else(|| WeightsError::BadValue { name: name.clone(), value: v.to_string() })?;
-            weights[shape] = w as f32;
+            weights[shape] = w;
         }
         Ok(weights)
     }
@@ -128,7 +126,7 @@ impl Weights {
 }
 
 fn parse_finite(text: &str) -> Option<f32> {
-    text.trim().parse::<f32>().ok().filter(|v| v.is_finite())
+    crate::input::number::parse_f32(text)
 }
 
 impl Default for Weights {
@@ -191,6 +189,14 @@ mod tests {
         assert!(matches!(Weights::parse_list("JawOpen"), Err(WeightsError::Malformed(_))));
         assert!(matches!(Weights::parse_list("JawOpen=x"), Err(WeightsError::BadValue { .. })));
         assert!(matches!(Weights::parse_list("JawOpen=NaN"), Err(WeightsError::BadValue { .. })));
+        assert!(matches!(Weights::parse_list("JawOpen=1e39"), Err(WeightsError::BadValue { .. })));
+    }
+
+    #[test]
+    fn json_values_beyond_f32_are_refused() {
+        let e = Weights::from_json_value(&serde_json::json!({"JawOpen": 1e39})).unwrap_err();
+        assert!(matches!(e, WeightsError::BadValue { .. }), "{e}");
+        assert!(serde_json::from_str::<Weights>(r#"{"JawOpen": -1e300}"#).is_err());
     }
 
     #[test]

@@ -334,7 +334,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
         (Some(list), _) => (parse_weights(list)?, "--weights"),
         (None, Some(file)) => {
-            let text = std::fs::read_to_string(file)
+            let text = yanimoji::input::read_text(file, yanimoji::input::Cap::Text)
                 .with_context(|| format!("--weights-file {}", file.display()))?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;

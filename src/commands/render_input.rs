@@ -9,6 +9,7 @@ use glam::Vec3;
 use yanimoji::avatar::{Avatar, MorphWeights};
 use yanimoji::face::record::CameraRecord;
 use yanimoji::face::Identity;
+use yanimoji::input::{read_text, Cap};
 use yanimoji::{Blendshape, HeadPose, Weights};
 
 /// Largest accepted image edge, pixels.
@@ -112,11 +113,7 @@ pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
     for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         match item.split_once('=') {
             Some((key, value)) if key.trim().parse::<usize>().is_ok() => {
-                let weight: f32 = value
-                    .trim()
-                    .parse()
-                    .ok()
-                    .filter(|w: &f32| w.is_finite())
+                let weight = yanimoji::input::number::parse_f32(value)
                     .with_context(|| format!("--weights: `{item}`: the weight is not a finite number"))?;
                 by_index.push((key.trim().parse().unwrap_or(0), weight));
             }
@@ -137,10 +134,7 @@ pub(super) fn weights_from_json(value: &serde_json::Value) -> anyhow::Result<Mor
     for (key, weight) in object {
         match key.trim().parse::<usize>() {
             Ok(index) => {
-                let weight = weight
-                    .as_f64()
-                    .map(|w| w as f32)
-                    .filter(|w| w.is_finite())
+                let weight = yanimoji::input::number::json_f32(weight)
                     .with_context(|| format!("target {index}: the weight is not a finite number"))?;
                 by_index.push((index, weight));
             }
@@ -232,7 +226,7 @@ pub(super) struct SequenceFrame {
 const MAX_IDENTITY: f32 = 0.5;
 
 pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("--sequence {}", path.display()))?;
+    let text = read_text(path, Cap::Text).with_context(|| format!("--sequence {}", path.display()))?;
     let mut frames = Vec::new();
     for (line_no, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let at = || format!("{}:{}", path.display(), line_no + 1);

@@ -157,7 +157,7 @@ impl Manifest {
     /// Unreadable, not valid TOML of this shape, or two cases with one name.
     pub fn read(path: &Path) -> Result<Self, ManifestError> {
         let err = |problem: String| ManifestError { path: path.to_path_buf(), problem };
-        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let text = crate::input::read_text(path, crate::input::Cap::Text).map_err(|e| err(e.to_string()))?;
         let manifest: Manifest = toml::from_str(&text).map_err(|e| err(e.to_string()))?;
         let mut names: Vec<&str> = manifest.cases.iter().map(|c| c.name.as_str()).collect();
         names.sort_unstable();

@@ -7,6 +7,8 @@ use glam::Vec2;
 use serde_json::Value;
 
 use super::{Group, Landmarks, COUNT};
+use crate::input::number::{f32_from_f64, json_f32};
+use crate::input::{read_text, Cap};
 
 /// A landmark file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,7 +67,7 @@ pub enum LandmarksError {
 /// # Errors
 /// See [`LandmarksError`]: the file, and the line or key at fault.
 pub fn read_file(path: &Path) -> Result<Landmarks, LandmarksError> {
-    let text = std::fs::read_to_string(path)
+    let text = read_text(path, Cap::Text)
         .map_err(|source| LandmarksError::Io { path: path.to_path_buf(), source })?;
     let trimmed = text.trim_start();
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
@@ -128,12 +130,17 @@ impl Landmarks {
             if fields.next().is_some() {
                 return Err(err(n, format!("expected `x y`, got `{line}`")));
             }
-            let parse = |f: Option<&str>| f.and_then(|s| s.parse::<f32>().ok());
-            match (parse(x), parse(y)) {
-                (Some(x), Some(y)) if x.is_finite() && y.is_finite() => points.push(Vec2::new(x, y)),
-                (Some(_), Some(_)) => {
-                    return Err(err(n, format!("point {} is not finite: `{line}`", points.len())))
-                }
+            let number = |f: Option<&str>| f.and_then(|s| s.parse::<f64>().ok());
+            match (number(x), number(y)) {
+                (Some(x), Some(y)) => match (f32_from_f64(x), f32_from_f64(y)) {
+                    (Some(x), Some(y)) => points.push(Vec2::new(x, y)),
+                    _ => {
+                        return Err(err(
+                            n,
+                            format!("point {} is not finite as a 32-bit number: `{line}`", points.len()),
+                        ))
+                    }
+                },
                 _ => return Err(err(n, format!("expected two numbers `x y`, got `{line}`"))),
             }
             if points.len() > COUNT {
@@ -260,8 +267,8 @@ fn parse_pairs(items: &[Value], key: &str, path: &Path) -> Result<Vec<Vec2>, Lan
                 key: at(),
                 problem: format!("expected [x, y], got {item}"),
             })?;
-            match (pair[0].as_f64(), pair[1].as_f64()) {
-                (Some(x), Some(y)) if x.is_finite() && y.is_finite() => Ok(Vec2::new(x as f32, y as f32)),
+            match (json_f32(&pair[0]), json_f32(&pair[1])) {
+                (Some(x), Some(y)) => Ok(Vec2::new(x, y)),
                 _ => Err(LandmarksError::Key {
                     path: path.to_path_buf(),
                     key: at(),
@@ -325,6 +332,21 @@ mod tests {
         assert!(e.starts_with("face.pts:4:"), "{e}");
         let unclosed = text.replace('}', "");
         assert!(Landmarks::from_pts(&unclosed, p()).unwrap_err().to_string().contains("closing"));
+    }
+
+    #[test]
+    fn values_beyond_f32_are_errors_not_panics() {
+        let mut arr = sample().to_json_array();
+        arr[5] = serde_json::json!([1e39, 2.0]);
+        let e = Landmarks::from_json_value(&arr, p()).unwrap_err().to_string();
+        assert!(e.contains("[5]") && e.contains("finite"), "{e}");
+        let mut fr = sample().to_face_recognition_json();
+        fr["chin"][2] = serde_json::json!([3.0, -1.7e308]);
+        let e = Landmarks::from_json_value(&fr, p()).unwrap_err().to_string();
+        assert!(e.contains("chin[2]"), "{e}");
+        let bad = sample().to_pts().replacen("100 200", "1e39 200", 1);
+        let e = Landmarks::from_pts(&bad, p()).unwrap_err().to_string();
+        assert!(e.starts_with("face.pts:4:") && e.contains("not finite"), "{e}");
     }
 
     #[test]

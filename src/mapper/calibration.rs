@@ -232,7 +232,7 @@ impl Calibration {
     /// # Errors
     /// The file cannot be read, is not a calibration, or holds non-finite or missing values.
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::input::read_text(path, crate::input::Cap::Text)
             .map_err(|source| CalibrationError::Io { path: path.to_path_buf(), source })?;
         let invalid = |problem: String| CalibrationError::Invalid { path: path.to_path_buf(), problem };
         let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;

@@ -153,7 +153,7 @@ pub fn read(path: &Path, pts_fps: f64) -> Result<Sequence, InputError> {
     let sequence = if path.is_dir() {
         read_pts_folder(path, pts_fps)?
     } else {
-        let text = std::fs::read_to_string(path).map_err(io)?;
+        let text = crate::input::read_text(path, crate::input::Cap::Text).map_err(io)?;
         let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
         let first_is_frame = serde_json::from_str::<Value>(first).is_ok_and(|v| v.get("landmarks").is_some());
         if first_is_frame || path.extension().is_some_and(|e| e == "jsonl") {
@@ -229,9 +229,7 @@ fn parse_image(value: &Value) -> Result<Option<FrameImage>, String> {
     };
     let number = |v: &Value, key: &str| -> Result<f32, String> {
         v.get(key)
-            .and_then(Value::as_f64)
-            .filter(|x| x.is_finite())
-            .map(|x| x as f32)
+            .and_then(crate::input::number::json_f32)
             .ok_or_else(|| format!("`camera.{key}` is not a finite number"))
     };
     if let Some(image) = value.get("image") {

@@ -254,7 +254,7 @@ impl Profile {
     /// # Errors
     /// See [`Profile::from_json_str`], or the file cannot be read.
     pub fn load(path: &Path) -> Result<Self, ProfileError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::input::read_text(path, crate::input::Cap::Text)
             .map_err(|source| ProfileError::Io { path: path.to_path_buf(), source })?;
         Self::from_json_str(&text, path)
     }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use gltf::Document;
 
 use crate::avatar::{BUNDLED_GLB, BUNDLED_PATH};
+use crate::input::{read_bytes, Cap};
 
 /// A parsed, validated document and the bytes of each of its buffers (index = buffer index).
 pub(super) struct Source {
@@ -17,7 +18,7 @@ pub(super) struct Source {
 
 /// Reads and validates `path`; buffers are loaded and checked against their `byteLength`.
 pub(super) fn open(path: &Path) -> Result<Source, String> {
-    let bytes = match std::fs::read(path) {
+    let bytes = match read_bytes(path, Cap::Model) {
         Ok(bytes) => bytes,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound && path == Path::new(BUNDLED_PATH) => {
             BUNDLED_GLB.to_vec()
@@ -36,7 +37,7 @@ pub(super) fn open(path: &Path) -> Result<Source, String> {
                 _ => return Err(format!("buffer {index} refers to a .glb BIN chunk, and there is none")),
             },
             gltf::buffer::Source::Uri(uri) => {
-                read_uri(uri, &base_dir).map_err(|e| format!("buffer {index}: {e}"))?
+                read_uri(uri, &base_dir, Cap::Model).map_err(|e| format!("buffer {index}: {e}"))?
             }
         };
         if data.len() < buffer.length() {
@@ -160,8 +161,9 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
     Ok(())
 }
 
-/// The bytes behind a URI: a `data:` URI, a `file:` path or a path relative to `base_dir`.
-pub(super) fn read_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
+/// The bytes behind a URI: a `data:` URI, or a `file:` or plain path relative to `base_dir` and
+/// confined to it (no absolute paths, no `..`), read as a regular file of at most `cap`.
+pub(super) fn read_uri(uri: &str, base_dir: &Path, cap: Cap) -> Result<Vec<u8>, String> {
     if uri.starts_with("data:") {
         return gltf::buffer::Data::from_source(gltf::buffer::Source::Uri(uri), None)
             .map(|data| data.0)
@@ -172,8 +174,32 @@ pub(super) fn read_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
         None if uri.contains(':') => return Err(format!("unsupported URI scheme in {uri:?}")),
         None => percent_decode(uri)?,
     };
-    let resolved = base_dir.join(relative);
-    std::fs::read(&resolved).map_err(|e| format!("cannot read external file {}: {e}", resolved.display()))
+    let resolved = base_dir.join(confined(&relative)?);
+    read_bytes(&resolved, cap).map_err(|e| format!("cannot read external file {}: {e}", resolved.display()))
+}
+
+/// `relative` when it stays inside the glTF's folder: not absolute, no `..` component. (A
+/// symbolic link inside the folder is still followed; the folder's owner put it there.)
+fn confined(relative: &str) -> Result<&Path, String> {
+    use std::path::Component;
+    let path = Path::new(relative);
+    for component in path.components() {
+        match component {
+            Component::Normal(_) | Component::CurDir => {}
+            Component::ParentDir => {
+                return Err(format!("URI {relative:?} leaves the glTF's folder (`..`); refused"))
+            }
+            Component::RootDir | Component::Prefix(_) => {
+                return Err(format!(
+                    "URI {relative:?} is an absolute path; only paths inside the glTF's folder are read"
+                ))
+            }
+        }
+    }
+    if relative.is_empty() {
+        return Err("empty URI".into());
+    }
+    Ok(path)
 }
 
 /// Decodes `%XX` escapes (RFC 3986); a `%` not followed by two hex digits stays as it is.

@@ -47,7 +47,7 @@ pub(super) fn parse(raw: &gltf::json::Extras) -> Result<MeshExtras, String> {
 
 fn finite_triple(value: &Value) -> Option<Vec3> {
     let items = value.as_array().filter(|a| a.len() == 3)?;
-    let v: Vec<f32> = items.iter().map(|x| x.as_f64().map(|f| f as f32)).collect::<Option<_>>()?;
+    let v: Vec<f32> = items.iter().map(crate::input::number::json_f32).collect::<Option<_>>()?;
     let v = Vec3::new(v[0], v[1], v[2]);
     v.is_finite().then_some(v)
 }

@@ -143,7 +143,7 @@ impl Solve {
     /// The file cannot be read, is not a solver calibration (a seed-mapper calibration is named
     /// as such), has another version, or was made for another avatar or camera.
     pub fn load_calibration(&mut self, path: &Path) -> Result<SolveCalibration, SolveFileError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::input::read_text(path, crate::input::Cap::Text)
             .map_err(|source| SolveFileError::Io { path: path.to_path_buf(), source })?;
         let invalid = |problem: String| SolveFileError::Invalid { path: path.to_path_buf(), problem };
         let value: serde_json::Value =

@@ -1,0 +1,7 @@
+//! Reading what a user hands us, assuming it may be hostile: bounded reads of regular files only,
+//! and numbers checked once, after narrowing.
+
+pub mod bounded;
+pub mod number;
+
+pub use bounded::{read_bytes, read_text, Cap};
