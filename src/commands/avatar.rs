@@ -37,6 +37,7 @@ pub enum AvatarCommand {
 pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
     match command {
         AvatarCommand::Build { out } => {
+            yanimoji::output::distinct::check(&[], &[("--out", &out)])?;
             yanimoji::avatar::build::write_glb(&out)?;
             println!("wrote {}", out.display());
             Ok(Outcome::Ok)

@@ -12,7 +12,7 @@ use serde::Serialize;
 use super::Outcome;
 use yanimoji::detect::{self, BoxSource, FaceBox, Found, LandmarkDetector};
 use yanimoji::landmarks::LandmarksFormat;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 
 /// Largest image accepted, in pixels (a 64-megapixel RGB image is 192 MB decoded).
 const MAX_IMAGE_PIXELS: u64 = 64 << 20;
@@ -145,6 +145,14 @@ pub fn run(args: DetectArgs) -> anyhow::Result<Outcome> {
     ensure!(args.fps.is_finite() && args.fps > 0.0, "--fps {}: must be a positive number", args.fps);
     ensure!(args.upsample <= 3, "--upsample {}: at most 3 (each doubles the image)", args.upsample);
     let given = args.r#box.as_deref().map(parse_box).transpose()?;
+    let mut inputs = vec![("--in", args.input.as_path())];
+    inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
+    let mut outputs = Vec::new();
+    if args.out.as_os_str() != "-" {
+        outputs.push(("--out", args.out.as_path()));
+    }
+    outputs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
+    distinct::check(&inputs, &outputs)?;
     let images = images_of(&args.input)?;
     ensure!(
         images.len() == 1 || args.format == Format::Jsonl,
@@ -209,13 +217,16 @@ pub fn run(args: DetectArgs) -> anyhow::Result<Outcome> {
         .as_ref()
         .map(|_| yanimoji::face::plot::over_image(&last.landmarks, &last_image))
         .transpose()?;
+    let mut files: Vec<(&Path, &[u8])> = Vec::new();
+    if let (Some(path), Some(png)) = (&args.plot, &plot) {
+        files.push((path, png));
+    }
     if args.out.as_os_str() == "-" {
+        atomic::write_all(&files)?;
         std::io::stdout().lock().write_all(text.as_bytes()).context("standard output")?;
     } else {
-        atomic::write(&args.out, text.as_bytes())?;
-    }
-    if let (Some(path), Some(png)) = (&args.plot, plot) {
-        atomic::write(path, &png)?;
+        files.push((&args.out, text.as_bytes()));
+        atomic::write_all(&files)?;
     }
     Ok(Outcome::Ok)
 }

@@ -10,7 +10,7 @@ use clap::Args;
 use yanimoji::avatar;
 use yanimoji::face::Generator;
 use yanimoji::mapper::Profile;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 use yanimoji::report::fit_set::{self, FitSpec};
 
 use super::Outcome;
@@ -63,6 +63,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
             bail!("{flag} must be a finite number in [0, 80), got {v}");
         }
     }
+    distinct::check(&[("--avatar", &args.avatar)], &[("--out", &args.out)])?;
     if args.unfitted {
         atomic::write(&args.out, Profile::default().to_json_string().as_bytes())?;
         println!("fit: the unfitted default profile → {}", args.out.display());

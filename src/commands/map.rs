@@ -14,7 +14,7 @@ use yanimoji::face::Generator;
 use yanimoji::mapper::input::{self, InputKind, Sequence};
 use yanimoji::mapper::solve::{image_camera, Solve, SolveSettings};
 use yanimoji::mapper::{Calibration, CalibrationWarning, Mapper, OneEuroParams, Profile, Seed, Smoothing};
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 
 use super::render_input::parse_size;
 use super::Outcome;
@@ -113,6 +113,12 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         "--fps must be a positive number, got {}",
         args.fps
     );
+    let mut inputs = vec![("--in", args.input.as_path()), ("--avatar", args.avatar.as_path())];
+    inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
+    inputs.extend(args.calibration.as_deref().map(|p| ("--calibration", p)));
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.save_calibration.as_deref().map(|p| ("--save-calibration", p)));
+    distinct::check(&inputs, &outputs)?;
     let profile = match &args.profile {
         Some(path) => Profile::load(path)?,
         None => Profile::fitted(),
@@ -163,7 +169,8 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         (None, Some(seed)) => seed,
         (None, None) => unreachable!("one mapper is built above"),
     };
-    atomic::write_with(&args.out, |w| {
+    // Both outputs are staged before either is renamed into place: all or nothing.
+    let weights = atomic::stage(&args.out, |w| {
         for frame in &sequence.frames {
             let out = mapper.map(frame.t_s, &frame.landmarks);
             let pose = Pose { yaw: out.pose.yaw, pitch: out.pose.pitch, roll: out.pose.roll };
@@ -184,7 +191,11 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
                 path.display()
             )
         })?;
-        atomic::write(path, text.as_bytes())?;
+        let calibration = atomic::stage(path, |w| w.write_all(text.as_bytes()))?;
+        weights.commit()?;
+        calibration.commit()?;
+    } else {
+        weights.commit()?;
     }
     for bad in &sequence.bad {
         eprintln!("warning: skipped {bad}");

@@ -328,6 +328,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
             "--out {}: is a directory (give a .png or .exr file)",
             args.out.display()
         );
+        let mut inputs = vec![("--avatar", args.avatar.as_path())];
+        inputs.extend(args.weights_file.as_deref().map(|p| ("--weights-file", p)));
+        yanimoji::output::distinct::check(&inputs, &[("--out", &args.out)])?;
         output_format(&args.out)?
     };
     // The weights, and the flag they came from (for messages).

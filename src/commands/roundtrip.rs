@@ -12,7 +12,7 @@ use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::mapper::Profile;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
 use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 
@@ -127,6 +127,15 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     if args.max_yaw >= 80.0 || args.max_pitch >= 80.0 {
         bail!("--max-yaw and --max-pitch must stay below 80° (the face turns away from the camera)");
     }
+    let mut inputs = vec![("--avatar", args.avatar.as_path())];
+    inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
+    inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
+    let outputs: Vec<(&str, &std::path::Path)> =
+        [("--json", &args.json), ("--csv", &args.csv), ("--plot", &args.plot)]
+            .into_iter()
+            .filter_map(|(flag, path)| path.as_deref().map(|p| (flag, p)))
+            .collect();
+    distinct::check(&inputs, &outputs)?;
     let mapper = match args.mapper {
         MapperName::Seed => MapperChoice::Seed {
             profile: Box::new(match &args.profile {
@@ -186,17 +195,20 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     let mut result = report::run_from(&generator, &classes, &spec, &mapper, source)?;
     result.classes = if by_detector { "detector" } else { "anchors" }.to_owned();
     print!("{}", report::table::text(&result));
+    // Every output is made first, then all are written or none.
+    let mut files: Vec<(&std::path::Path, Vec<u8>)> = Vec::new();
     if let Some(path) = &args.json {
         let mut json = serde_json::to_vec_pretty(&result)?;
         json.push(b'\n');
-        atomic::write(path, &json)?;
+        files.push((path, json));
     }
     if let Some(path) = &args.csv {
-        atomic::write(path, report::table::csv(&result).as_bytes())?;
+        files.push((path, report::table::csv(&result).into_bytes()));
     }
     if let Some(path) = &args.plot {
-        let png = report::plot::chart(&result).encode_png().context("encoding the plot")?;
-        atomic::write(path, &png)?;
+        files.push((path, report::plot::chart(&result).encode_png().context("encoding the plot")?));
     }
+    let files: Vec<(&std::path::Path, &[u8])> = files.iter().map(|(p, b)| (*p, b.as_slice())).collect();
+    atomic::write_all(&files)?;
     Ok(Outcome::Ok)
 }

@@ -104,6 +104,14 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("png") {
         bail!("--out {}: the sheet is a .png file", args.out.display());
     }
+    let mut inputs = vec![("--avatar", args.avatar.as_path())];
+    inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
+    let exr_out = args.out.with_extension("exr");
+    let mut outputs = vec![("--out", args.out.as_path())];
+    if args.exr {
+        outputs.push(("--exr", exr_out.as_path()));
+    }
+    yanimoji::output::distinct::check(&inputs, &outputs)?;
     let shapes: Vec<Blendshape> = match &args.only {
         Some(list) => list
             .split(',')

@@ -9,7 +9,7 @@ use clap::{Args, ValueEnum};
 
 use yanimoji::face::{self, sequence, Contour, FaceParams, Generator, Identity, Noise, Preset, Sequence};
 use yanimoji::landmarks::LandmarksFormat;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 use yanimoji::Weights;
 
 use super::Outcome;
@@ -129,6 +129,12 @@ pub fn run(args: SynthArgs) -> anyhow::Result<Outcome> {
     if args.format != Format::Jsonl && args.frames != 1 {
         bail!("--format {:?} holds a single frame; use --frames 1 or --format jsonl", args.format);
     }
+    let mut outputs = Vec::new();
+    if args.out.as_os_str() != "-" {
+        outputs.push(("--out", args.out.as_path()));
+    }
+    outputs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
+    distinct::check(&[("--avatar", &args.avatar)], &outputs)?;
     let sequence = Sequence::new(sequence::SequenceSpec {
         frames: args.frames,
         fps: args.fps,
@@ -173,15 +179,21 @@ pub fn run(args: SynthArgs) -> anyhow::Result<Outcome> {
             .map(|(frame, sample)| face::record::jsonl_line(frame.index, frame.t_s, sample))
             .collect(),
     };
-    if let Some(plot) = &args.plot {
-        let (_, last) = samples.last().expect("a sequence has at least one frame");
-        let png = face::plot::png(&last.landmarks, last.camera.width_px, last.camera.height_px, 2.0)?;
-        atomic::write(plot, &png)?;
-    }
+    let plot = match &args.plot {
+        Some(plot) => {
+            let (_, last) = samples.last().expect("a sequence has at least one frame");
+            Some((plot, face::plot::png(&last.landmarks, last.camera.width_px, last.camera.height_px, 2.0)?))
+        }
+        None => None,
+    };
+    let mut files: Vec<(&std::path::Path, &[u8])> =
+        plot.iter().map(|(p, png)| (p.as_path(), png.as_slice())).collect();
     if args.out.as_os_str() == "-" {
+        atomic::write_all(&files)?;
         std::io::stdout().lock().write_all(text.as_bytes()).context("standard output")?;
     } else {
-        atomic::write(&args.out, text.as_bytes())?;
+        files.push((&args.out, text.as_bytes()));
+        atomic::write_all(&files)?;
     }
     Ok(Outcome::Ok)
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::avatar::{self, observability, Avatar, MorphWeights};
 use crate::blendshape::Blendshape;
-use crate::face::{Generator, Identity, Preset};
+use crate::face::{Generator, Identity};
 use crate::mapper::solve::SolveSettings;
 use crate::output::{atomic, exr, png};
 use crate::pose::HeadPose;
@@ -16,22 +16,7 @@ use crate::sheet::{self, expression, TileRenderer};
 use super::manifest::{Case, CaseKind, OutputKind};
 
 fn weights_of(case: &Case) -> Result<MorphWeights, String> {
-    let mut weights = match &case.preset {
-        Some(name) => MorphWeights::from(name.parse::<Preset>().map_err(|e| e.to_string())?.weights()),
-        None => MorphWeights::default(),
-    };
-    if let Some(list) = &case.weights {
-        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (name, value) =
-                item.split_once('=').ok_or_else(|| format!("weights: `{item}` is not NAME=VALUE"))?;
-            let value: f32 = value.trim().parse().map_err(|_| format!("weights: bad value in `{item}`"))?;
-            match name.trim().parse::<usize>() {
-                Ok(index) => weights.by_index.push((index, value)),
-                Err(_) => weights.blendshapes[name.parse::<Blendshape>().map_err(|e| e.to_string())?] = value,
-            }
-        }
-    }
-    Ok(weights)
+    super::validate::weights(case)
 }
 
 fn settings_of(case: &Case) -> Result<Settings, String> {
@@ -40,7 +25,7 @@ fn settings_of(case: &Case) -> Result<Settings, String> {
         "path" => Integrator::Path,
         other => return Err(format!("integrator `{other}`: expected direct or path")),
     };
-    Ok(Settings { samples_per_pixel: case.spp.max(1), integrator, ..Settings::default() })
+    Ok(Settings { samples_per_pixel: case.spp, integrator, ..Settings::default() })
 }
 
 fn classes(avatar: &Avatar) -> [observability::ObservabilityClass; Blendshape::COUNT] {
@@ -58,6 +43,7 @@ fn classes(avatar: &Avatar) -> [observability::ObservabilityClass; Blendshape::C
 /// # Errors
 /// The avatar does not load, or the case is malformed or cannot render.
 pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
+    super::validate::case(case)?;
     let avatar = avatar::load(&root.join(&case.avatar)).map_err(|e| e.to_string())?;
     let generator = Generator::from_avatar(&avatar).ok();
     let [w, h] = case.size;

@@ -154,7 +154,8 @@ impl Manifest {
     /// Reads and checks `golden/manifest.toml`.
     ///
     /// # Errors
-    /// Unreadable, not valid TOML of this shape, or two cases with one name.
+    /// Unreadable, not valid TOML of this shape, two cases with one name, or a case that
+    /// [`super::validate::case`] refuses.
     pub fn read(path: &Path) -> Result<Self, ManifestError> {
         let err = |problem: String| ManifestError { path: path.to_path_buf(), problem };
         let text = crate::input::read_text(path, crate::input::Cap::Text).map_err(|e| err(e.to_string()))?;
@@ -164,12 +165,8 @@ impl Manifest {
         if let Some(pair) = names.windows(2).find(|p| p[0] == p[1]) {
             return Err(err(format!("case `{}` is listed twice", pair[0])));
         }
-        if let Some(bad) = manifest
-            .cases
-            .iter()
-            .find(|c| !c.name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-'))
-        {
-            return Err(err(format!("case name `{}` may only use letters, digits, `_` and `-`", bad.name)));
+        for case in &manifest.cases {
+            super::validate::case(case).map_err(err)?;
         }
         Ok(manifest)
     }

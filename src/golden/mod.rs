@@ -4,6 +4,7 @@
 pub mod cases;
 pub mod manifest;
 mod report;
+pub mod validate;
 
 pub use manifest::{Case, CaseKind, Manifest, OutputKind};
 

@@ -1,0 +1,190 @@
+//! The binary under hostile input: special files, numbers beyond f32, outputs on inputs or on
+//! each other, half-written output sets and a manifest that tries to defeat the golden gate.
+//! Each must exit 2 with a message naming the file, never panic, hang or write anything.
+
+mod common;
+
+use std::os::unix::fs::FileTypeExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::temp_dir;
+
+/// Runs the binary with `args`, killing it after 60 s (a FIFO read would hang forever);
+/// returns (exit code, stderr).
+fn run(args: &[&str]) -> (i32, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_yanimoji"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut stderr = String::new();
+            std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+            return (status.code().unwrap_or(-1), stderr);
+        }
+        if started.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("yanimoji {args:?} hung");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn fails(args: &[&str], expect: &[&str]) -> String {
+    let (code, stderr) = run(args);
+    assert_eq!(code, 2, "yanimoji {args:?}: exit {code}, expected 2; stderr: {stderr}");
+    for needle in expect {
+        assert!(stderr.contains(needle), "yanimoji {args:?}: expected {needle:?} in: {stderr}");
+    }
+    stderr
+}
+
+fn mkfifo(path: &Path) {
+    assert!(Command::new("mkfifo").arg(path).status().unwrap().success());
+}
+
+fn s(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+fn files_in(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn special_files_are_never_replaced() {
+    let dir = temp_dir("hostile-special-out");
+    let fifo = dir.join("out.jsonl");
+    mkfifo(&fifo);
+    fails(&["synth", "--out", s(&fifo)], &["out.jsonl", "FIFO"]);
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    if Path::new("/dev/full").exists() {
+        fails(&["synth", "--out", "/dev/full"], &["/dev/full", "character device"]);
+        assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+    }
+    assert_eq!(files_in(&dir), vec![fifo], "no temporary file left");
+}
+
+#[test]
+fn special_input_files_are_refused_without_blocking() {
+    let dir = temp_dir("hostile-special-in");
+    let fifo = dir.join("in.jsonl");
+    mkfifo(&fifo);
+    let out = dir.join("out.jsonl");
+    fails(&["map", "--in", s(&fifo), "--out", s(&out)], &["in.jsonl", "FIFO"]);
+    fails(&["render", "--weights-file", s(&fifo), "--out", s(&dir.join("r.png"))], &["in.jsonl", "FIFO"]);
+    fails(&["render", "--weights-file", "/dev/zero", "--out", s(&dir.join("r.png"))], &["/dev/zero"]);
+    fails(&["synth", "--avatar", s(&fifo), "--out", s(&out)], &["in.jsonl", "not a regular file"]);
+    assert!(!out.exists());
+}
+
+#[test]
+fn numbers_beyond_f32_are_errors_not_panics() {
+    let dir = temp_dir("hostile-f32");
+    let weights = dir.join("w.json");
+    std::fs::write(&weights, r#"{"JawOpen": 1e39}"#).unwrap();
+    fails(&["render", "--weights-file", s(&weights), "--out", s(&dir.join("r.png"))], &["w.json", "JawOpen"]);
+    let points: Vec<[f64; 2]> =
+        (0..68).map(|i| [100.0 + f64::from(i), if i == 7 { 1e39 } else { 200.0 }]).collect();
+    let face = dir.join("face.json");
+    std::fs::write(&face, serde_json::to_string(&points).unwrap()).unwrap();
+    let calibration = dir.join("c.json");
+    fails(
+        &["map", "--in", s(&face), "--out", s(&dir.join("o.jsonl")), "--calibration", s(&calibration)],
+        &["face.json", "[7]", "finite"],
+    );
+    assert_eq!(files_in(&dir), vec![dir.join("face.json"), weights]);
+}
+
+#[test]
+fn an_output_on_an_input_or_on_another_output_is_refused() {
+    let dir = temp_dir("hostile-overlap");
+    let input = dir.join("x.jsonl");
+    std::fs::write(&input, "precious\n").unwrap();
+    fails(&["map", "--in", s(&input), "--out", s(&input)], &["--in", "--out", "same file"]);
+    let spelled = format!("{}/./x.jsonl", dir.display());
+    fails(&["map", "--in", s(&input), "--out", &spelled], &["same file"]);
+    let avatar = dir.join("a.glb");
+    std::fs::write(&avatar, "not really an avatar").unwrap();
+    fails(&["fit", "--avatar", s(&avatar), "--out", s(&avatar), "--unfitted"], &["--avatar", "--out"]);
+    let png = dir.join("p.png");
+    fails(&["synth", "--out", s(&png), "--plot", s(&png)], &["--out", "--plot"]);
+    let f = dir.join("f");
+    fails(&["roundtrip", "--count", "1", "--json", s(&f), "--csv", s(&f)], &["--json", "--csv"]);
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), "precious\n");
+    assert_eq!(std::fs::read_to_string(&avatar).unwrap(), "not really an avatar");
+    assert_eq!(files_in(&dir), vec![avatar, input]);
+}
+
+#[test]
+fn a_command_writes_all_its_outputs_or_none() {
+    let dir = temp_dir("hostile-partial");
+    let json = dir.join("r.json");
+    fails(
+        &["roundtrip", "--count", "1", "--json", s(&json), "--csv", "/nonexistent/x.csv"],
+        &["--csv", "/nonexistent"],
+    );
+    let frames = dir.join("frames.jsonl");
+    let (code, stderr) = run(&["synth", "--frames", "40", "--out", s(&frames)]);
+    assert_eq!(code, 0, "{stderr}");
+    let weights = dir.join("w.jsonl");
+    fails(
+        &["map", "--in", s(&frames), "--out", s(&weights), "--save-calibration", "/nonexistent/c.json"],
+        &["--save-calibration", "/nonexistent"],
+    );
+    // A calibration that cannot be made (one frame) must not leave the weights behind either.
+    let one = dir.join("one.pts");
+    let (code, stderr) = run(&["synth", "--format", "pts", "--out", s(&one)]);
+    assert_eq!(code, 0, "{stderr}");
+    let calibration = dir.join("c.json");
+    fails(
+        &[
+            "map",
+            "--mapper",
+            "solve",
+            "--in",
+            s(&one),
+            "--out",
+            s(&weights),
+            "--save-calibration",
+            s(&calibration),
+        ],
+        &["--save-calibration", "no calibration was made"],
+    );
+    assert_eq!(files_in(&dir), vec![frames, one]);
+    fails(&["map", "--in", s(&dir.join("frames.jsonl")), "--out", "-"], &["standard output"]);
+}
+
+#[test]
+fn the_manifest_cannot_defeat_the_golden_gate() {
+    let dir = temp_dir("hostile-manifest");
+    let golden = dir.join("golden");
+    std::fs::create_dir_all(&golden).unwrap();
+    let manifest = golden.join("manifest.toml");
+    let refused = |case: &str, expect: &str| {
+        std::fs::write(&manifest, format!("[[case]]\n{case}\n")).unwrap();
+        fails(
+            &["golden", "check", "--manifest", s(&manifest), "--out-dir", s(&dir.join("out"))],
+            &["manifest.toml", expect],
+        );
+    };
+    refused(
+        "name = \"a\"\ntolerance = { max_failing_fraction = nan, reason = \"x\" }",
+        "max_failing_fraction",
+    );
+    refused("name = \"a\"\ntolerance = { hard_cap = 40.0, reason = \"\" }", "reason");
+    refused("name = \"a\"\nspp = 0", "spp");
+    refused("name = \"a\"\nweights = \"JawOpen=NaN\"", "JawOpen=NaN");
+    refused("name = \"a\"\nyaw = nan", "yaw");
+    refused("name = \"a\"\nsize = [100000, 100000]", "size");
+    refused("name = \"\"", "empty name");
+    assert_eq!(files_in(&golden), vec![manifest.clone()], "nothing rendered into golden/");
+}
