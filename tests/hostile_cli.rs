@@ -188,3 +188,34 @@ fn the_manifest_cannot_defeat_the_golden_gate() {
     refused("name = \"\"", "empty name");
     assert_eq!(files_in(&golden), vec![manifest.clone()], "nothing rendered into golden/");
 }
+
+#[test]
+fn sizes_and_counts_that_would_exhaust_memory_exit_2() {
+    let dir = temp_dir("hostile-memory");
+    let out = dir.join("o.jsonl");
+    fails(&["synth", "--frames", "2", "--fps", "1e-9", "--out", s(&out)], &["24 h"]);
+    fails(&["synth", "--frames", "20000000", "--out", s(&out)], &["frames"]);
+    fails(&["render", "--size", "8192x8192", "--out", s(&dir.join("r.png"))], &["--size", "too large"]);
+    fails(&["sheet", "--tile", "8000x8000", "--out", s(&dir.join("s.png"))], &["--tile", "too large"]);
+    fails(&["sheet", "--tile", "1024x1024", "--out", s(&dir.join("s.png"))], &["51 tiles"]);
+    fails(&["fit", "--samples", "18446744073709551615", "--out", s(&dir.join("p.json"))], &["--samples"]);
+    fails(&["roundtrip", "--count", "4000000000"], &["--count"]);
+    fails(&["roundtrip", "--count", "1", "--ridge-px2", "NaN"], &["--ridge-px2"]);
+    fails(&["roundtrip", "--count", "1", "--lasso-px2", "inf"], &["--lasso-px2"]);
+    assert!(files_in(&dir).is_empty());
+}
+
+#[test]
+fn a_streamed_sequence_is_the_same_with_or_without_a_plot() {
+    let dir = temp_dir("hostile-stream");
+    let (long, short) = (dir.join("long.jsonl"), dir.join("short.jsonl"));
+    let (code, stderr) = run(&["synth", "--frames", "90", "--out", s(&long)]);
+    assert_eq!(code, 0, "{stderr}");
+    let (code, stderr) =
+        run(&["synth", "--frames", "90", "--out", s(&short), "--plot", s(&dir.join("p.png"))]);
+    assert_eq!(code, 0, "{stderr}");
+    let (a, b) = (std::fs::read_to_string(&long).unwrap(), std::fs::read_to_string(&short).unwrap());
+    assert_eq!(a, b, "streamed output is deterministic");
+    assert_eq!(a.lines().count(), 90);
+    assert!(dir.join("p.png").exists());
+}

@@ -11,6 +11,8 @@ use serde::Serialize;
 
 use super::Outcome;
 use yanimoji::detect::{self, BoxSource, FaceBox, Found, LandmarkDetector};
+use yanimoji::input::picture::MAX_SIDE_PX;
+use yanimoji::input::{read_bytes, Cap};
 use yanimoji::landmarks::LandmarksFormat;
 use yanimoji::output::{atomic, distinct};
 
@@ -108,21 +110,11 @@ fn images_of(input: &Path) -> anyhow::Result<Vec<PathBuf>> {
 /// Decodes one image to RGB, refusing more than [`MAX_IMAGE_PIXELS`] before decoding.
 fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
     let fail = || format!("{}: cannot read the image", path.display());
-    let mut reader =
-        image::ImageReader::open(path).with_context(fail)?.with_guessed_format().with_context(fail)?;
-    let mut limits = image::Limits::default();
-    limits.max_alloc = Some(4 * MAX_IMAGE_PIXELS);
-    reader.limits(limits.clone());
-    let (w, h) = reader.into_dimensions().with_context(fail)?;
-    ensure!(
-        u64::from(w) * u64::from(h) <= MAX_IMAGE_PIXELS,
-        "{}: {w}×{h} is more than the {MAX_IMAGE_PIXELS} pixels accepted",
-        path.display()
-    );
-    let mut reader =
-        image::ImageReader::open(path).with_context(fail)?.with_guessed_format().with_context(fail)?;
-    reader.limits(limits);
-    Ok(reader.decode().with_context(fail)?.to_rgb8())
+    let bytes = read_bytes(path, Cap::Image).with_context(fail)?;
+    let image = yanimoji::input::picture::decode(&bytes, MAX_SIDE_PX, MAX_IMAGE_PIXELS)
+        .map_err(anyhow::Error::msg)
+        .with_context(fail)?;
+    Ok(image.to_rgb8())
 }
 
 pub(crate) fn parse_box(text: &str) -> anyhow::Result<FaceBox> {

@@ -15,6 +15,10 @@ use yanimoji::report::fit_set::{self, FitSpec};
 
 use super::Outcome;
 
+/// Most samples of one fit (33 times the default's 3000): every sample's frames stay in memory
+/// through the fit.
+pub const MAX_SAMPLES: usize = 100_000;
+
 /// Flags of `fit`.
 #[derive(Debug, Args)]
 pub struct FitArgs {
@@ -50,6 +54,12 @@ pub struct FitArgs {
 
 /// Runs `fit`.
 pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
+    if args.samples > MAX_SAMPLES {
+        bail!(
+            "--samples {}: at most {MAX_SAMPLES} (every sample's frames are kept for the fit)",
+            args.samples
+        );
+    }
     if args.samples < 3 {
         bail!(
             "--samples must be at least 3 (one sweep, one random and one zero-control sample), got {}",

@@ -14,8 +14,10 @@ use yanimoji::{Blendshape, HeadPose, Weights};
 
 /// Largest accepted image edge, pixels.
 const MAX_EDGE_PX: u32 = 16_384;
-/// Largest accepted pixel count (a 64-megapixel film is about 3 GB of buffers).
-const MAX_PIXELS: u64 = 64 << 20;
+/// Largest accepted pixel count of one image: 16 Mi pixels (4096×4096). A film holds about
+/// 48 bytes per pixel (beauty, depth, normal, albedo, id), so this is about 800 MB; 8192×8192
+/// would be 3.2 GB.
+pub(super) const MAX_PIXELS: u64 = 1 << 24;
 
 /// The output file's format, from its extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -19,6 +19,10 @@ use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 use super::synth::{ContourChoice, IdentityChoice};
 use super::Outcome;
 
+/// Most samples of one run: each keeps about 1.2 kB (parameters, landmarks, recovered weights
+/// and pose) for the report, so this bounds it near 120 MB.
+pub const MAX_COUNT: usize = 100_000;
+
 /// `--mapper`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MapperName {
@@ -108,8 +112,11 @@ pub enum LandmarkChoice {
 
 /// Runs `roundtrip`.
 pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
-    if args.count == 0 {
-        bail!("--count must be at least 1");
+    if !(1..=MAX_COUNT).contains(&args.count) {
+        bail!(
+            "--count {}: must be 1 to {MAX_COUNT} (each sample's record is kept for the report)",
+            args.count
+        );
     }
     if args.landmarks == LandmarkChoice::Detector && args.noise_px != 0.0 {
         bail!("--noise-px with --landmarks detector: the detector's points carry their own error");
@@ -126,6 +133,11 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     }
     if args.max_yaw >= 80.0 || args.max_pitch >= 80.0 {
         bail!("--max-yaw and --max-pitch must stay below 80° (the face turns away from the camera)");
+    }
+    for (flag, v) in [("--ridge-px2", args.ridge_px2), ("--lasso-px2", args.lasso_px2)] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && *v >= 0.0)) {
+            bail!("{flag} must be a finite number ≥ 0, got {v}");
+        }
     }
     let mut inputs = vec![("--avatar", args.avatar.as_path())];
     inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));

@@ -121,6 +121,16 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
             .collect::<Result<_, _>>()?,
         None => Blendshape::ALL.to_vec(),
     };
+    // The cap on one image applies to the whole mosaic, not to each tile.
+    let tiles = if args.roundtrip { 3 * args.count } else { shapes.len() } as u64;
+    let mosaic = tiles.saturating_mul(u64::from(tile_w) * u64::from(tile_h));
+    if mosaic > super::render_input::MAX_PIXELS {
+        bail!(
+            "--tile {}: {tiles} tiles make a {mosaic}-pixel sheet, over the cap of {} pixels",
+            args.tile,
+            super::render_input::MAX_PIXELS
+        );
+    }
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar).ok();
     if args.landmarks == Some(LandmarkChoice::Detector) && !args.roundtrip {

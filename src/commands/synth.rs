@@ -156,45 +156,50 @@ pub fn run(args: SynthArgs) -> anyhow::Result<Outcome> {
         ContourChoice::Anchored => Contour::Anchored,
         ContourChoice::Silhouette => Contour::Silhouette,
     };
-    let mut samples = Vec::with_capacity(sequence.len());
-    for frame in sequence.frames() {
-        let params = FaceParams {
-            weights: frame.weights,
-            pose: frame.pose,
-            identity,
-            noise,
-            contour,
-            seed: args.seed,
-            sample: frame.index as u64,
-            camera: None,
-        };
-        let sample = face::generate(&generator, &params).with_context(|| format!("frame {}", frame.index))?;
-        samples.push((frame, sample));
-    }
-    let text = match args.format {
-        Format::Pts => samples[0].1.landmarks.to_format(LandmarksFormat::Pts),
-        Format::FaceRecognition => samples[0].1.landmarks.to_format(LandmarksFormat::FaceRecognition),
-        Format::Jsonl => samples
-            .iter()
-            .map(|(frame, sample)| face::record::jsonl_line(frame.index, frame.t_s, sample))
-            .collect(),
+    // Frames are streamed to the output as they are made, so a long sequence needs no memory
+    // beyond one frame; only the last one is kept, for the plot.
+    let mut last = None;
+    let mut write_frames = |w: &mut dyn Write| -> std::io::Result<()> {
+        for frame in sequence.frames() {
+            let params = FaceParams {
+                weights: frame.weights,
+                pose: frame.pose,
+                identity,
+                noise,
+                contour,
+                seed: args.seed,
+                sample: frame.index as u64,
+                camera: None,
+            };
+            let sample = face::generate(&generator, &params)
+                .map_err(|e| std::io::Error::other(format!("frame {}: {e}", frame.index)))?;
+            let text = match args.format {
+                Format::Pts => sample.landmarks.to_format(LandmarksFormat::Pts),
+                Format::FaceRecognition => sample.landmarks.to_format(LandmarksFormat::FaceRecognition),
+                Format::Jsonl => face::record::jsonl_line(frame.index, frame.t_s, &sample),
+            };
+            w.write_all(text.as_bytes())?;
+            last = Some(sample);
+        }
+        Ok(())
     };
+    let staged = if args.out.as_os_str() == "-" {
+        let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
+        write_frames(&mut stdout).and_then(|()| stdout.flush()).context("standard output")?;
+        None
+    } else {
+        Some(atomic::stage(&args.out, write_frames)?)
+    };
+    // Both files are staged before either is renamed into place: all or nothing.
     let plot = match &args.plot {
         Some(plot) => {
-            let (_, last) = samples.last().expect("a sequence has at least one frame");
-            Some((plot, face::plot::png(&last.landmarks, last.camera.width_px, last.camera.height_px, 2.0)?))
+            let last = last.as_ref().context("a sequence has at least one frame")?;
+            let png = face::plot::png(&last.landmarks, last.camera.width_px, last.camera.height_px, 2.0)?;
+            Some(atomic::stage(plot, |w| w.write_all(&png))?)
         }
         None => None,
     };
-    let mut files: Vec<(&std::path::Path, &[u8])> =
-        plot.iter().map(|(p, png)| (p.as_path(), png.as_slice())).collect();
-    if args.out.as_os_str() == "-" {
-        atomic::write_all(&files)?;
-        std::io::stdout().lock().write_all(text.as_bytes()).context("standard output")?;
-    } else {
-        files.push((&args.out, text.as_bytes()));
-        atomic::write_all(&files)?;
-    }
+    staged.into_iter().chain(plot).try_for_each(atomic::Staged::commit)?;
     Ok(Outcome::Ok)
 }
 

@@ -98,7 +98,12 @@ impl Raster {
         let err = |problem: String| DecodeError { path: path.to_path_buf(), problem };
         match path.extension().and_then(|e| e.to_str()) {
             Some("png") => {
-                let image = image::open(path).map_err(|e| err(e.to_string()))?.to_rgba8();
+                let bytes = crate::input::read_bytes(path, crate::input::Cap::Image)
+                    .map_err(|e| err(e.to_string()))?;
+                let image =
+                    crate::input::picture::decode(&bytes, crate::input::picture::MAX_SIDE_PX, 1 << 28)
+                        .map_err(err)?
+                        .to_rgba8();
                 let (w, h) = image.dimensions();
                 Ok(Self::from_rgba8(w as usize, h as usize, image.as_raw()))
             }

@@ -90,6 +90,16 @@ pub enum SequenceError {
     /// Zero frames.
     #[error("the number of frames must be at least 1")]
     NoFrames,
+    /// More frames, or a longer sequence, than the caps.
+    #[error("{frames} frames at {fps} fps last {duration_s:.3e} s: at most {MAX_FRAMES} frames and {MAX_DURATION_S} s (24 h)")]
+    TooLong {
+        /// Frames asked for.
+        frames: usize,
+        /// Frame rate asked for.
+        fps: f32,
+        /// The duration they make.
+        duration_s: f64,
+    },
     /// A rate, duration, bound or fixed angle that is not a usable number.
     #[error("{name} must be {expected}, got {value}")]
     Bad {
@@ -148,6 +158,12 @@ pub fn smoothstep(s: f64) -> f64 {
     s * s * (3.0 - 2.0 * s)
 }
 
+/// Most frames in one sequence.
+pub const MAX_FRAMES: usize = 10_000_000;
+/// Longest sequence, in seconds: its expression events are laid out up front, about one per
+/// 1.5 s, so the duration (not only the frame count) bounds the memory.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
 fn check(name: &'static str, value: f32, ok: bool, expected: &'static str) -> Result<(), SequenceError> {
     if ok && value.is_finite() {
         Ok(())
@@ -185,6 +201,9 @@ impl Sequence {
         }
         let lead_in_s = if spec.frames == 1 { 0.0 } else { f64::from(spec.lead_in_s) };
         let duration_s = spec.frames as f64 / f64::from(spec.fps);
+        if spec.frames > MAX_FRAMES || duration_s > MAX_DURATION_S {
+            return Err(SequenceError::TooLong { frames: spec.frames, fps: spec.fps, duration_s });
+        }
         let mut events = Vec::new();
         let mut timing = Draws::new(spec.seed, stream::EVENTS, 0);
         let mut start_s = lead_in_s;

@@ -3,5 +3,6 @@
 
 pub mod bounded;
 pub mod number;
+pub mod picture;
 
 pub use bounded::{read_bytes, read_text, Cap};

@@ -15,32 +15,6 @@ pub const MAX_TEXTURE_SIDE: u32 = 8192;
 /// Largest texture accepted, in texels (16 Mi: 256 MiB once decoded to linear RGBA f32).
 pub const MAX_TEXTURE_TEXELS: u64 = 1 << 24;
 
-/// Decodes an image, refusing before decoding one whose header declares more than the caps (a
-/// small PNG can declare 11000×11000 and decompress to gigabytes).
-fn decode_bounded(bytes: &[u8]) -> Result<image::DynamicImage, String> {
-    let reader = || {
-        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| format!("cannot read: {e}"))?;
-        // The sides are checked below, with a clearer message than the decoder's; this bounds the
-        // decoder's own buffer (8-bit RGBA at most for PNG/JPEG), with headroom.
-        let mut limits = image::Limits::default();
-        limits.max_alloc = Some(MAX_TEXTURE_TEXELS * 4 * 2);
-        reader.limits(limits);
-        Ok::<_, String>(reader)
-    };
-    let (width, height) = reader()?.into_dimensions().map_err(|e| format!("cannot decode: {e}"))?;
-    if width > MAX_TEXTURE_SIDE
-        || height > MAX_TEXTURE_SIDE
-        || u64::from(width) * u64::from(height) > MAX_TEXTURE_TEXELS
-    {
-        return Err(format!(
-            "{width}×{height} texels, over the cap of {MAX_TEXTURE_TEXELS} texels ({MAX_TEXTURE_SIDE} per side)"
-        ));
-    }
-    reader()?.decode().map_err(|e| format!("cannot decode: {e}"))
-}
-
 /// Every glTF material in file order, and the decoded base colour textures they reference.
 pub(super) fn read(
     document: &gltf::Document,
@@ -105,7 +79,7 @@ fn decode(image: &gltf::Image<'_>, buffers: &[Vec<u8>], base_dir: &Path) -> Resu
         gltf::image::Source::View { view, .. } => view_bytes(&view, buffers)?.to_vec(),
         gltf::image::Source::Uri { uri, .. } => read_uri(uri, base_dir, Cap::Image)?,
     };
-    let decoded = decode_bounded(&bytes)?;
+    let decoded = crate::input::picture::decode(&bytes, MAX_TEXTURE_SIDE, MAX_TEXTURE_TEXELS)?;
     let rgba = decoded.to_rgba32f();
     let texels = rgba
         .pixels()
