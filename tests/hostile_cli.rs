@@ -219,3 +219,21 @@ fn a_streamed_sequence_is_the_same_with_or_without_a_plot() {
     assert_eq!(a.lines().count(), 90);
     assert!(dir.join("p.png").exists());
 }
+
+#[test]
+fn render_takes_only_what_synth_takes() {
+    let dir = temp_dir("hostile-render-values");
+    let png = dir.join("r.png");
+    fails(
+        &["render", "--weights", "JawOpen=2", "--out", s(&png)],
+        &["--weights", "JawOpen", "outside [0, 1]"],
+    );
+    fails(&["render", "--weights", "0=-1", "--out", s(&png)], &["target 0", "outside"]);
+    fails(&["render", "--yaw", "NaN", "--out", s(&png)], &["--yaw"]);
+    fails(&["render", "--roll", "inf", "--out", s(&png)], &["--roll"]);
+    fails(&["render", "--pitch", "1e39", "--out", s(&png)], &["--pitch"]);
+    let sequence = dir.join("seq.jsonl");
+    std::fs::write(&sequence, "{\"weights\": {\"JawOpen\": 5}}\n").unwrap();
+    fails(&["render", "--sequence", s(&sequence), "--out", s(&dir)], &["seq.jsonl:1", "outside"]);
+    assert_eq!(files_in(&dir), vec![sequence]);
+}

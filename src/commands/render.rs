@@ -12,8 +12,9 @@ use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::render_input::{
-    check_directory, check_weights_fit, missing_blendshapes, output_format, parse_size, parse_vec3,
-    parse_weights, read_sequence, resolve_shard, weights_from_json, Format, SequenceFrame,
+    check_angles, check_directory, check_weights_fit, check_weights_range, missing_blendshapes,
+    output_format, parse_size, parse_vec3, parse_weights, read_sequence, resolve_shard, weights_from_json,
+    Format, SequenceFrame,
 };
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
@@ -351,6 +352,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
             None => (MorphWeights::default(), "--preset"),
         },
     };
+    check_weights_range(&weights, weights_flag)?;
+    check_angles(&[("--yaw", args.yaw), ("--pitch", args.pitch), ("--roll", args.roll)])?;
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
     match &frames {

@@ -159,6 +159,29 @@ pub(super) fn missing_blendshapes(avatar: &Avatar, weights: &Weights) -> Vec<Ble
 
 /// Refuses weights the avatar cannot show: a non-zero blendshape weight with no target mapped to
 /// it, or a target index no mesh has. `what` names the flag.
+/// Checks weights as `synth` and the golden manifest do: every one in [0, 1] (a weight outside
+/// extrapolates the morph targets into garbage geometry).
+pub(super) fn check_weights_range(weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
+    if let Some((b, v)) = weights.blendshapes.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+        bail!("{what}: {b}={v} is outside [0, 1]");
+    }
+    if let Some((i, v)) = weights.by_index.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+        bail!("{what}: target {i}={v} is outside [0, 1]");
+    }
+    Ok(())
+}
+
+/// Checks head angles from the command line: finite, within ±180°.
+pub(super) fn check_angles(angles: &[(&str, f32)]) -> anyhow::Result<()> {
+    for (flag, angle) in angles {
+        ensure!(
+            angle.is_finite() && angle.abs() <= 180.0,
+            "{flag} {angle}: must be a finite angle within ±180°"
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn check_weights_fit(avatar: &Avatar, weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
     let targets = avatar.morph_targets();
     let names = || {
@@ -242,6 +265,8 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
             Some(value) => Weights::from_json_value(value).with_context(at)?,
             None => Weights::NEUTRAL,
         };
+        let weights = MorphWeights::from(weights);
+        check_weights_range(&weights, &at())?;
         let pose = line.pose.unwrap_or_default();
         ensure!(
             [pose.yaw, pose.pitch, pose.roll].iter().all(|a| a.is_finite() && a.abs() <= 180.0)
@@ -260,7 +285,7 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
                 .to_camera(glam::Affine3A::IDENTITY)
                 .map_err(|problem| anyhow::anyhow!("{}: {problem}", at()))?;
         }
-        frames.push(SequenceFrame { weights: weights.into(), pose, identity, camera: line.camera });
+        frames.push(SequenceFrame { weights, pose, identity, camera: line.camera });
     }
     ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
     Ok(frames)
