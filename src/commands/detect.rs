@@ -11,8 +11,10 @@ use serde::Serialize;
 
 use super::Outcome;
 use yanimoji::detect::{self, BoxSource, FaceBox, Found, LandmarkDetector};
+use yanimoji::input::picture::MAX_SIDE_PX;
+use yanimoji::input::{read_bytes, Cap};
 use yanimoji::landmarks::LandmarksFormat;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 
 /// Largest image accepted, in pixels (a 64-megapixel RGB image is 192 MB decoded).
 const MAX_IMAGE_PIXELS: u64 = 64 << 20;
@@ -108,21 +110,11 @@ fn images_of(input: &Path) -> anyhow::Result<Vec<PathBuf>> {
 /// Decodes one image to RGB, refusing more than [`MAX_IMAGE_PIXELS`] before decoding.
 fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
     let fail = || format!("{}: cannot read the image", path.display());
-    let mut reader =
-        image::ImageReader::open(path).with_context(fail)?.with_guessed_format().with_context(fail)?;
-    let mut limits = image::Limits::default();
-    limits.max_alloc = Some(4 * MAX_IMAGE_PIXELS);
-    reader.limits(limits.clone());
-    let (w, h) = reader.into_dimensions().with_context(fail)?;
-    ensure!(
-        u64::from(w) * u64::from(h) <= MAX_IMAGE_PIXELS,
-        "{}: {w}×{h} is more than the {MAX_IMAGE_PIXELS} pixels accepted",
-        path.display()
-    );
-    let mut reader =
-        image::ImageReader::open(path).with_context(fail)?.with_guessed_format().with_context(fail)?;
-    reader.limits(limits);
-    Ok(reader.decode().with_context(fail)?.to_rgb8())
+    let bytes = read_bytes(path, Cap::Image).with_context(fail)?;
+    let image = yanimoji::input::picture::decode(&bytes, MAX_SIDE_PX, MAX_IMAGE_PIXELS)
+        .map_err(anyhow::Error::msg)
+        .with_context(fail)?;
+    Ok(image.to_rgb8())
 }
 
 pub(crate) fn parse_box(text: &str) -> anyhow::Result<FaceBox> {
@@ -145,6 +137,14 @@ pub fn run(args: DetectArgs) -> anyhow::Result<Outcome> {
     ensure!(args.fps.is_finite() && args.fps > 0.0, "--fps {}: must be a positive number", args.fps);
     ensure!(args.upsample <= 3, "--upsample {}: at most 3 (each doubles the image)", args.upsample);
     let given = args.r#box.as_deref().map(parse_box).transpose()?;
+    let mut inputs = vec![("--in", args.input.as_path())];
+    inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
+    let mut outputs = Vec::new();
+    if args.out.as_os_str() != "-" {
+        outputs.push(("--out", args.out.as_path()));
+    }
+    outputs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
+    distinct::check(&inputs, &outputs)?;
     let images = images_of(&args.input)?;
     ensure!(
         images.len() == 1 || args.format == Format::Jsonl,
@@ -209,13 +209,16 @@ pub fn run(args: DetectArgs) -> anyhow::Result<Outcome> {
         .as_ref()
         .map(|_| yanimoji::face::plot::over_image(&last.landmarks, &last_image))
         .transpose()?;
+    let mut files: Vec<(&Path, &[u8])> = Vec::new();
+    if let (Some(path), Some(png)) = (&args.plot, &plot) {
+        files.push((path, png));
+    }
     if args.out.as_os_str() == "-" {
+        atomic::write_all(&files)?;
         std::io::stdout().lock().write_all(text.as_bytes()).context("standard output")?;
     } else {
-        atomic::write(&args.out, text.as_bytes())?;
-    }
-    if let (Some(path), Some(png)) = (&args.plot, plot) {
-        atomic::write(path, &png)?;
+        files.push((&args.out, text.as_bytes()));
+        atomic::write_all(&files)?;
     }
     Ok(Outcome::Ok)
 }

@@ -11,7 +11,7 @@ use clap::Args;
 use yanimoji::avatar;
 use yanimoji::face::Generator;
 use yanimoji::mapper::solve::avatar_fingerprint;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::detector_fit::{fit_profile, FitRidges};
 
@@ -53,6 +53,9 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     ] {
         ensure!(v.is_finite() && v > 0.0, "{flag} {v}: must be a positive number");
     }
+    let mut inputs = vec![("--avatar", args.avatar.as_path())];
+    inputs.extend(args.detections.iter().map(|p| ("--detections", p.as_path())));
+    distinct::check(&inputs, &[("--out", args.out.as_path())])?;
     ensure!(args.modes <= 136, "--modes {}: 68 points have 136 coordinates", args.modes);
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar)
@@ -60,8 +63,8 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     let here = avatar_fingerprint(generator.model());
     let (mut lead_ins, mut samples, mut sources) = (Vec::new(), Vec::new(), Vec::new());
     for path in &args.detections {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
         let saved = SavedDetections::from_json_lines(&text)
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         ensure!(

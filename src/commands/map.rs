@@ -15,8 +15,8 @@ use yanimoji::face::Generator;
 use yanimoji::mapper::input::{self, InputKind, Sequence};
 use yanimoji::mapper::solve::{image_camera, Solve, SolveSettings};
 use yanimoji::mapper::{Calibration, CalibrationWarning, Mapper, OneEuroParams, Profile, Seed, Smoothing};
-use yanimoji::output::atomic;
 use yanimoji::output::curves::{arkit_json, livelink, CurveFrame};
+use yanimoji::output::{atomic, distinct};
 
 use super::render_input::parse_size;
 use super::Outcome;
@@ -134,6 +134,12 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         "--fps must be a positive number, got {}",
         args.fps
     );
+    let mut inputs = vec![("--in", args.input.as_path()), ("--avatar", args.avatar.as_path())];
+    inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
+    inputs.extend(args.calibration.as_deref().map(|p| ("--calibration", p)));
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.save_calibration.as_deref().map(|p| ("--save-calibration", p)));
+    distinct::check(&inputs, &outputs)?;
     let profile = match &args.profile {
         Some(path) => Profile::load(path)?,
         None => Profile::fitted(),
@@ -197,7 +203,8 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         Some(fps) => fps,
         None => input_rate(&mapped),
     };
-    atomic::write_with(&args.out, |w| match args.format {
+    // Both outputs are staged before either is renamed into place: all or nothing.
+    let weights = atomic::stage(&args.out, |w| match args.format {
         OutputFormat::Jsonl => write_jsonl(w, &mapped),
         OutputFormat::LivelinkCsv => livelink::write(w, &mapped, fps),
         OutputFormat::ArkitJson => arkit_json::write(w, &mapped),
@@ -213,7 +220,11 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
                 path.display()
             )
         })?;
-        atomic::write(path, text.as_bytes())?;
+        let calibration = atomic::stage(path, |w| w.write_all(text.as_bytes()))?;
+        weights.commit()?;
+        calibration.commit()?;
+    } else {
+        weights.commit()?;
     }
     for bad in &sequence.bad {
         eprintln!("warning: skipped {bad}");

@@ -12,8 +12,9 @@ use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::render_input::{
-    check_directory, check_weights_fit, missing_blendshapes, output_format, parse_size, parse_vec3,
-    parse_weights, read_sequence, resolve_shard, weights_from_json, Format, SequenceFrame,
+    check_angles, check_directory, check_weights_fit, check_weights_range, missing_blendshapes,
+    output_format, parse_size, parse_vec3, parse_weights, read_sequence, resolve_shard, weights_from_json,
+    Format, SequenceFrame,
 };
 use super::render_preview::{frame_rate, Preview};
 use super::Outcome;
@@ -330,6 +331,18 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         .transpose()?;
     let sequence_out = args.sequence.is_some();
     let previews = args.animation.is_some() || args.video.is_some();
+    {
+        let mut inputs = vec![("--avatar", args.avatar.as_path())];
+        inputs.extend(args.weights_file.as_deref().map(|p| ("--weights-file", p)));
+        inputs.extend(args.sequence.as_deref().map(|p| ("--sequence", p)));
+        let mut outputs = Vec::new();
+        if !sequence_out {
+            outputs.extend(args.out.as_deref().map(|p| ("--out", p)));
+        }
+        outputs.extend(args.animation.as_deref().map(|p| ("--animation", p)));
+        outputs.extend(args.video.as_deref().map(|p| ("--video", p)));
+        yanimoji::output::distinct::check(&inputs, &outputs)?;
+    }
     let format = match &args.out {
         Some(out) if sequence_out => {
             check_directory(out, "--out")?;
@@ -348,7 +361,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
         (Some(list), _) => (parse_weights(list)?, "--weights"),
         (None, Some(file)) => {
-            let text = std::fs::read_to_string(file)
+            let text = yanimoji::input::read_text(file, yanimoji::input::Cap::Text)
                 .with_context(|| format!("--weights-file {}", file.display()))?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;
@@ -362,6 +375,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
             None => (MorphWeights::default(), "--preset"),
         },
     };
+    check_weights_range(&weights, weights_flag)?;
+    check_angles(&[("--yaw", args.yaw), ("--pitch", args.pitch), ("--roll", args.roll)])?;
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
     let mut preview = match &frames {
         Some(frames) => {

@@ -9,12 +9,15 @@ use glam::Vec3;
 use yanimoji::avatar::{Avatar, MorphWeights};
 use yanimoji::face::record::CameraRecord;
 use yanimoji::face::Identity;
+use yanimoji::input::{read_text, Cap};
 use yanimoji::{Blendshape, HeadPose, Weights};
 
 /// Largest accepted image edge, pixels.
 const MAX_EDGE_PX: u32 = 16_384;
-/// Largest accepted pixel count (a 64-megapixel film is about 3 GB of buffers).
-const MAX_PIXELS: u64 = 64 << 20;
+/// Largest accepted pixel count of one image: 16 Mi pixels (4096×4096). A film holds about
+/// 48 bytes per pixel (beauty, depth, normal, albedo, id), so this is about 800 MB; 8192×8192
+/// would be 3.2 GB.
+pub(super) const MAX_PIXELS: u64 = 1 << 24;
 
 /// The output file's format, from its extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,11 +115,7 @@ pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
     for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         match item.split_once('=') {
             Some((key, value)) if key.trim().parse::<usize>().is_ok() => {
-                let weight: f32 = value
-                    .trim()
-                    .parse()
-                    .ok()
-                    .filter(|w: &f32| w.is_finite())
+                let weight = yanimoji::input::number::parse_f32(value)
                     .with_context(|| format!("--weights: `{item}`: the weight is not a finite number"))?;
                 by_index.push((key.trim().parse().unwrap_or(0), weight));
             }
@@ -137,10 +136,7 @@ pub(super) fn weights_from_json(value: &serde_json::Value) -> anyhow::Result<Mor
     for (key, weight) in object {
         match key.trim().parse::<usize>() {
             Ok(index) => {
-                let weight = weight
-                    .as_f64()
-                    .map(|w| w as f32)
-                    .filter(|w| w.is_finite())
+                let weight = yanimoji::input::number::json_f32(weight)
                     .with_context(|| format!("target {index}: the weight is not a finite number"))?;
                 by_index.push((index, weight));
             }
@@ -163,6 +159,29 @@ pub(super) fn missing_blendshapes(avatar: &Avatar, weights: &Weights) -> Vec<Ble
 
 /// Refuses weights the avatar cannot show: a non-zero blendshape weight with no target mapped to
 /// it, or a target index no mesh has. `what` names the flag.
+/// Checks weights as `synth` and the golden manifest do: every one in [0, 1] (a weight outside
+/// extrapolates the morph targets into garbage geometry).
+pub(super) fn check_weights_range(weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
+    if let Some((b, v)) = weights.blendshapes.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+        bail!("{what}: {b}={v} is outside [0, 1]");
+    }
+    if let Some((i, v)) = weights.by_index.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+        bail!("{what}: target {i}={v} is outside [0, 1]");
+    }
+    Ok(())
+}
+
+/// Checks head angles from the command line: finite, within ±180°.
+pub(super) fn check_angles(angles: &[(&str, f32)]) -> anyhow::Result<()> {
+    for (flag, angle) in angles {
+        ensure!(
+            angle.is_finite() && angle.abs() <= 180.0,
+            "{flag} {angle}: must be a finite angle within ±180°"
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn check_weights_fit(avatar: &Avatar, weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
     let targets = avatar.morph_targets();
     let names = || {
@@ -236,7 +255,7 @@ pub(super) struct SequenceFrame {
 const MAX_IDENTITY: f32 = 0.5;
 
 pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("--sequence {}", path.display()))?;
+    let text = read_text(path, Cap::Text).with_context(|| format!("--sequence {}", path.display()))?;
     let mut frames = Vec::new();
     for (line_no, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let at = || format!("{}:{}", path.display(), line_no + 1);
@@ -250,6 +269,8 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
             Some(value) => Weights::from_json_value(value).with_context(at)?,
             None => Weights::NEUTRAL,
         };
+        let weights = MorphWeights::from(weights);
+        check_weights_range(&weights, &at())?;
         let pose = line.pose.unwrap_or_default();
         ensure!(
             [pose.yaw, pose.pitch, pose.roll].iter().all(|a| a.is_finite() && a.abs() <= 180.0)
@@ -269,7 +290,7 @@ pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
                 .map_err(|problem| anyhow::anyhow!("{}: {problem}", at()))?;
         }
         let t_s = line.t.filter(|t| t.is_finite());
-        frames.push(SequenceFrame { t_s, weights: weights.into(), pose, identity, camera: line.camera });
+        frames.push(SequenceFrame { t_s, weights, pose, identity, camera: line.camera });
     }
     ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
     Ok(frames)

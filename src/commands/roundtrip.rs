@@ -13,13 +13,17 @@ use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
 use yanimoji::mapper::Profile;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
 use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
 
 use super::synth::{ContourChoice, IdentityChoice};
 use super::Outcome;
+
+/// Most samples of one run: each keeps about 1.2 kB (parameters, landmarks, recovered weights
+/// and pose) for the report, so this bounds it near 120 MB.
+pub const MAX_COUNT: usize = 100_000;
 
 /// `--mapper`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -122,8 +126,11 @@ pub enum LandmarkChoice {
 
 /// Runs `roundtrip`.
 pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
-    if args.count == 0 {
-        bail!("--count must be at least 1");
+    if !(1..=MAX_COUNT).contains(&args.count) {
+        bail!(
+            "--count {}: must be 1 to {MAX_COUNT} (each sample's record is kept for the report)",
+            args.count
+        );
     }
     let landmarks = if args.detections.is_some() { LandmarkChoice::Detector } else { args.landmarks };
     if args.save_detections.is_some() && landmarks != LandmarkChoice::Detector {
@@ -145,6 +152,28 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     if args.max_yaw >= 80.0 || args.max_pitch >= 80.0 {
         bail!("--max-yaw and --max-pitch must stay below 80° (the face turns away from the camera)");
     }
+    for (flag, v) in [("--ridge-px2", args.ridge_px2), ("--lasso-px2", args.lasso_px2)] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && *v >= 0.0)) {
+            bail!("{flag} must be a finite number ≥ 0, got {v}");
+        }
+    }
+    let mut inputs = vec![("--avatar", args.avatar.as_path())];
+    inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
+    inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
+    inputs.extend(args.detections.as_deref().map(|p| ("--detections", p)));
+    if let Some(p) = args.detector_profile.as_deref().filter(|p| *p != "none") {
+        inputs.push(("--detector-profile", std::path::Path::new(p)));
+    }
+    let outputs: Vec<(&str, &std::path::Path)> = [
+        ("--json", &args.json),
+        ("--csv", &args.csv),
+        ("--plot", &args.plot),
+        ("--save-detections", &args.save_detections),
+    ]
+    .into_iter()
+    .filter_map(|(flag, path)| path.as_deref().map(|p| (flag, p)))
+    .collect();
+    distinct::check(&inputs, &outputs)?;
     let mapper = match args.mapper {
         MapperName::Seed => MapperChoice::Seed {
             profile: Box::new(match &args.profile {
@@ -179,8 +208,8 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     }
     let saved = match &args.detections {
         Some(path) => {
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+            let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
+                .with_context(|| format!("{}: cannot read", path.display()))?;
             Some(
                 SavedDetections::from_json_lines(&text)
                     .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
@@ -233,21 +262,24 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         })?;
     result.classes = if by_detector { "detector" } else { "anchors" }.to_owned();
     print!("{}", report::table::text(&result));
+    // Every output is made first, then all are written or none.
+    let mut files: Vec<(&std::path::Path, Vec<u8>)> = Vec::new();
     if let Some(path) = &args.json {
         let mut json = serde_json::to_vec_pretty(&result)?;
         json.push(b'\n');
-        atomic::write(path, &json)?;
+        files.push((path, json));
     }
     if let Some(path) = &args.csv {
-        atomic::write(path, report::table::csv(&result).as_bytes())?;
+        files.push((path, report::table::csv(&result).into_bytes()));
     }
     if let (Some(path), Some(detections)) = (&args.save_detections, &result.detections) {
-        atomic::write(path, detections.to_json_lines().as_bytes())?;
+        files.push((path, detections.to_json_lines().into_bytes()));
     }
     if let Some(path) = &args.plot {
-        let png = report::plot::chart(&result).encode_png().context("encoding the plot")?;
-        atomic::write(path, &png)?;
+        files.push((path, report::plot::chart(&result).encode_png().context("encoding the plot")?));
     }
+    let files: Vec<(&std::path::Path, &[u8])> = files.iter().map(|(p, b)| (*p, b.as_slice())).collect();
+    atomic::write_all(&files)?;
     Ok(Outcome::Ok)
 }
 

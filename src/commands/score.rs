@@ -13,7 +13,7 @@ use yanimoji::avatar::{self, observability};
 use yanimoji::blendshape::{Blendshape, Weights};
 use yanimoji::face::FaceParams;
 use yanimoji::landmarks::Landmarks;
-use yanimoji::output::atomic;
+use yanimoji::output::{atomic, distinct};
 use yanimoji::pose::HeadPose;
 use yanimoji::report::{self, SampleResult};
 
@@ -75,7 +75,8 @@ fn parse_frame(line: &Value, weights_key: &str) -> Result<(u64, Frame), String> 
 }
 
 fn read(path: &Path, weights_key: &str) -> anyhow::Result<BTreeMap<u64, Frame>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
     let mut frames = BTreeMap::new();
     for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let at = || format!("{}:{}", path.display(), n + 1);
@@ -94,6 +95,13 @@ fn read(path: &Path, weights_key: &str) -> anyhow::Result<BTreeMap<u64, Frame>> 
 
 /// Runs `score`.
 pub fn run(args: &ScoreArgs) -> anyhow::Result<Outcome> {
+    let inputs = [
+        ("--truth", args.truth.as_path()),
+        ("--weights", args.weights.as_path()),
+        ("--avatar", args.avatar.as_path()),
+    ];
+    let outputs: Vec<(&str, &Path)> = args.json.as_deref().map(|p| ("--json", p)).into_iter().collect();
+    distinct::check(&inputs, &outputs)?;
     let truth = read(&args.truth, "truth")?;
     let mapped = read(&args.weights, "weights")?;
     let start = truth.values().map(|f| f.t_s).fold(f64::INFINITY, f64::min);

@@ -4,6 +4,7 @@
 pub mod animation;
 pub mod atomic;
 pub mod curves;
+pub mod distinct;
 pub mod exr;
 pub mod png;
 pub mod text;

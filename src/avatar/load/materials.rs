@@ -8,6 +8,12 @@ use glam::Vec4;
 use super::accessor::view_bytes;
 use super::container::read_uri;
 use crate::avatar::{Material, Texture};
+use crate::input::Cap;
+
+/// Largest texture side accepted, in texels.
+pub const MAX_TEXTURE_SIDE: u32 = 8192;
+/// Largest texture accepted, in texels (16 Mi: 256 MiB once decoded to linear RGBA f32).
+pub const MAX_TEXTURE_TEXELS: u64 = 1 << 24;
 
 /// Every glTF material in file order, and the decoded base colour textures they reference.
 pub(super) fn read(
@@ -71,9 +77,9 @@ fn srgb_to_linear(c: f32) -> f32 {
 fn decode(image: &gltf::Image<'_>, buffers: &[Vec<u8>], base_dir: &Path) -> Result<Texture, String> {
     let bytes = match image.source() {
         gltf::image::Source::View { view, .. } => view_bytes(&view, buffers)?.to_vec(),
-        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base_dir)?,
+        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base_dir, Cap::Image)?,
     };
-    let decoded = image::load_from_memory(&bytes).map_err(|e| format!("cannot decode: {e}"))?;
+    let decoded = crate::input::picture::decode(&bytes, MAX_TEXTURE_SIDE, MAX_TEXTURE_TEXELS)?;
     let rgba = decoded.to_rgba32f();
     let texels = rgba
         .pixels()

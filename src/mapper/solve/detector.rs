@@ -119,7 +119,7 @@ impl DetectorProfile {
     /// # Errors
     /// The file cannot be read or is not a profile of this version.
     pub fn load(path: &Path) -> Result<Self, DetectorProfileError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::input::bounded::read_text(path, crate::input::bounded::Cap::Text)
             .map_err(|source| DetectorProfileError::Io { path: path.to_path_buf(), source })?;
         Self::from_json(&text)
             .map_err(|problem| DetectorProfileError::Invalid { path: path.to_path_buf(), problem })

@@ -1,0 +1,8 @@
+//! Reading what a user hands us, assuming it may be hostile: bounded reads of regular files only,
+//! and numbers checked once, after narrowing.
+
+pub mod bounded;
+pub mod number;
+pub mod picture;
+
+pub use bounded::{read_bytes, read_text, Cap};
