@@ -93,3 +93,46 @@ fn saved_detections_of_another_round_trip_are_refused_naming_the_file() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("seed101.jsonl") && err.contains("--seed"), "{err}");
 }
+
+#[test]
+fn map_with_the_shipped_profile_saves_a_calibration_that_only_a_profiled_run_accepts() {
+    let (seq, weights, calibration) = (temp("seq.jsonl"), temp("w.jsonl"), temp("cal.json"));
+    let out = yanimoji(&["synth", "--frames", "45", "--seed", "3", "--out", seq.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let map = |extra: &[&str]| {
+        let mut args = vec![
+            "map",
+            "--in",
+            seq.to_str().unwrap(),
+            "--out",
+            weights.to_str().unwrap(),
+            "--mapper",
+            "solve",
+        ];
+        args.extend_from_slice(extra);
+        yanimoji(&args)
+    };
+    let out = map(&["--detector-profile", "shipped", "--save-calibration", calibration.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let saved = std::fs::read_to_string(&calibration).unwrap();
+    assert!(saved.contains("detector-profile-fnv1a64:"), "{saved}");
+    let out = map(&["--calibration", calibration.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cal.json") && err.contains("--detector-profile"), "{err}");
+    let out = map(&["--detector-profile", "shipped", "--calibration", calibration.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = yanimoji(&[
+        "map",
+        "--in",
+        seq.to_str().unwrap(),
+        "--out",
+        weights.to_str().unwrap(),
+        "--detector-profile",
+        "shipped",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "the seed mapper has no use for a detector profile");
+    for p in [seq, weights, calibration] {
+        let _ = std::fs::remove_file(p);
+    }
+}

@@ -2,7 +2,8 @@
 //! folder) → weights and head pose as JSON Lines, a Live Link Face CSV or ARKit JSON, through the
 //! seed mapper or the solver.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{ensure, Context};
 use clap::{Args, ValueEnum};
@@ -13,7 +14,7 @@ use yanimoji::blendshape::Weights;
 use yanimoji::camera::Camera;
 use yanimoji::face::Generator;
 use yanimoji::mapper::input::{self, InputKind, Sequence};
-use yanimoji::mapper::solve::{image_camera, Solve, SolveSettings};
+use yanimoji::mapper::solve::{image_camera, DetectorProfile, Solve, SolveSettings};
 use yanimoji::mapper::{Calibration, CalibrationWarning, Mapper, OneEuroParams, Profile, Seed, Smoothing};
 use yanimoji::output::curves::{arkit_json, livelink, CurveFrame};
 use yanimoji::output::{atomic, distinct};
@@ -92,6 +93,11 @@ pub struct MapArgs {
     /// input's first second. Required for a single frame through the seed mapper.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
+    /// Solve: points from dlib on renders of this avatar; `shipped` is the profile of dlib on
+    /// the bundled avatar (`fit-detector` makes others). Weights landmarks by the detector's
+    /// spread and lets the fit take its typical errors as errors, not expressions.
+    #[arg(long)]
+    pub detector_profile: Option<String>,
     /// Write the calibration made from the lead-in to this file (the solver's: identity, neutral
     /// offsets, camera and avatar fingerprint, versioned JSON).
     #[arg(long)]
@@ -129,6 +135,10 @@ struct Pose {
 
 /// Runs `yanimoji map`.
 pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
+    anyhow::ensure!(
+        args.detector_profile.is_none() || args.mapper == MapperChoice::Solve,
+        "--detector-profile is for --mapper solve"
+    );
     anyhow::ensure!(
         args.fps > 0.0 && args.fps.is_finite(),
         "--fps must be a positive number, got {}",
@@ -282,7 +292,22 @@ fn calibrated_solver(args: &MapArgs, sequence: &Sequence) -> anyhow::Result<Solv
     let avatar = yanimoji::avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar)?;
     let camera = solve_camera(args, sequence)?;
-    let mut solve = Solve::new(generator.model().clone(), &camera, SolveSettings::default());
+    let mut solve = match args.detector_profile.as_deref() {
+        None => Solve::new(generator.model().clone(), &camera, SolveSettings::default()),
+        Some(choice) => {
+            let profile = match choice {
+                "shipped" => DetectorProfile::shipped(),
+                path => DetectorProfile::load(Path::new(path))?,
+            };
+            Solve::with_detector_profile(
+                generator.model().clone(),
+                &camera,
+                SolveSettings::detected(),
+                Arc::new(profile),
+            )
+            .map_err(|e| anyhow::anyhow!("--detector-profile {choice}: {e}"))?
+        }
+    };
     if let Some(path) = &args.calibration {
         solve.load_calibration(path)?;
     } else if sequence.kind != InputKind::SingleFrame {

@@ -231,6 +231,16 @@ impl DetectorProfile {
         )
     }
 
+    /// A 64-bit FNV-1a hash of the profile's JSON text, in hex: what a calibration was made with.
+    #[must_use]
+    pub fn fingerprint(&self) -> String {
+        let hash = self
+            .to_json_string()
+            .bytes()
+            .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+        format!("detector-profile-fnv1a64:{hash:016x}")
+    }
+
     /// The correction of `shape`'s displacement, if the profile has one.
     #[must_use]
     pub fn shape(&self, shape: Blendshape) -> Option<&[DVec3; 68]> {

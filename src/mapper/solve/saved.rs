@@ -58,6 +58,10 @@ struct File {
     frames: usize,
     /// The strongest shape the lead-in read as before the offsets, and its weight.
     lead_in_expression: Option<(String, f64)>,
+    /// [`DetectorProfile::fingerprint`](super::DetectorProfile::fingerprint) of the profile the
+    /// solver was built with; absent without one (the offsets are relative to its neutral).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    detector_profile: Option<String>,
 }
 
 #[derive(Serialize, Deserialize, PartialEq)]
@@ -133,6 +137,7 @@ impl Solve {
             rms_residual_px: c.rms_residual_px,
             frames: c.frames,
             lead_in_expression: c.expression.map(|(s, w)| (s.seed_name().to_owned(), w)),
+            detector_profile: self.profile.as_ref().map(|p| p.fingerprint()),
         };
         Some(serde_json::to_string_pretty(&file).expect("a calibration always serialises") + "\n")
     }
@@ -175,6 +180,15 @@ impl Solve {
                 "made for another avatar (landmark model {}, this avatar's is {here}): calibrate again with \
                  this --avatar",
                 file.avatar
+            )));
+        }
+        let profile = self.profile.as_ref().map(|p| p.fingerprint());
+        if file.detector_profile != profile {
+            let describe = |p: &Option<String>| p.clone().unwrap_or_else(|| "no detector profile".to_owned());
+            return Err(invalid(format!(
+                "made with {} and this run uses {}: give the same --detector-profile, or calibrate again",
+                describe(&file.detector_profile),
+                describe(&profile)
             )));
         }
         let camera = CameraRecord::of(&self.camera);
