@@ -122,6 +122,10 @@ pub struct RenderArgs {
     /// Slurm's count).
     #[arg(long, requires = "shard")]
     pub shard_count: Option<usize>,
+    /// With --sequence --out DIR: skip frames whose PNG is already there and decodes, and delete
+    /// this shard's leftover temporary files, so a killed or pre-empted shard resumes.
+    #[arg(long, requires = "sequence", requires = "out", conflicts_with_all = ["animation", "video"])]
+    pub skip_existing: bool,
     /// With --sequence: an animated preview of every frame, APNG (.png, .apng) or GIF (.gif).
     #[arg(long, requires = "sequence", conflicts_with = "shard")]
     pub animation: Option<PathBuf>,
@@ -423,7 +427,22 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     let (k, n) = shard.unwrap_or((0, 1));
     let mut scene: Option<Scene> = None;
     let camera_flags = args.camera_pos.is_some() || args.gltf_camera.is_some();
+    let mut skipped = 0;
+    if args.skip_existing {
+        if let Some(dir) = &args.out {
+            let removed = remove_stale_temporaries(dir, frames.len(), (k, n))?;
+            if removed > 0 {
+                eprintln!("removed {removed} temporary file(s) a killed run left in {}", dir.display());
+            }
+        }
+    }
     for (index, frame) in frames.iter().enumerate().filter(|(i, _)| i % n == k) {
+        if let (true, Some(dir)) = (args.skip_existing, &args.out) {
+            if image::open(dir.join(frame_name(index))).is_ok() {
+                skipped += 1;
+                continue;
+            }
+        }
         let camera = match (&frame.camera, &job.generator, camera_flags) {
             (Some(record), Some(generator), false) => {
                 let camera = record
@@ -452,10 +471,37 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         let scene = scene.as_ref().expect("built above");
         let film = render_with_progress(scene, &job, &camera, &format!("frame {index}"))?;
         if let Some(dir) = &args.out {
-            job.write(&film, &dir.join(format!("frame_{index:05}.png")), format)?;
+            job.write(&film, &dir.join(frame_name(index)), format)?;
         }
         preview.push(&film)?;
     }
+    if skipped > 0 {
+        eprintln!("skipped {skipped} existing frame(s) (--skip-existing)");
+    }
     preview.finish()?;
     Ok(Outcome::Ok)
+}
+
+/// A sequence frame's file name.
+fn frame_name(index: usize) -> String {
+    format!("frame_{index:05}.png")
+}
+
+/// Deletes the atomic writer's temporary files (`.frame_NNNNN.png.PID.tmp`) of this shard's
+/// frames in `dir`: a killed run leaves them behind. Other shards' files are left alone, as
+/// those shards may still be running. Returns how many were removed.
+fn remove_stale_temporaries(dir: &Path, frames: usize, (k, n): (usize, usize)) -> anyhow::Result<usize> {
+    let mut removed = 0;
+    let entries = std::fs::read_dir(dir).with_context(|| format!("--out {}", dir.display()))?;
+    for entry in entries.filter_map(Result::ok) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix(".frame_") else { continue };
+        let index = rest.get(..5).and_then(|d| d.parse::<usize>().ok());
+        let ours = index.is_some_and(|i| i < frames && i % n == k);
+        if ours && rest[5..].starts_with(".png.") && name.ends_with(".tmp") {
+            std::fs::remove_file(entry.path()).with_context(|| format!("{}", entry.path().display()))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
