@@ -237,3 +237,15 @@ fn render_takes_only_what_synth_takes() {
     fails(&["render", "--sequence", s(&sequence), "--out", s(&dir)], &["seq.jsonl:1", "outside"]);
     assert_eq!(files_in(&dir), vec![sequence]);
 }
+
+#[test]
+fn an_os_error_is_printed_once() {
+    let dir = temp_dir("hostile-twice");
+    let stderr = fails(&["synth", "--out", s(&dir)], &["is a directory"]);
+    assert_eq!(stderr.matches("is a directory").count(), 1, "{stderr}");
+    let stderr = fails(
+        &["map", "--in", s(&dir.join("nope.jsonl")), "--out", s(&dir.join("o.jsonl"))],
+        &["nope.jsonl"],
+    );
+    assert_eq!(stderr.matches("No such file").count(), 1, "{stderr}");
+}
