@@ -300,3 +300,14 @@ fn a_texture_declaring_too_many_texels_is_refused_before_decoding() {
     });
     expect_error(&gltf.write_glb(&dir, "bomb.glb"), "11000");
 }
+
+#[test]
+fn too_many_instances_are_refused() {
+    let dir = temp_dir("bad-instances");
+    let gltf = triangle(|g, mesh| {
+        for _ in 0..16_384 {
+            g.root_node(json!({"mesh": mesh}));
+        }
+    });
+    expect_error(&gltf.write_glb(&dir, "stacked.glb"), "more than the 16384 accepted");
+}

@@ -106,7 +106,7 @@ impl Landmarks {
                 opened = true;
                 break;
             } else {
-                return Err(err(n, format!("unexpected `{line}` before `{{`")));
+                return Err(err(n, format!("unexpected `{}` before `{{`", shown(line))));
             }
         }
         if !opened {
@@ -128,7 +128,7 @@ impl Landmarks {
             let mut fields = line.split_whitespace();
             let (x, y) = (fields.next(), fields.next());
             if fields.next().is_some() {
-                return Err(err(n, format!("expected `x y`, got `{line}`")));
+                return Err(err(n, format!("expected `x y`, got `{}`", shown(line))));
             }
             let number = |f: Option<&str>| f.and_then(|s| s.parse::<f64>().ok());
             match (number(x), number(y)) {
@@ -137,11 +137,15 @@ impl Landmarks {
                     _ => {
                         return Err(err(
                             n,
-                            format!("point {} is not finite as a 32-bit number: `{line}`", points.len()),
+                            format!(
+                                "point {} is not finite as a 32-bit number: `{}`",
+                                points.len(),
+                                shown(line)
+                            ),
                         ))
                     }
                 },
-                _ => return Err(err(n, format!("expected two numbers `x y`, got `{line}`"))),
+                _ => return Err(err(n, format!("expected two numbers `x y`, got `{}`", shown(line)))),
             }
             if points.len() > COUNT {
                 return Err(err(n, format!("more than {COUNT} points")));
@@ -252,6 +256,15 @@ impl Landmarks {
     }
 }
 
+/// A line as quoted in a message: at most 80 characters, so a 10 MB line is not echoed whole.
+fn shown(line: &str) -> String {
+    const MAX_CHARS: usize = 80;
+    match line.char_indices().nth(MAX_CHARS) {
+        None => line.to_owned(),
+        Some((end, _)) => format!("{}… ({} bytes in all)", &line[..end], line.len()),
+    }
+}
+
 fn pair_json(p: Vec2) -> Value {
     Value::Array(vec![Value::from(f64::from(p.x)), Value::from(f64::from(p.y))])
 }
@@ -347,6 +360,14 @@ mod tests {
         let bad = sample().to_pts().replacen("100 200", "1e39 200", 1);
         let e = Landmarks::from_pts(&bad, p()).unwrap_err().to_string();
         assert!(e.starts_with("face.pts:4:") && e.contains("not finite"), "{e}");
+    }
+
+    #[test]
+    fn a_huge_bad_line_is_quoted_short() {
+        let huge = "x".repeat(10 << 20);
+        let text = sample().to_pts().replacen("100 200", &huge, 1);
+        let e = Landmarks::from_pts(&text, p()).unwrap_err().to_string();
+        assert!(e.len() < 300 && e.contains("10485760 bytes"), "{}", &e[..e.len().min(300)]);
     }
 
     #[test]

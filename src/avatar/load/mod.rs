@@ -19,6 +19,12 @@ use crate::blendshape::Blendshape;
 use flatten::{Flat, Placement};
 use primitive::{mesh_label, MeshData};
 
+/// Most mesh instances in the default scene.
+pub const MAX_INSTANCES: usize = 16_384;
+/// Most triangles once every instance is flattened into world space (about 1.5 GB of vertex and
+/// triangle buffers at the limit).
+pub const MAX_TRIANGLES: usize = 16 << 20;
+
 /// Loads and validates `path` (see [`crate::avatar::load`]).
 ///
 /// Reading runs under `catch_unwind`: gltf-rs's views unwrap some JSON it does not validate
@@ -45,6 +51,12 @@ fn build(path: &Path) -> Result<Avatar, String> {
     let mut landmark_anchors: Option<[LandmarkAnchor; 68]> = None;
     let mut head_pivot = None;
 
+    if scene.meshes.len() > MAX_INSTANCES {
+        return Err(format!(
+            "the scene places {} mesh instances, more than the {MAX_INSTANCES} accepted",
+            scene.meshes.len()
+        ));
+    }
     for (instance, placed) in scene.meshes.iter().enumerate() {
         let mesh = placed.node.mesh().expect("scene::traverse keeps mesh nodes only");
         let label = mesh_label(&mesh);
@@ -68,6 +80,12 @@ fn build(path: &Path) -> Result<Avatar, String> {
             )?;
             triangles += prim.triangles.len();
             vertices += prim.positions.len();
+        }
+        // Instancing multiplies a mesh without growing the file: bound what flattening makes.
+        if flat.topology.triangles.len() > MAX_TRIANGLES {
+            return Err(format!(
+                "the scene's instances flatten to more than {MAX_TRIANGLES} triangles (at instance {instance})"
+            ));
         }
         instances.push(MeshInstance {
             mesh: mesh.index(),
