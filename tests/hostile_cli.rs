@@ -249,3 +249,36 @@ fn an_os_error_is_printed_once() {
     );
     assert_eq!(stderr.matches("No such file").count(), 1, "{stderr}");
 }
+
+/// Runs the binary under a 1 GiB address-space limit (`ulimit -v` in a shell, so no unsafe
+/// `setrlimit` here); returns (exit code, stderr).
+fn run_limited(args: &[&str]) -> (i32, String) {
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 1048576 && exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_yanimoji"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .output()
+        .unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn memory_bounds_hold_under_a_1_gib_address_space() {
+    let dir = temp_dir("hostile-rlimit");
+    let (code, stderr) = run_limited(&["synth", "--frames", "5", "--out", s(&dir.join("ok.jsonl"))]);
+    assert_eq!(code, 0, "an ordinary run fits in 1 GiB: {stderr}");
+    for args in [
+        vec!["synth", "--frames", "2", "--fps", "1e-9", "--out", "-"],
+        vec!["roundtrip", "--count", "4000000000"],
+        vec!["fit", "--samples", "18446744073709551615", "--out", "p.json"],
+        vec!["render", "--size", "8192x8192", "--out", "r.png"],
+        vec!["sheet", "--tile", "4000x4000", "--out", "s.png"],
+    ] {
+        let (code, stderr) = run_limited(&args);
+        assert_eq!(code, 2, "{args:?} under 1 GiB: exit {code}: {stderr}");
+        assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
+    }
+}
