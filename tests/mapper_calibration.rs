@@ -40,6 +40,15 @@ fn exactly_one_second_is_enough_and_less_is_an_error() {
 }
 
 #[test]
+fn a_lead_in_with_every_point_in_one_place_is_refused() {
+    let collapsed = yanimoji::Landmarks::new([glam::Vec2::ZERO; 68]).unwrap();
+    let frames: Vec<_> = (0..30).map(|i| (f64::from(i) / 30.0, collapsed)).collect();
+    let e = Calibration::from_lead_in(frames.iter().map(|(t, l)| (*t, l))).unwrap_err();
+    assert!(matches!(e, CalibrationError::Degenerate { .. }), "{e}");
+    assert!(e.to_string().contains("not a face"), "{e}");
+}
+
+#[test]
 fn a_moving_lead_in_is_warned_about_as_data_and_jitter_is_not() {
     // ±1 px of deterministic jitter on every coordinate: far below the threshold.
     let jittered: Vec<_> = (0..30)

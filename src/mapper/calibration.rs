@@ -98,6 +98,9 @@ impl std::fmt::Display for CalibrationWarning {
     }
 }
 
+/// Smallest mean interocular distance a lead-in may have, in pixels.
+pub const MIN_INTEROCULAR_PX: f64 = 1.0;
+
 /// Why no calibration could be made or read.
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrationError {
@@ -108,6 +111,13 @@ pub enum CalibrationError {
         frames: usize,
         /// Their time span including one frame interval.
         span_s: f64,
+    },
+    /// The lead-in's eyes are (nearly) on top of each other: every point at one place, or a
+    /// face too small to measure, whose saved calibration could not be read back.
+    #[error("the lead-in's mean interocular distance is {interocular_px} px: not a face (all points at one place?)")]
+    Degenerate {
+        /// The mean distance between the outer eye corners.
+        interocular_px: f64,
     },
     /// Timestamps do not increase.
     #[error("timestamp {t} of lead-in frame {index} does not increase")]
@@ -192,6 +202,11 @@ impl Calibration {
             *v = (s / nf) as f32;
         }
         let interocular = iod_sum / nf;
+        // `load` refuses a non-positive distance; refuse here what could not be read back, and
+        // any face under a pixel between the eyes.
+        if !(interocular.is_finite() && interocular >= MIN_INTEROCULAR_PX) {
+            return Err(CalibrationError::Degenerate { interocular_px: interocular });
+        }
         let (mut worst, mut worst_std) = (0, 0.0f64);
         for i in 0..COUNT {
             let mean = point_sum[i] / nf;
