@@ -1,4 +1,5 @@
-//! The committed avatar passes the Khronos glTF-Validator with no errors and no warnings.
+//! The committed avatar, and a take `yanimoji animate` writes on it, pass the Khronos
+//! glTF-Validator with no errors and no warnings.
 //! The validator is the npm package `gltf-validator`; `.ci/run` installs it and points
 //! `YANIMOJI_GLTF_VALIDATOR` at its package folder.
 
@@ -12,14 +13,13 @@ validator.validateBytes(bytes, { maxIssues: 1000 })
   .catch((error) => { console.error(String(error)); process.exit(2); });
 "#;
 
-#[test]
-fn the_bundled_avatar_has_no_validator_errors_or_warnings() {
+/// The validator's issues for `glb`, or `None` (skipped) outside CI without the validator.
+fn validate(glb: &std::path::Path) -> Option<serde_json::Value> {
     let Some(validator) = std::env::var_os("YANIMOJI_GLTF_VALIDATOR") else {
         assert!(std::env::var_os("CI").is_none(), "CI must set YANIMOJI_GLTF_VALIDATOR (see .ci/run)");
         eprintln!("notice: YANIMOJI_GLTF_VALIDATOR is not set; skipping the glTF-Validator check");
-        return;
+        return None;
     };
-    let glb = concat!(env!("CARGO_MANIFEST_DIR"), "/avatars/yanimoji-head.glb");
     let output =
         Command::new("node").arg("-e").arg(SCRIPT).arg(&validator).arg(glb).output().expect("node runs");
     assert!(output.status.success(), "validator failed: {}", String::from_utf8_lossy(&output.stderr));
@@ -30,4 +30,27 @@ fn the_bundled_avatar_has_no_validator_errors_or_warnings() {
     assert_eq!(issues["numErrors"], 0, "errors: {issues}");
     assert_eq!(issues["numWarnings"], 0, "warnings: {issues}");
     eprintln!("glTF-Validator: {} infos, {} hints", issues["numInfos"], issues["numHints"]);
+    Some(issues)
+}
+
+#[test]
+fn the_bundled_avatar_has_no_validator_errors_or_warnings() {
+    validate(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/avatars/yanimoji-head.glb")));
+}
+
+#[test]
+fn an_animated_take_has_no_validator_errors_or_warnings() {
+    let dir = std::env::temp_dir().join(format!("yanimoji-validator-take-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (seq, take) = (dir.join("seq.jsonl"), dir.join("take.glb"));
+    let yanimoji = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    yanimoji(&["synth", "--frames", "60", "--seed", "2", "--out", seq.to_str().unwrap()]);
+    yanimoji(&["animate", "--in", seq.to_str().unwrap(), "--out", take.to_str().unwrap()]);
+    if let Some(issues) = validate(&take) {
+        assert!(issues.is_object());
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }
