@@ -1,4 +1,5 @@
-//! Seed mapper throughput: frames per second on one core, per smoothing mode (target ≥ 1 M/s).
+//! Seed mapper throughput: frames per second on one core, per smoothing mode, with the pose
+//! compensation (default) and without it (`strict`) (target ≥ 1 M/s).
 
 #[path = "../tests/mapper_common/mod.rs"]
 mod face;
@@ -26,12 +27,14 @@ fn bench(c: &mut Criterion) {
     let calibration = face::calibration();
     let mut group = c.benchmark_group("seed_map");
     group.throughput(Throughput::Elements(frames.len() as u64));
-    for (name, smoothing) in [
-        ("none", Smoothing::None),
-        ("average3", Smoothing::uniform(3)),
-        ("one_euro", Smoothing::OneEuro(OneEuroParams::default())),
+    for (name, smoothing, strict) in [
+        ("none", Smoothing::None, false),
+        ("average3", Smoothing::uniform(3), false),
+        ("one_euro", Smoothing::OneEuro(OneEuroParams::default()), false),
+        ("none_strict", Smoothing::None, true),
     ] {
-        let mut seed = Seed::new(&Profile::default(), &calibration, &smoothing).unwrap();
+        let seed = Seed::new(&Profile::default(), &calibration, &smoothing).unwrap();
+        let mut seed = if strict { seed.strict() } else { seed };
         group.bench_function(name, |b| {
             b.iter(|| {
                 let mut acc = 0.0f32;

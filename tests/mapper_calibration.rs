@@ -111,3 +111,27 @@ fn smoothing_inside_the_mapper_lags_a_step_then_settles_on_the_unsmoothed_value(
     assert!((history[0] - expected).abs() < 1e-5, "{} vs {expected}", history[0]);
     assert!((history[0] - target / 3.0).abs() > 0.02);
 }
+
+#[test]
+fn a_lead_in_that_does_not_face_the_camera_is_warned_about() {
+    let still = |yaw: f32, pitch: f32| {
+        let frames: Vec<_> =
+            (0..30).map(|i| (i as f64 / 30.0, face::project(&face::neutral(), yaw, pitch, 0.0))).collect();
+        Calibration::from_lead_in(frames.iter().map(|(t, l)| (*t, l))).unwrap().warnings
+    };
+    assert!(still(0.0, 0.0).is_empty(), "{:?}", still(0.0, 0.0));
+    assert!(still(6.0, -6.0).is_empty(), "{:?}", still(6.0, -6.0));
+    for (yaw, pitch) in [(15.0, 0.0), (-15.0, 0.0), (0.0, 15.0), (0.0, -15.0)] {
+        match still(yaw, pitch).as_slice() {
+            [CalibrationWarning::NotFrontal { yaw_deg, pitch_deg }] => {
+                let read = if yaw != 0.0 { *yaw_deg } else { *pitch_deg };
+                assert!(
+                    read.signum() == f32::signum(yaw + pitch) && read.abs() > 10.0,
+                    "{yaw}, {pitch}: {read}"
+                );
+                assert!(still(yaw, pitch)[0].to_string().contains("does not face the camera"));
+            }
+            other => panic!("yaw {yaw}, pitch {pitch}: expected one frontal warning, got {other:?}"),
+        }
+    }
+}

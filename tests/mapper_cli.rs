@@ -261,3 +261,37 @@ fn a_profile_file_is_used_and_a_bad_one_is_named() {
     assert!(!output.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn seed_strict_turns_the_pose_compensation_off() {
+    // A turning head: the lead-in faces the camera, then the head turns 20° while the face stays
+    // neutral. The compensation keeps it neutral; the seed as written reads expressions.
+    let dir = temp_dir("strict");
+    let input = dir.join("in.jsonl");
+    let lines: Vec<String> = (0..40)
+        .map(|i| {
+            let yaw = if i < 30 { 0.0 } else { 20.0 };
+            face::jsonl_line(i, i as f64 / 30.0, &face::project(&face::neutral(), yaw, 0.0, 0.0))
+        })
+        .collect();
+    write_lines(&input, &lines);
+    let largest = |options: &[&str]| {
+        let out = dir.join("out.jsonl");
+        let r = map(&input, &out, options);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+        let text = std::fs::read_to_string(&out).unwrap();
+        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        last["weights"].as_object().unwrap().values().map(|v| v.as_f64().unwrap()).fold(0.0, f64::max)
+    };
+    let (compensated, strict) =
+        (largest(&["--smooth", "none"]), largest(&["--smooth", "none", "--seed-strict"]));
+    // The hand-made face is projected orthographically with its own depths, the profile's are the
+    // avatar's under perspective: a residue remains, a fifth of the strict reading.
+    assert!(
+        compensated < 0.15 && strict > 3.0 * compensated,
+        "largest weight: compensated {compensated}, strict {strict}"
+    );
+    let r = run(&["roundtrip", "--mapper", "seed", "--seed-strict", "--count", "20", "--max-yaw", "0"]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

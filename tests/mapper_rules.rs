@@ -37,12 +37,12 @@ fn cases() -> Vec<(B, [Vec3; 68], f32, Vec<B>)> {
     let n = face::neutral();
     vec![
         // Eyes: upper lid down (blink), up (wide); lower lid up (squint). 42–47 is the subject's left.
-        (B::EyeBlinkL, moved(&[43, 44], 0.0, 9.5), 0.9, vec![B::EyeBlinkR, B::EyeOpenL]),
-        (B::EyeBlinkR, moved(&[37, 38], 0.0, 9.5), 0.9, vec![B::EyeBlinkL, B::EyeOpenR]),
+        (B::EyeBlinkL, moved(&[43, 44], 0.0, 9.5), 0.9, vec![B::EyeBlinkR, B::EyeUpL]),
+        (B::EyeBlinkR, moved(&[37, 38], 0.0, 9.5), 0.9, vec![B::EyeBlinkL, B::EyeUpR]),
         (B::EyeSquintL, moved(&[46, 47], 0.0, -3.0), 0.3, vec![B::EyeSquintR, B::EyeBlinkL]),
         (B::EyeSquintR, moved(&[40, 41], 0.0, -3.0), 0.3, vec![B::EyeSquintL, B::EyeBlinkR]),
-        (B::EyeOpenL, moved(&[43, 44], 0.0, -2.0), 0.3, vec![B::EyeOpenR, B::EyeBlinkL]),
-        (B::EyeOpenR, moved(&[37, 38], 0.0, -2.0), 0.3, vec![B::EyeOpenL, B::EyeBlinkR]),
+        (B::EyeUpL, moved(&[43, 44], 0.0, -2.0), 0.3, vec![B::EyeUpR, B::EyeBlinkL]),
+        (B::EyeUpR, moved(&[37, 38], 0.0, -2.0), 0.3, vec![B::EyeUpL, B::EyeBlinkR]),
         // Brows 22–26 are the subject's left.
         (B::BrowsDL, moved(&[22, 23, 24, 25, 26], 0.0, 4.0), 0.3, vec![B::BrowsDR, B::BrowsUL]),
         (B::BrowsDR, moved(&[17, 18, 19, 20, 21], 0.0, 4.0), 0.3, vec![B::BrowsDL, B::BrowsUR]),

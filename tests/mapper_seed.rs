@@ -84,11 +84,11 @@ fn the_bindings_hold_exactly() {
     let wide_eyes = face::moved(&open, &[37, 38, 43, 44], Vec3::new(0.0, -2.0, 0.0));
     let w = map(&wide_eyes).weights;
     assert!(w[B::BrowsUL] > 0.0 && w[B::BrowsUR] > w[B::BrowsUL], "{w:?}");
-    assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeOpenL] > 0.0 && w[B::EyeOpenR] > 0.0, "{w:?}");
+    assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeUpL] > 0.0 && w[B::EyeUpR] > 0.0, "{w:?}");
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);
     assert_eq!(w[B::LipsPucker], w[B::LipsFunnel] / 2.0);
-    assert_eq!(w[B::EyeUpL], w[B::EyeOpenL]);
-    assert_eq!(w[B::EyeUpR], w[B::EyeOpenR]);
+    assert_eq!(w[B::EyeOpenL], w[B::EyeUpL]);
+    assert_eq!(w[B::EyeOpenR], w[B::EyeUpR]);
 }
 
 #[test]

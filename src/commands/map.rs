@@ -55,6 +55,9 @@ pub struct MapArgs {
     /// A profile JSON (θ and C); the shipped fitted profile (`Profile::fitted`) otherwise.
     #[arg(long)]
     pub profile: Option<PathBuf>,
+    /// Seed mapper: the algorithm exactly as written, without our pose compensation.
+    #[arg(long)]
+    pub seed_strict: bool,
     /// Temporal smoothing of sequences.
     #[arg(long, value_enum, default_value_t = SmoothChoice::Average)]
     pub smooth: SmoothChoice,
@@ -154,7 +157,14 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
     match args.mapper {
         MapperChoice::Seed => {
             let calibration = calibration.as_ref().context("the seed mapper is calibrated above")?;
-            seed = Some(Seed::new(&profile, calibration, &smoothing)?);
+            let built = Seed::new(&profile, calibration, &smoothing)?;
+            if !args.seed_strict && !built.compensates_pose() {
+                eprintln!(
+                    "warning: the calibration has no neutral points (written before they were saved), so \
+                     the seed runs without pose compensation, as with --seed-strict"
+                );
+            }
+            seed = Some(if args.seed_strict { built.strict() } else { built });
         }
         MapperChoice::Solve => solver = Some(calibrated_solver(&args, &sequence)?),
     }

@@ -146,6 +146,49 @@ pub fn canthi(lm: &Landmarks) -> (Vec2, Vec2) {
     ((lm.point(36) + lm.point(0)) * 0.5, (lm.point(45) + lm.point(16)) * 0.5)
 }
 
+/// The frame's face axes from the canthus line (eq. 17): "across" and its normal "down".
+fn face_axes(lm: &Landmarks) -> (Vec2, Vec2, f32) {
+    let (left_canthus, right_canthus) = canthi(lm);
+    let canthus_axis = right_canthus - left_canthus;
+    let canthus_distance = canthus_axis.length() + EPSILON;
+    let across = canthus_axis / canthus_distance;
+    (across, Vec2::new(-across.y, across.x), canthus_distance)
+}
+
+/// Seed §3.5 eq. 14–16 and the mouth height and face length eq. 14 uses:
+/// (vertical, front in radians, horizontal, mouth height, face length).
+fn rotation(n: &NamedPoints, down: Vec2) -> (f32, f32, f32, f32, f32) {
+    // §3.5 eq. 14: nose length against face length less the mouth opening. The opening ‖uplip −
+    // downlip‖ is taken along the face's vertical: a jaw moved sideways slides 66 across under 62,
+    // and the Euclidean distance would read that as opening (measured on the generator's jaw_left:
+    // 12 px across, 0 px down, JawOpen 0.2).
+    let mouth_height = (n.downlip - n.uplip).dot(down).max(0.0);
+    let face_length = n.jaw.distance(n.forehead) - mouth_height + EPSILON;
+    let vertical = n.nosetip.distance(n.forehead) / face_length;
+    // §3.5 eq. 15: the angle of the chin line 1→15, y negated because image y points down, so a
+    // counter-clockwise tilt on screen is positive (README convention for roll).
+    let chin_axis = n.rightchin - n.leftchin;
+    let front = (-chin_axis.y).atan2(chin_axis.x);
+    // §3.5 eq. 16: nose-tip offset from the chin line's centre over its width; measured along the
+    // chin line instead of raw x so that roll does not leak into yaw (identical when roll = 0).
+    let chin_width = chin_axis.length() + EPSILON;
+    let chin_centre = (n.leftchin + n.rightchin) * 0.5;
+    let horizontal = (n.nosetip - chin_centre).dot(chin_axis) / (chin_width * chin_width);
+    (vertical, front, horizontal, mouth_height, face_length)
+}
+
+/// Only the head-rotation measures of eq. 14–16 (the rest of `f` left 0): what the seed's pose needs.
+#[must_use]
+pub fn measure_rotation(lm: &Landmarks) -> Features {
+    let (_, down, _) = face_axes(lm);
+    let (vertical, front, horizontal, _, _) = rotation(&NamedPoints::of(lm), down);
+    let mut f = Features::ZERO;
+    f[Feature::VerticalRotation] = vertical;
+    f[Feature::FrontRotationRad] = front;
+    f[Feature::HorizontalRotation] = horizontal;
+    f
+}
+
 /// Measures one frame. Each line cites the seed; measures the seed is silent on say so.
 #[must_use]
 pub fn measure(lm: &Landmarks) -> Features {
@@ -155,28 +198,13 @@ pub fn measure(lm: &Landmarks) -> Features {
 
     // eq. 17: the canthus line is the face's horizontal axis; its normal is "down" (image y down).
     let (left_canthus, right_canthus) = canthi(lm);
-    let canthus_axis = right_canthus - left_canthus;
-    let canthus_distance = canthus_axis.length() + EPSILON;
-    let across = canthus_axis / canthus_distance;
-    let down = Vec2::new(-across.y, across.x);
+    let (across, down, canthus_distance) = face_axes(lm);
     let per_canthus = 1.0 / canthus_distance;
 
-    // §3.5 eq. 14: nose length against face length less the mouth opening. The opening ‖uplip −
-    // downlip‖ is taken along the face's vertical: a jaw moved sideways slides 66 across under 62,
-    // and the Euclidean distance would read that as opening (measured on the generator's jaw_left:
-    // 12 px across, 0 px down, JawOpen 0.2).
-    let mouth_height = (n.downlip - n.uplip).dot(down).max(0.0);
-    let face_length = n.jaw.distance(n.forehead) - mouth_height + EPSILON;
-    f[Feature::VerticalRotation] = n.nosetip.distance(n.forehead) / face_length;
-    // §3.5 eq. 15: the angle of the chin line 1→15, y negated because image y points down, so a
-    // counter-clockwise tilt on screen is positive (README convention for roll).
-    let chin_axis = n.rightchin - n.leftchin;
-    f[Feature::FrontRotationRad] = (-chin_axis.y).atan2(chin_axis.x);
-    // §3.5 eq. 16: nose-tip offset from the chin line's centre over its width; measured along the
-    // chin line instead of raw x so that roll does not leak into yaw (identical when roll = 0).
-    let chin_width = chin_axis.length() + EPSILON;
-    let chin_centre = (n.leftchin + n.rightchin) * 0.5;
-    f[Feature::HorizontalRotation] = (n.nosetip - chin_centre).dot(chin_axis) / (chin_width * chin_width);
+    let (vertical, front, horizontal, mouth_height, face_length) = rotation(&n, down);
+    f[Feature::VerticalRotation] = vertical;
+    f[Feature::FrontRotationRad] = front;
+    f[Feature::HorizontalRotation] = horizontal;
 
     // eq. 18: mouth width (corners 48–54) over the canthus distance.
     f[Feature::MouthCanthusRatio] = p(48).distance(p(54)) * per_canthus;

@@ -450,8 +450,8 @@ fn partner(shape: Blendshape) -> Option<Blendshape> {
     match shape {
         B::BrowsUL | B::BrowsUR => Some(B::BrowsUC),
         B::LipsFunnel => Some(B::LipsPucker),
-        B::EyeOpenL => Some(B::EyeUpL),
-        B::EyeOpenR => Some(B::EyeUpR),
+        B::EyeUpL => Some(B::EyeOpenL),
+        B::EyeUpR => Some(B::EyeOpenR),
         _ => None,
     }
 }

@@ -15,7 +15,7 @@
 //! Axes are image axes: x right, y down, z towards the camera; rotations follow the README
 //! (`R = Ry(yaw)·Rx(pitch)·Rz(roll)`).
 
-use glam::{Mat2, Mat3, Vec2, Vec3};
+use glam::{Mat2, Mat3, Mat4, Vec2, Vec3, Vec4};
 use serde::{Deserialize, Serialize};
 
 use crate::landmarks::{Landmarks, COUNT};
@@ -167,12 +167,18 @@ impl FrontalParams {
 /// the outline, which slides as the head turns.
 pub const RIGID: [usize; 11] = [27, 28, 29, 30, 32, 33, 34, 36, 39, 42, 45];
 
-/// One calibrated face as the rigid fit needs it: neutral points (pixels, centred on their
-/// centroid), depths and camera distance in the same pixels.
+/// Gauss–Newton steps of the rigid fit, fewer when one turns the angles less than 0.05°. From
+/// eq. 14–16's start one step leaves up to a few tenths of a degree at ±30° (round-trip skill
+/// 0.055 → −0.08 there on the validation seed), two leave nothing a third would change.
+const RIGID_STEPS: usize = 2;
+
+/// One calibrated face as the rigid fit needs it: the 3D model points (pixels, centred on the
+/// neutral points' centroid, depths from the profile), the camera distance in the same pixels, and
+/// per point the frontal perspective factor `d / (d − z)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NeutralFace {
-    points: [Vec2; COUNT],
-    depth_px: [f32; COUNT],
+    model: [Vec3; COUNT],
+    frontal_factor: [f32; COUNT],
     distance_px: f32,
 }
 
@@ -181,50 +187,50 @@ impl NeutralFace {
     #[must_use]
     pub fn new(points: &[Vec2; COUNT], params: &FrontalParams) -> Self {
         let centre = points.iter().sum::<Vec2>() / COUNT as f32;
-        let points = points.map(|p| p - centre);
         let iod = points[36].distance(points[45]).max(1e-3);
         let mean = RIGID.iter().map(|&i| params.depth[i]).sum::<f32>() / RIGID.len() as f32;
-        let distance_px = params.camera_distance * iod;
+        let d = params.camera_distance * iod;
+        let frontal_factor: [f32; COUNT] = std::array::from_fn(|i| d / (d - (params.depth[i] - mean) * iod));
         // The calibration saw the face frontally in perspective: undo that for the 3D model.
-        let depth_px: [f32; COUNT] = std::array::from_fn(|i| (params.depth[i] - mean) * iod);
-        let points = std::array::from_fn(|i| points[i] * ((distance_px - depth_px[i]) / distance_px));
-        Self { points, depth_px, distance_px }
-    }
-
-    /// The model point `i` projected for `pose` (before scale and offset).
-    fn project(&self, rotation: &Rotation, i: usize) -> Vec2 {
-        let (xy, z) = (self.points[i], self.depth_px[i]);
-        let depth = rotation.rz.dot(xy) + rotation.cz * z;
-        (rotation.a * xy + rotation.b * z) * (self.distance_px / (self.distance_px - depth))
+        let model = std::array::from_fn(|i| {
+            ((points[i] - centre) / frontal_factor[i]).extend((params.depth[i] - mean) * iod)
+        });
+        Self { model, frontal_factor, distance_px: d }
     }
 }
 
-/// The head rotation in image axes: `(x', y') = A·(x, y) + b·z`, `z' = rz·(x, y) + cz·z`.
+/// The head rotation in image axes (x right, y down, z towards the camera): R = Ry(yaw)·Rx(pitch)·
+/// Rz(roll), README conventions (roll turns (x, y); pitch turns +z towards +y, face down; yaw
+/// turns +z towards +x, nose image-right). Written out, with the yaw sine and cosine that the
+/// pitch derivative needs.
 #[derive(Clone, Copy, Debug)]
 struct Rotation {
-    a: Mat2,
-    b: Vec2,
-    rz: Vec2,
-    cz: f32,
+    r: Mat3,
+    sy: f32,
+    cy: f32,
 }
 
 impl Rotation {
-    fn new(yaw_deg: f32, pitch_deg: f32, roll_deg: f32) -> Self {
-        let (sy, cy) = yaw_deg.to_radians().sin_cos();
-        let (sp, cp) = pitch_deg.to_radians().sin_cos();
-        let (sr, cr) = roll_deg.to_radians().sin_cos();
-        // Roll turns (x, y) into (x₁, y₁); pitch turns +z towards +y (face down); yaw turns +z
-        // towards +x (nose image-right).
-        let x1 = Vec2::new(cr, sr);
-        let y1 = Vec2::new(-sr, cr);
-        let row_x = x1 * cy - y1 * (sp * sy);
-        let row_y = y1 * cp;
-        Self {
-            a: Mat2::from_cols(Vec2::new(row_x.x, row_y.x), Vec2::new(row_x.y, row_y.y)),
-            b: Vec2::new(cp * sy, sp),
-            rz: -x1 * sy - y1 * (sp * cy),
-            cz: cp * cy,
-        }
+    fn new(degrees: Vec3) -> Self {
+        let [(sy, cy), (sp, cp), (sr, cr)] = degrees.to_array().map(|d| d.to_radians().sin_cos());
+        let rows = [
+            [cy * cr + sy * sp * sr, cy * sr - sy * sp * cr, sy * cp],
+            [-cp * sr, cp * cr, sp],
+            [-sy * cr + cy * sp * sr, -sy * sr - cy * sp * cr, cy * cp],
+        ];
+        Self { r: Mat3::from_cols_array_2d(&rows).transpose(), sy, cy }
+    }
+
+    /// `R·p` and its derivatives by yaw, pitch and roll, per degree. With Ky, Kx, Kz the
+    /// generators: ∂R/∂yaw = Ky·R, ∂R/∂roll = R·Kz, and ∂R/∂pitch = Ry·Kx·Rx·Rz, whose middle row is
+    /// Rx·Rz's last, `sy·R₀ + cy·R₂`.
+    fn apply(&self, p: Vec3) -> (Vec3, [Vec3; 3]) {
+        let v = self.r * p;
+        let per_degree = std::f32::consts::PI / 180.0;
+        let yaw = Vec3::new(v.z, 0.0, -v.x);
+        let pitch = Vec3::new(-self.sy * v.y, self.sy * v.x + self.cy * v.z, -self.cy * v.y);
+        let roll = self.r * Vec3::new(p.y, -p.x, 0.0);
+        (v, [yaw * per_degree, pitch * per_degree, roll * per_degree])
     }
 }
 
@@ -240,85 +246,142 @@ pub struct RigidFit {
     pub offset: Vec2,
 }
 
-/// For fixed projected points `p`, the least-squares scale and offset onto `q`.
-fn scale_offset(p: &[Vec2], q: &[Vec2]) -> (f32, Vec2) {
-    let n = p.len() as f32;
-    let (pm, qm) = (p.iter().sum::<Vec2>() / n, q.iter().sum::<Vec2>() / n);
-    let (mut pq, mut pp) = (0.0, 0.0);
-    for (a, b) in p.iter().zip(q) {
-        pq += (*a - pm).dot(*b - qm);
-        pp += (*a - pm).length_squared();
-    }
-    let s = if pp > 0.0 { pq / pp } else { 1.0 };
-    (s, qm - s * pm)
-}
-
 /// Fits the head rotation that projects `face`'s [`RIGID`] points onto `lm`'s: Gauss–Newton on
-/// (yaw, pitch, roll) from `start`, with the scale and offset solved in closed form at each step.
+/// (yaw, pitch, roll, scale) from `start`; the offset, which enters linearly, is eliminated by
+/// centring both point sets.
 #[must_use]
 pub fn fit_rigid(lm: &Landmarks, face: &NeutralFace, start: &HeadPose) -> RigidFit {
     const N: usize = RIGID.len();
     let q: [Vec2; N] = RIGID.map(|i| lm.point(i));
-    let residuals = |angles: Vec3| {
-        let rotation = Rotation::new(angles.x, angles.y, angles.z);
-        let p: [Vec2; N] = RIGID.map(|i| face.project(&rotation, i));
-        let (s, t) = scale_offset(&p, &q);
-        (std::array::from_fn::<Vec2, N, _>(|k| s * p[k] + t - q[k]), s, t)
-    };
+    let q_mean = q.iter().sum::<Vec2>() / N as f32;
+    let qc: [Vec2; N] = q.map(|x| x - q_mean);
+    let d = face.distance_px;
     let mut angles = Vec3::new(start.yaw, start.pitch, start.roll);
-    // Forward differences in degrees; four steps from eq. 14–16's start settle to 1e-3°.
-    const H: f32 = 0.05;
-    for _ in 0..4 {
-        let (r0, _, _) = residuals(angles);
-        let columns: [[Vec2; N]; 3] = std::array::from_fn(|k| {
-            let (r, _, _) = residuals(angles + Vec3::AXES[k] * H);
-            std::array::from_fn(|j| (r[j] - r0[j]) / H)
-        });
-        let dot = |a: &[Vec2; N], b: &[Vec2; N]| a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum::<f32>();
-        let jtj = Mat3::from_cols_array_2d(&std::array::from_fn(|a| {
-            std::array::from_fn(|b| dot(&columns[a], &columns[b]))
+    let (mut scale, mut p_mean) = (f32::NAN, Vec2::ZERO);
+    // The offset and scale are those before the last step: off by a shift and a zoom of the whole
+    // face, which no ratio sees.
+    for _ in 0..RIGID_STEPS {
+        let rotation = Rotation::new(angles);
+        // Projected points and their derivatives by yaw, pitch, roll: columns 0–2, points in 3.
+        let mut cols = [[Vec2::ZERO; N]; 4];
+        let mut means = [Vec2::ZERO; 4];
+        for (k, &i) in RIGID.iter().enumerate() {
+            let (v, dv) = rotation.apply(face.model[i]);
+            let factor = d / (d - v.z);
+            let xy = v.truncate() * factor;
+            let depth = factor * factor / d;
+            for axis in 0..3 {
+                cols[axis][k] = dv[axis].truncate() * factor + xy * (depth * dv[axis].z);
+            }
+            cols[3][k] = xy;
+        }
+        for (col, mean) in cols.iter_mut().zip(&mut means) {
+            *mean = col.iter().sum::<Vec2>() / N as f32;
+            col.iter_mut().for_each(|x| *x -= *mean);
+        }
+        p_mean = means[3];
+        if scale.is_nan() {
+            let pp: f32 = cols[3].iter().map(|x| x.length_squared()).sum();
+            scale = if pp > 0.0 {
+                cols[3].iter().zip(&qc).map(|(a, b)| a.dot(*b)).sum::<f32>() / pp
+            } else {
+                1.0
+            };
+        }
+        for col in &mut cols[..3] {
+            col.iter_mut().for_each(|x| *x *= scale);
+        }
+        let (mut jtj, mut jtr) = ([[0.0_f32; 4]; 4], [0.0_f32; 4]);
+        for k in 0..N {
+            let residual = cols[3][k] * scale - qc[k];
+            for a in 0..4 {
+                jtr[a] += cols[a][k].dot(residual);
+                for b in a..4 {
+                    jtj[a][b] += cols[a][k].dot(cols[b][k]);
+                }
+            }
+        }
+        // Symmetric: the lower triangle from the upper one.
+        let jtj = Mat4::from_cols_array_2d(&std::array::from_fn(|a| {
+            std::array::from_fn(|b| if b < a { jtj[b][a] } else { jtj[a][b] })
         }));
-        let jtr = Vec3::from_array(std::array::from_fn(|a| dot(&columns[a], &r0)));
-        if jtj.determinant().abs() < 1e-9 {
+        if jtj.determinant().abs() < 1e-12 {
             break;
         }
-        angles -= (jtj.inverse() * jtr).clamp(Vec3::splat(-10.0), Vec3::splat(10.0));
+        let step = jtj.inverse() * Vec4::from_array(jtr);
+        let turn = step.truncate().clamp(Vec3::splat(-10.0), Vec3::splat(10.0));
+        angles -= turn;
+        scale -= step.w;
+        if turn.abs().max_element() < 1.0 {
+            break;
+        }
     }
-    let (_, scale, offset) = residuals(angles);
-    RigidFit { pose: HeadPose::from_degrees(angles.x, angles.y, angles.z), scale, offset }
+    if scale.is_nan() {
+        scale = 1.0;
+    }
+    RigidFit {
+        pose: HeadPose::from_degrees(angles.x, angles.y, angles.z),
+        scale,
+        offset: q_mean - scale * p_mean,
+    }
 }
 
-/// Point `q` of landmark `i` turned back to frontal at depth `depth_px` (model pixels): unproject
-/// through the fitted rotation, reproject frontally.
-fn frontal_point(q: Vec2, fit: &RigidFit, rotation: &Rotation, depth_px: f32, distance_px: f32) -> Vec2 {
-    let u = (q - fit.offset) / fit.scale;
-    let d = distance_px;
-    // u·(d − z') = d·(x', y') with (x', y', z') the rotated model point: linear in (x, y).
-    let m =
-        Mat2::from_cols(rotation.a.col(0) * d + u * rotation.rz.x, rotation.a.col(1) * d + u * rotation.rz.y);
-    let xy = m.inverse() * (u * (d - rotation.cz * depth_px) - rotation.b * (d * depth_px));
-    xy * (d / (d - depth_px))
+/// The fit's rotation as the per-point unprojection needs it: rows x and y, and row z.
+struct Unproject {
+    r: Mat3,
+    inv_scale: f32,
+    offset: Vec2,
+    d: f32,
+}
+
+impl Unproject {
+    fn new(fit: &RigidFit, face: &NeutralFace) -> Option<Self> {
+        let r = Rotation::new(Vec3::new(fit.pose.yaw, fit.pose.pitch, fit.pose.roll)).r;
+        let a = Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+        (a.determinant().abs() >= 0.1 && fit.scale.abs() >= 1e-6).then(|| Self {
+            r,
+            inv_scale: 1.0 / fit.scale,
+            offset: fit.offset,
+            d: face.distance_px,
+        })
+    }
+
+    /// Image point `q` at model depth `z`, unprojected through the rotation and reprojected
+    /// frontally (times `frontal_factor`, the point's `d / (d − z)`).
+    fn frontal(&self, q: Vec2, z: f32, frontal_factor: f32) -> Vec2 {
+        let (r, d) = (&self.r, self.d);
+        let u = (q - self.offset) * self.inv_scale;
+        // u·(d − z') = d·(x', y') with (x', y', z') = R·(x, y, z): linear in (x, y).
+        let row = |k: usize| r.row(k);
+        let (rx, ry, rz) = (row(0), row(1), row(2));
+        let m00 = d * rx.x + u.x * rz.x;
+        let m01 = d * rx.y + u.x * rz.y;
+        let m10 = d * ry.x + u.y * rz.x;
+        let m11 = d * ry.y + u.y * rz.y;
+        let b0 = u.x * (d - rz.z * z) - d * rx.z * z;
+        let b1 = u.y * (d - rz.z * z) - d * ry.z * z;
+        let det = m00 * m11 - m01 * m10;
+        Vec2::new(m11 * b0 - m01 * b1, m00 * b1 - m10 * b0) * (frontal_factor / det)
+    }
 }
 
 /// `lm` turned back to frontal by `fit`, in the neutral face's centred coordinates; `None` when
 /// the rotation is too oblique to invert.
 #[must_use]
 pub fn frontalise(lm: &Landmarks, face: &NeutralFace, fit: &RigidFit) -> Option<Landmarks> {
-    let rotation = Rotation::new(fit.pose.yaw, fit.pose.pitch, fit.pose.roll);
-    if rotation.a.determinant().abs() < 0.1 || fit.scale.abs() < 1e-6 {
-        return None;
-    }
-    lm.map(|i, q| frontal_point(q, fit, &rotation, face.depth_px[i], face.distance_px)).ok()
+    let un = Unproject::new(fit, face)?;
+    lm.map(|i, q| un.frontal(q, face.model[i].z, face.frontal_factor[i])).ok()
 }
 
 /// For the depth fit: landmark `i` of `lm` turned back to frontal by `fit`, its error against the
 /// neutral point, and the error's derivative with respect to the point's depth (per model pixel).
 #[must_use]
 pub fn depth_residual(lm: &Landmarks, face: &NeutralFace, fit: &RigidFit, i: usize) -> (Vec2, Vec2) {
-    let rotation = Rotation::new(fit.pose.yaw, fit.pose.pitch, fit.pose.roll);
-    let at = |z: f32| frontal_point(lm.point(i), fit, &rotation, z, face.distance_px);
-    let z = face.depth_px[i];
-    let neutral = face.points[i] * (face.distance_px / (face.distance_px - z));
-    let h = 1e-2 * face.distance_px / 6.0;
+    let Some(un) = Unproject::new(fit, face) else { return (Vec2::ZERO, Vec2::ZERO) };
+    let d = face.distance_px;
+    let at = |z: f32| un.frontal(lm.point(i), z, d / (d - z));
+    let z = face.model[i].z;
+    let neutral = face.model[i].truncate() * face.frontal_factor[i];
+    let h = 1e-2 * d / 6.0;
     (at(z) - neutral, (at(z + h) - at(z - h)) / (2.0 * h))
 }

@@ -15,7 +15,7 @@ use crate::blendshape::Blendshape;
 pub enum Role {
     /// A rule measures it against the calibration and `rel` scales it: it has [`RelParams`].
     Rule,
-    /// §3.9: bound to other outputs (BrowsU_C, LipsPucker, EyeUp).
+    /// §3.9: bound to other outputs (BrowsU_C, LipsPucker, EyeOpen).
     Bound,
     /// Held at 0: not observable enough in 68 2D points (see `docs/seed-mapping.md`).
     Held,
@@ -30,8 +30,8 @@ const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
         (EyeBlinkR, RelParams::linear(0.10, 0.80)),
         (EyeSquintL, RelParams::linear(0.10, 0.50)),
         (EyeSquintR, RelParams::linear(0.10, 0.50)),
-        (EyeOpenL, RelParams::linear(0.05, 0.40)),
-        (EyeOpenR, RelParams::linear(0.05, 0.40)),
+        (EyeUpL, RelParams::linear(0.05, 0.40)),
+        (EyeUpR, RelParams::linear(0.05, 0.40)),
         (BrowsDL, RelParams::linear(0.04, 0.25)),
         (BrowsDR, RelParams::linear(0.04, 0.25)),
         (BrowsUL, RelParams::linear(0.04, 0.35)),
@@ -74,7 +74,7 @@ pub const RULE_OUTPUTS: [Blendshape; 29] = {
 pub fn role(shape: Blendshape) -> Role {
     use Blendshape::*;
     match shape {
-        BrowsUC | LipsPucker | EyeUpL | EyeUpR => Role::Bound,
+        BrowsUC | LipsPucker | EyeOpenL | EyeOpenR => Role::Bound,
         s if DEFAULT_RULES.iter().any(|(b, _)| *b == s) => Role::Rule,
         _ => Role::Held,
     }
@@ -289,6 +289,10 @@ mod tests {
         assert!(e.starts_with("p.json:") && e.contains("JawFwd"), "{e}");
         let missing = text.replacen("\"JawOpen\"", "\"Nope\"", 1);
         assert!(Profile::from_json_str(&missing, Path::new("p.json")).is_err());
+        let far = text.replacen("\"camera_distance\": 6.0", "\"camera_distance\": 1.0", 1);
+        assert_ne!(far, text);
+        let e = Profile::from_json_str(&far, Path::new("p.json")).unwrap_err().to_string();
+        assert!(e.contains("camera_distance"), "{e}");
         let mut profile = Profile::default();
         assert!(profile.set_params(Blendshape::Puff, RelParams::linear(0.0, 1.0)).is_err());
         assert!(profile.set_params(Blendshape::JawOpen, RelParams::linear(0.5, 0.1)).is_err());

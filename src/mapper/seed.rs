@@ -4,8 +4,8 @@
 use glam::Vec2;
 
 use super::calibration::Calibration;
-use super::features::{measure, Feature, Features};
-use super::frontal::{self, NeutralFace, RigidFit};
+use super::features::{measure, measure_rotation, Feature, Features};
+use super::frontal::{self, NeutralFace};
 use super::profile::{Profile, ProfileError, RotationParams, RULE_OUTPUTS};
 use super::rel::Ramp;
 use super::smooth::{Smoother, Smoothing, SmoothingError};
@@ -52,6 +52,7 @@ pub struct Seed {
     inv_eye_span_image_right: f32,
     // Pose compensation (our extension, `frontal`); `None` for the seed as written.
     frontal: Option<NeutralFace>,
+    last_rotation: Option<HeadPose>,
     smoother: Smoother,
 }
 
@@ -84,6 +85,7 @@ impl Seed {
                 let points: [Vec2; COUNT] = std::array::from_fn(|i| Vec2::from(points[i]));
                 NeutralFace::new(&points, &profile.frontal)
             }),
+            last_rotation: None,
             smoother: Smoother::new(smoothing)?,
         })
     }
@@ -102,26 +104,26 @@ impl Seed {
         self.frontal.is_some()
     }
 
-    /// The rigid fit of a frame (pose compensation), `None` for the seed as written.
-    #[must_use]
-    pub fn rigid_fit(&self, lm: &Landmarks) -> Option<(RigidFit, &NeutralFace)> {
-        let face = self.frontal.as_ref()?;
-        Some((frontal::fit_rigid(lm, face, &self.pose(&measure(lm))), face))
-    }
-
     /// Measures one frame (unsmoothed). With pose compensation the head rotation ratios are the
-    /// frame's own and every other measure is read off the frame turned back to frontal.
+    /// frame's own and every other measure is read off the frame turned back to frontal; the rigid
+    /// fit starts from eq. 14–16's pose.
     #[must_use]
     pub fn measure(&self, lm: &Landmarks) -> Features {
-        let raw = measure(lm);
-        let Some(face) = &self.frontal else { return raw };
-        let fit = frontal::fit_rigid(lm, face, &self.pose(&raw));
-        let Some(frontal) = frontal::frontalise(lm, face, &fit) else { return raw };
+        self.measure_from(lm, None).0
+    }
+
+    /// [`Seed::measure`], the rigid fit starting from `start` when given (the last frame's), and
+    /// the rotation it found.
+    fn measure_from(&self, lm: &Landmarks, start: Option<HeadPose>) -> (Features, Option<HeadPose>) {
+        let Some(face) = &self.frontal else { return (measure(lm), None) };
+        let raw = measure_rotation(lm);
+        let fit = frontal::fit_rigid(lm, face, &start.unwrap_or_else(|| self.pose(&raw)));
+        let Some(frontal) = frontal::frontalise(lm, face, &fit) else { return (measure(lm), None) };
         let mut f = measure(&frontal);
         for k in [F::VerticalRotation, F::FrontRotationRad, F::HorizontalRotation] {
             f[k] = raw[k];
         }
-        f
+        (f, Some(fit.pose))
     }
 
     /// Maps already measured (and smoothed) features; pure.
@@ -170,24 +172,25 @@ impl Seed {
         set(B::BrowsDL, ratio(n[F::BrowHeightImageRight], f[F::BrowHeightImageRight]));
 
         // Seed silent — eyes: the fraction of the neutral lid opening (upper + lower) the upper lid
-        // has closed (blink) or opened (wide), and the lower lid has risen (squint). Eye 36–41 is
-        // the subject's right.
+        // has closed (blink) or opened (EyeUp, which EyeOpen follows, §3.9), and the lower lid has
+        // risen (squint). Eye 36–41 is the subject's right.
         let lids = |up: F, low: F, inv_span: f32| {
             ((n[up] - f[up]) * inv_span, (f[up] - n[up]) * inv_span, (n[low] - f[low]) * inv_span)
         };
         let (close, open, rise) =
             lids(F::UpperLidImageLeft, F::LowerLidImageLeft, self.inv_eye_span_image_left);
         set(B::EyeBlinkR, close);
-        set(B::EyeOpenR, open);
+        set(B::EyeUpR, open);
         set(B::EyeSquintR, rise);
         let (close, open, rise) =
             lids(F::UpperLidImageRight, F::LowerLidImageRight, self.inv_eye_span_image_right);
         set(B::EyeBlinkL, close);
-        set(B::EyeOpenL, open);
+        set(B::EyeUpL, open);
         set(B::EyeSquintL, rise);
 
-        // Seed silent — jaw and mouth sideways: chin 8 and the corner midpoint across the face from
-        // the nasion, in canthus distances. Image-right (+) is the subject's left.
+        // Seed silent — jaw and mouth sideways: chin 8 and the midpoint of the outer-lip centres
+        // 51/57 across the face from the nasion, in canthus distances. Image-right (+) is the
+        // subject's left.
         let chin = f[F::ChinShift] - n[F::ChinShift];
         let mouth = f[F::MouthShift] - n[F::MouthShift];
         set(B::JawLeft, chin);
@@ -282,19 +285,25 @@ pub fn finish(mut w: Weights, bias: f32) -> Weights {
     // §3.9 bindings, after the bias so that they hold exactly.
     w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
     w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
-    w[B::EyeUpL] = w[B::EyeOpenL];
-    w[B::EyeUpR] = w[B::EyeOpenR];
+    // "Eye-open is bound to Eye-up action exactly": EyeOpen follows EyeUp, as LipsPucker follows
+    // LipsFunnel.
+    w[B::EyeOpenL] = w[B::EyeUpL];
+    w[B::EyeOpenR] = w[B::EyeUpR];
     w
 }
 
 impl Mapper for Seed {
     fn map(&mut self, t_s: f64, landmarks: &Landmarks) -> MapperOutput {
-        let mut f = self.measure(landmarks);
+        // In a sequence the last frame's rotation is a closer start than eq. 14–16's: the rigid
+        // fit then usually settles in one step.
+        let (mut f, pose) = self.measure_from(landmarks, self.last_rotation);
+        self.last_rotation = pose;
         self.smoother.apply(t_s, &mut f);
         self.map_features(&f)
     }
 
     fn reset(&mut self) {
         self.smoother.reset();
+        self.last_rotation = None;
     }
 }

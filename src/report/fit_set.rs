@@ -101,7 +101,7 @@ const CONTROL_OFFSET: u64 = 2 << 32;
 
 /// The truth of sample `index`. Three kinds in turn: (0) one rule output (round robin, seed order)
 /// at a random level in (0, 1] alone, with its §3.9 binding partners made consistent (BrowsU_C =
-/// 0.4·BrowsU_L, LipsPucker = LipsFunnel/2, EyeUp = EyeOpen); (1) a random sparse expression
+/// 0.4·BrowsU_L, LipsPucker = LipsFunnel/2, EyeOpen = EyeUp); (1) a random sparse expression
 /// drawn like the round trip's (1–4 shapes, weights 0.2–1); (2) a zero-control sample (eq. 31):
 /// 1–4 shapes with weights below γ/2.
 #[must_use]
@@ -116,8 +116,8 @@ pub fn sample_truth(seed: u64, index: usize) -> (Weights, bool) {
             match shape {
                 B::BrowsUL | B::BrowsUR => w[B::BrowsUC] = 0.8 * level / 2.0,
                 B::LipsFunnel => w[B::LipsPucker] = level / 2.0,
-                B::EyeOpenL => w[B::EyeUpL] = level,
-                B::EyeOpenR => w[B::EyeUpR] = level,
+                B::EyeUpL => w[B::EyeOpenL] = level,
+                B::EyeUpR => w[B::EyeOpenR] = level,
                 _ => {}
             }
             (w, false)

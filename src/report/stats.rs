@@ -232,4 +232,32 @@ mod tests {
         assert_eq!(pearson(&[(0.0, 0.3), (1.0, 0.3)]), None);
         assert!(pearson(&[(0.0, 1.0), (1.0, 0.0), (0.5, 0.5)]).unwrap() < -0.99);
     }
+
+    #[test]
+    fn the_sparsity_honest_counts_score_the_zero_and_the_perfect_predictor() {
+        let truth = [0.0, 0.0, 0.0, 0.5, 0.9, 0.15, 0.0, 0.0];
+        let zero: Vec<(f32, f32)> = truth.iter().map(|&t| (t, 0.0)).collect();
+        let t = Tally::of(&zero);
+        assert!((t.mae() - t.mae_zero()).abs() < 1e-7 && (t.mae_zero() - 1.55 / 8.0).abs() < 1e-6);
+        assert!((t.mae_active().unwrap() - 0.7).abs() < 1e-6, "the two truths above 0.2");
+        assert_eq!((t.false_positive_rate(), t.detection_rate()), (Some(0.0), Some(0.0)));
+        let perfect: Vec<(f32, f32)> = truth.iter().map(|&t| (t, t)).collect();
+        let p = Tally::of(&perfect);
+        assert_eq!((p.mae(), p.mae_active(), p.detection_rate()), (0.0, Some(0.0), Some(1.0)));
+        // One false activation of five zero truths, one missed of two active ones.
+        let noisy = [
+            (0.0, 0.3),
+            (0.0, 0.2),
+            (0.0, 0.0),
+            (0.5, 0.05),
+            (0.9, 0.8),
+            (0.15, 0.0),
+            (0.0, 0.0),
+            (0.0, 0.1),
+        ];
+        let n = Tally::of(&noisy).plus(Tally::default());
+        assert_eq!((n.false_positive_rate(), n.detection_rate()), (Some(0.2), Some(0.5)));
+        assert!((n.mae_active().unwrap() - 0.275).abs() < 1e-6);
+        assert_eq!(Tally::default().mae_active(), None);
+    }
 }

@@ -94,23 +94,37 @@ pub fn text(report: &RoundTrip) -> String {
     out
 }
 
-/// The table as CSV, one row per blendshape in class order.
+/// The table as CSV, one row per blendshape in class order, then a row `S+M` with the summary
+/// over the strong and moderate shapes (`mae` = `mae_strong_moderate`, `activation_accuracy` =
+/// `activation`, `skill` only there).
 #[must_use]
 pub fn csv(report: &RoundTrip) -> String {
-    let mut out =
-        String::from("name,observability,mae,max_error,pearson,activation_accuracy,active_samples\n");
+    let mut out = String::from(
+        "name,observability,mae,max_error,pearson,activation_accuracy,active_samples,mae_zero,mae_active,\
+         false_positive_rate,skill\n",
+    );
+    let opt = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
     for r in ordered(report) {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},",
             r.name,
             r.observability,
             r.mae,
             r.max_error,
-            r.pearson.map_or(String::new(), |v| v.to_string()),
-            r.activation_accuracy.map_or(String::new(), |v| v.to_string()),
-            r.active_samples
+            opt(r.pearson),
+            opt(r.activation_accuracy),
+            r.active_samples,
+            r.mae_zero,
+            opt(r.mae_active),
+            opt(r.false_positive_rate)
         );
     }
+    let s = &report.summary;
+    let _ = writeln!(
+        out,
+        "S+M,SM,{},,,{},,{},{},{},{}",
+        s.mae_strong_moderate, s.activation, s.mae_zero, s.mae_active, s.false_positive_rate, s.skill
+    );
     out
 }
