@@ -1,5 +1,5 @@
 //! Seed §4 fitting on the bundled avatar: the fit lowers the slack (also on samples it never saw),
-//! keeps every output monotone, learns a C under which the zero-control set stays below γ, is
+//! keeps every output monotone, learns a C under which the zero-control set stays below γ (all but 1 % of its outputs), is
 //! deterministic, the shipped profile is the current fit, and `yanimoji fit` refuses bad input.
 
 use std::path::{Path, PathBuf};
@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 use yanimoji::blendshape::Blendshape;
 use yanimoji::face::{FaceParams, Generator, Identity};
 use yanimoji::mapper::features::measure;
-use yanimoji::mapper::fit::{self, FitSample, Fitted, GAMMA};
+use yanimoji::mapper::fit::{self, FitSample, Fitted, CONTROL_SHARE, GAMMA};
 use yanimoji::mapper::profile::{Role, FITTED_JSON, RULE_OUTPUTS};
 use yanimoji::mapper::seed::{combine, finish, ramped};
 use yanimoji::mapper::{Calibration, Profile, Seed, Smoothing};
@@ -127,7 +127,7 @@ fn fitted_outputs_are_monotone_in_their_measure_and_in_their_shape() {
 }
 
 #[test]
-fn the_bias_keeps_every_zero_control_output_below_gamma() {
+fn the_bias_keeps_all_but_the_allowed_share_of_zero_control_outputs_below_gamma() {
     let (samples, fitted) = shipped();
     let profile = &fitted.profile;
     assert!((-0.1..=0.1).contains(&profile.bias), "C = {}", profile.bias);
@@ -138,6 +138,7 @@ fn the_bias_keeps_every_zero_control_output_below_gamma() {
     let controls: Vec<&FitSample> = samples.iter().filter(|s| s.control).collect();
     assert_eq!(controls.len(), samples.len() / 3);
     let mut worst = 0.0_f32;
+    let (mut outputs, mut above) = (0_usize, 0_usize);
     for s in controls {
         assert!(s.truth.iter().all(|(_, w)| w < GAMMA), "a control sample's truth is not below γ");
         let w = combine(&ramps, profile.bias, &s.inputs);
@@ -146,11 +147,17 @@ fn the_bias_keeps_every_zero_control_output_below_gamma() {
             if yanimoji::mapper::profile::role(b) == Role::Held {
                 assert_eq!(w[b], 0.0);
             }
+            if yanimoji::mapper::profile::role(b) != Role::Held {
+                outputs += 1;
+                above += usize::from(w[b] >= GAMMA);
+            }
             worst = worst.max(w[b]);
         }
     }
-    assert!(worst < GAMMA, "a zero-control output reads {worst}");
-    assert_eq!(worst, fitted.control_max);
+    // Eq. 31 with the fit's allowed share (the worst 1 %: extreme poses) above γ.
+    let share = above as f32 / outputs as f32;
+    assert!(share <= CONTROL_SHARE, "{above} of {outputs} zero-control outputs reach γ");
+    assert!(worst < 1.0 && worst == fitted.control_max, "{worst} vs {}", fitted.control_max);
 }
 
 #[test]

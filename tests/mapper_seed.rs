@@ -65,11 +65,24 @@ fn a_dropped_corner_frowns_unless_that_side_smiles() {
     assert!(out[B::MouthFrownL] > 0.3, "{out:?}");
     assert_eq!(out[B::MouthSmileL], 0.0);
     assert_eq!(out[B::MouthFrownR], 0.0, "the other corner did not move");
-    // The same drop with a wide mouth: smile detected, so frown is not valid (§3.6 exclusion).
+    // The same drop with a wide mouth: the seed as written detects a smile, so frown is not valid
+    // (§3.6 exclusion); our smile gate reads a widening whose corner drops as no smile, so it frowns.
     let wide_drop = face::corner_image_right(&neutral, 6.0, -5.0);
-    let out = map(&wide_drop).weights;
+    let strict = seed().strict();
+    let out = strict
+        .map_features(&yanimoji::mapper::features::measure(&face::project(&wide_drop, 0.0, 0.0, 0.0)))
+        .weights;
     assert!(out[B::MouthSmileL] > 0.0, "{out:?}");
     assert_eq!(out[B::MouthFrownL], 0.0);
+    let out = map(&wide_drop).weights;
+    assert_eq!(out[B::MouthSmileL], 0.0, "{out:?}");
+    assert!(out[B::MouthFrownL] > 0.3, "{out:?}");
+    // A stretch (corner out, a little down) is a smile only for the seed as written.
+    let stretch = face::corner_image_right(&neutral, 6.0, -1.0);
+    assert_eq!(map(&stretch).weights[B::MouthSmileL], 0.0);
+    let out =
+        strict.map_features(&yanimoji::mapper::features::measure(&face::project(&stretch, 0.0, 0.0, 0.0)));
+    assert!(out.weights[B::MouthSmileL] > 0.3, "{:?}", out.weights);
 }
 
 #[test]
@@ -198,7 +211,9 @@ fn the_smile_frown_exclusion_holds_whatever_the_bias() {
     for bias in [-0.05, 0.0, 0.1] {
         let mut profile = Profile::default();
         profile.bias = bias;
-        let seed = Seed::new(&profile, &face::calibration(), &Smoothing::None).unwrap();
+        // The seed's rules as written: our smile gate (the corner must rise) leaves no smile on a
+        // dropped corner to exclude a frown by.
+        let seed = Seed::new(&profile, &face::calibration(), &Smoothing::None).unwrap().strict();
         let at = |p: &[Vec3; 68]| {
             seed.map_features(&yanimoji::mapper::features::measure(&face::project(p, 0.0, 0.0, 0.0))).weights
         };

@@ -84,7 +84,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     let fitted = fit_set::fit_profile(&generator, &spec)?;
     atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
     println!(
-        "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}) < γ; yaw gain {}, pitch gain {}; {:.1} s → {}",
+        "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}), 99 % < γ; yaw gain {}, pitch gain {}; {:.1} s → {}",
         fitted.samples,
         fitted.controls,
         args.samples.div_ceil(spec.samples_per_identity),

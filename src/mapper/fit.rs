@@ -32,6 +32,19 @@ pub const AMPLIFIER_MIN: f32 = 1.0;
 /// See [`AMPLIFIER_MIN`]; 4 is already a 4th root.
 pub const AMPLIFIER_MAX: f32 = 4.0;
 
+/// Range coverage: a rule's `max` is at most this times its own shape's full response (so a full
+/// expression reads 1 or more; see [`fit`]).
+pub const MAX_PER_FULL: f64 = 1.0;
+/// Range coverage: a rule's `ignore` is at most this times its own shape's full response.
+pub const IGNORE_PER_FULL: f64 = 0.25;
+
+/// Eq. 31: the share of zero-control outputs allowed at or above γ ([`FitSettings::control_share`]).
+/// On the posed fit set the largest 1 % are extreme poses the compensation leaves a residue on
+/// (0.03–0.05 in the brow, jaw and lip measures at |yaw|, |pitch| near 30°, against under 0.006
+/// frontally); bounding them all switched JawLeft/Right, LipsTogether and the brows' ramps off.
+/// Tuned on round-trip seed 5 (0, 0.005, 0.01, 0.02: S+M skill ±25° 0.185, 0.212, 0.224, 0.161).
+pub const CONTROL_SHARE: f32 = 0.01;
+
 /// One sample with ground truth: the rule inputs a calibrated seed mapper measured on it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitSample {
@@ -124,13 +137,17 @@ pub struct FitSettings {
     pub refine: usize,
     /// Bound on every zero-control output (eq. 31).
     pub gamma: f32,
+    /// The share of zero-control outputs allowed at or above γ (eq. 31's slack γᵢ read as a bound
+    /// on all but the worst few): a few posed controls the pose compensation leaves a residue on
+    /// would otherwise set every rule's dead zone.
+    pub control_share: f32,
 }
 
 impl Default for FitSettings {
     fn default() -> Self {
         // 3 passes so coupled outputs (smile → frown, BrowsU_L/R → BrowsU_C) settle; 24 + 16 points
         // per coordinate. The bundled fit then takes ≈ 2 s in release on 2 cores.
-        Self { passes: 3, grid: 24, refine: 16, gamma: GAMMA }
+        Self { passes: 3, grid: 24, refine: 16, gamma: GAMMA, control_share: CONTROL_SHARE }
     }
 }
 
@@ -145,7 +162,8 @@ pub struct Fitted {
     pub slack_theta: f64,
     /// The same with θ* and C*.
     pub slack_fitted: f64,
-    /// The largest scored output over the zero-control set with θ* and C* (< γ).
+    /// The largest scored output over the zero-control set with θ* and C* (all but
+    /// [`FitSettings::control_share`] of them are below γ).
     pub control_max: f32,
     /// The output that reads `control_max`.
     pub control_worst: Blendshape,
@@ -229,6 +247,17 @@ struct Search<'a> {
     params: [Option<RelParams>; Blendshape::COUNT],
     raw: Vec<Weights>,
     gamma: f32,
+    control_share: f32,
+}
+
+/// The value that all but `share` of `values` stay at or below (the largest when `share` is 0).
+fn controls_quantile(values: &mut [f32], share: f32) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let skip = ((values.len() as f32 * share).floor() as usize).min(values.len() - 1);
+    let k = values.len() - 1 - skip;
+    *values.select_nth_unstable_by(k, f32::total_cmp).1
 }
 
 // Candidates are rounded so the profile JSON stays short and the value stored is the value scored.
@@ -245,23 +274,34 @@ impl Search<'_> {
         let (a, b) = (shape, paired(shape));
         let (i, j) = (a.index(), b.index());
         // Fixed chunks combined in order: the same score on any thread count.
-        let parts: Vec<(f64, f32)> = self
+        let bound = self.gamma - 1e-3;
+        let parts: Vec<(f64, Vec<f32>)> = self
             .samples
             .par_chunks(256)
             .zip(self.raw.par_chunks(256))
             .map(|(samples, raw)| {
-                samples.iter().zip(raw).fold((0.0, 0.0_f32), |(total, control_max), (s, r)| {
+                let mut controls = Vec::new();
+                let mut total = 0.0;
+                for (s, r) in samples.iter().zip(raw) {
                     let mut w = *r;
                     w[a] = ramp.apply(s.inputs[i]);
                     w[b] = ramp.apply(s.inputs[j]);
-                    let total = total + residual(&finish(w, 0.0), &s.truth, &self.scored);
-                    (total, if s.control { control_max.max(w[a]).max(w[b]) } else { control_max })
-                })
+                    total += residual(&finish(w, 0.0), &s.truth, &self.scored);
+                    if s.control {
+                        controls.push(w[a]);
+                        if a != b {
+                            controls.push(w[b]);
+                        }
+                    }
+                }
+                (total, controls)
             })
             .collect();
-        let (total, control_max) = parts.iter().fold((0.0, 0.0_f32), |a, b| (a.0 + b.0, a.1.max(b.1)));
-        // Strictly below γ, with a 0.001 margin.
-        Score { violation: (control_max - (self.gamma - 1e-3)).max(0.0), total }
+        let total = parts.iter().map(|p| p.0).sum();
+        let mut controls: Vec<f32> = parts.into_iter().flat_map(|p| p.1).collect();
+        // Strictly below γ, with a 0.001 margin, but for the allowed share of control outputs.
+        let above = controls_quantile(&mut controls, self.control_share);
+        Score { violation: (above - bound).max(0.0), total }
     }
 
     /// Scans one coordinate of `shape` over [lo, hi] (log-spaced if `log`), keeps the best value if
@@ -359,7 +399,7 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
         .iter()
         .map(|&shape| {
             let (max_hi, ignore_hi) = match full_response(samples, shape) {
-                Some(full) => (2.0 * full, full / 2.0),
+                Some(full) => (MAX_PER_FULL * full, IGNORE_PER_FULL * full),
                 None => (f64::INFINITY, f64::INFINITY),
             };
             (shape, max_hi, ignore_hi)
@@ -378,6 +418,7 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
         params: std::array::from_fn(|i| Blendshape::from_index(i).and_then(|b| unbiased.params(b))),
         raw: samples.iter().map(|s| ramped(&ramps, &s.inputs)).collect(),
         gamma: settings.gamma,
+        control_share: settings.control_share,
     };
     for _ in 0..settings.passes {
         // A mirror pair is searched once, from its `_L` (or Left) member.
@@ -418,7 +459,8 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
         profile.set_params(shape, search.params[shape.index()].expect("rule output"))?;
     }
     let slack_theta = slack(&profile, samples)?;
-    let (bias, control_max, control_worst) = fit_bias(&profile, &controls, settings.gamma)?;
+    let (bias, control_max, control_worst) =
+        fit_bias(&profile, &controls, settings.gamma, settings.control_share)?;
     profile.bias = bias;
     Ok(Fitted {
         slack_fitted: slack(&profile, samples)?,
@@ -483,7 +525,8 @@ fn full_response(samples: &[FitSample], shape: Blendshape) -> Option<f64> {
 
 /// Eq. 31–32: each zero-control output is 0 up to its slack γ (eq. 31), so C* minimises the
 /// control set's slack beyond γ, Σ max(0, g(x) − γ), on a 0.001 grid in [−0.1, 0.1], ties to the
-/// smaller |C|; then it is lowered until every control output is below γ. So C* = 0 when θ* already
+/// smaller |C|; then it is lowered until every control output is below γ (both but for `share` of
+/// the control outputs, the largest: extreme poses). So C* = 0 when θ* already
 /// holds the controls below γ (the mean residual the fit used before pulled C down on posed
 /// controls, whose outputs sit a little above their tiny truths). Returns C*, the largest control
 /// output under it and which output that is.
@@ -491,26 +534,41 @@ fn fit_bias(
     profile: &Profile,
     controls: &[FitSample],
     gamma: f32,
+    share: f32,
 ) -> Result<(f32, f32, Blendshape), FitError> {
     let ramps = ramps_of(profile)?;
     let scored = scored();
     let raw: Vec<Weights> = controls.iter().map(|s| ramped(&ramps, &s.inputs)).collect();
+    // The control slack beyond γ, less the allowed share's largest.
     let beyond = |bias: f32| -> f64 {
-        raw.iter()
-            .map(|r| {
+        let mut excess: Vec<f32> = raw
+            .iter()
+            .flat_map(|r| {
                 let w = finish(*r, bias);
-                scored.iter().map(|&b| f64::from((w[b] - gamma).max(0.0))).sum::<f64>()
+                scored.iter().map(move |&b| (w[b] - gamma).max(0.0))
             })
-            .sum()
+            .collect();
+        excess.sort_by(|a, b| b.total_cmp(a));
+        let skip = (excess.len() as f32 * share).floor() as usize;
+        excess.iter().skip(skip).map(|&e| f64::from(e)).sum()
     };
-    let worst = |bias: f32| -> (f32, Blendshape) {
-        raw.iter()
+    // The largest control output but for `share` of them, and which output reads it.
+    let worst_but = |bias: f32, share: f32| -> (f32, Blendshape) {
+        let mut all: Vec<(f32, Blendshape)> = raw
+            .iter()
             .flat_map(|r| {
                 let w = finish(*r, bias);
                 scored.iter().map(move |&b| (w[b], b))
             })
-            .fold((0.0, Blendshape::JawOpen), |a, b| if b.0 > a.0 { b } else { a })
+            .collect();
+        let skip = ((all.len() as f32 * share).floor() as usize).min(all.len().saturating_sub(1));
+        if all.is_empty() {
+            return (0.0, Blendshape::JawOpen);
+        }
+        let k = all.len() - 1 - skip;
+        *all.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0)).1
     };
+    let worst = |bias: f32| worst_but(bias, share);
     // Milli-units, outward from 0, so a tie keeps the smaller offset.
     let mut best = (beyond(0.0), 0_i32);
     for k in 1..=100 {
@@ -530,7 +588,7 @@ fn fit_bias(
         m -= 1;
     }
     let bias = m as f32 * 1e-3;
-    let (value, shape) = worst(bias);
+    let (value, shape) = worst_but(bias, 0.0);
     Ok((bias, value, shape))
 }
 

@@ -28,6 +28,14 @@ pub const JAW_NARROWING: f32 = 0.1;
 /// its whole opening through.
 pub const FUNNEL_WIDTH_GAIN: f32 = 3.0;
 
+/// §3.6 smile, our extension (off with `--seed-strict`): how much mouth widening (eq. 19–22's
+/// relative half-width growth) one unit of corner rise (the sine of eq. 23–24's corner angle
+/// turning upwards) vouches for. The avatar's smile moves the corner 0.084 interocular distances
+/// up and 0.043 out (rise 0.27, widening 0.17), its lip stretch 0.091 out and 0.022 *down*, its
+/// puff 0.074 out and 0.016 down: width alone reads the stretch as twice a smile. 2 lets a smile
+/// whose corner rises half as much as it widens through whole and stops one whose corner drops.
+pub const SMILE_RISE_GAIN: f32 = 2.0;
+
 /// Why a seed mapper could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum SeedError {
@@ -52,6 +60,8 @@ pub struct Seed {
     inv_eye_span_image_right: f32,
     // Pose compensation (our extension, `frontal`); `None` for the seed as written.
     frontal: Option<NeutralFace>,
+    // The seed's rules as written (`--seed-strict`): no smile gate.
+    strict_rules: bool,
     last_rotation: Option<HeadPose>,
     smoother: Smoother,
 }
@@ -85,6 +95,7 @@ impl Seed {
                 let points: [Vec2; COUNT] = std::array::from_fn(|i| Vec2::from(points[i]));
                 NeutralFace::new(&points, &profile.frontal)
             }),
+            strict_rules: false,
             last_rotation: None,
             smoother: Smoother::new(smoothing)?,
         })
@@ -94,6 +105,7 @@ impl Seed {
     #[must_use]
     pub fn strict(mut self) -> Self {
         self.frontal = None;
+        self.strict_rules = true;
         self
     }
 
@@ -145,8 +157,19 @@ impl Seed {
 
         // §3.6 eq. 19–22: smile from one half of the mouth widening against its canthus. The seed's
         // `mouth_left_width` is image-left (corner 48), i.e. the subject's RIGHT: MouthSmile_R.
-        set(B::MouthSmileR, ratio(f[F::MouthWidthRatioImageLeft], n[F::MouthWidthRatioImageLeft]));
-        set(B::MouthSmileL, ratio(f[F::MouthWidthRatioImageRight], n[F::MouthWidthRatioImageRight]));
+        let smile_r = ratio(f[F::MouthWidthRatioImageLeft], n[F::MouthWidthRatioImageLeft]);
+        let smile_l = ratio(f[F::MouthWidthRatioImageRight], n[F::MouthWidthRatioImageRight]);
+        if self.strict_rules {
+            set(B::MouthSmileR, smile_r);
+            set(B::MouthSmileL, smile_l);
+        } else {
+            // Our extension: the widening as far as the corner's rise (eq. 23–24's angle turning
+            // up) vouches for it, so a stretch or a puff (corners out and down) is no smile.
+            let rise_r = n[F::CornerDropImageLeft] - f[F::CornerDropImageLeft];
+            let rise_l = n[F::CornerDropImageRight] - f[F::CornerDropImageRight];
+            set(B::MouthSmileR, smile_r.min(SMILE_RISE_GAIN * rise_r));
+            set(B::MouthSmileL, smile_l.min(SMILE_RISE_GAIN * rise_l));
+        }
         // §3.6 eq. 23–24: frown, the corner dropping below the mouth middle (exclusion in `combine`).
         set(B::MouthFrownR, f[F::CornerDropImageLeft] - n[F::CornerDropImageLeft]);
         set(B::MouthFrownL, f[F::CornerDropImageRight] - n[F::CornerDropImageRight]);
