@@ -65,11 +65,24 @@ fn a_dropped_corner_frowns_unless_that_side_smiles() {
     assert!(out[B::MouthFrownL] > 0.3, "{out:?}");
     assert_eq!(out[B::MouthSmileL], 0.0);
     assert_eq!(out[B::MouthFrownR], 0.0, "the other corner did not move");
-    // The same drop with a wide mouth: smile detected, so frown is not valid (§3.6 exclusion).
+    // The same drop with a wide mouth: the seed as written detects a smile, so frown is not valid
+    // (§3.6 exclusion); our smile gate reads a widening whose corner drops as no smile, so it frowns.
     let wide_drop = face::corner_image_right(&neutral, 6.0, -5.0);
-    let out = map(&wide_drop).weights;
+    let strict = seed().strict();
+    let out = strict
+        .map_features(&yanimoji::mapper::features::measure(&face::project(&wide_drop, 0.0, 0.0, 0.0)))
+        .weights;
     assert!(out[B::MouthSmileL] > 0.0, "{out:?}");
     assert_eq!(out[B::MouthFrownL], 0.0);
+    let out = map(&wide_drop).weights;
+    assert_eq!(out[B::MouthSmileL], 0.0, "{out:?}");
+    assert!(out[B::MouthFrownL] > 0.3, "{out:?}");
+    // A stretch (corner out, a little down) is a smile only for the seed as written.
+    let stretch = face::corner_image_right(&neutral, 6.0, -1.0);
+    assert_eq!(map(&stretch).weights[B::MouthSmileL], 0.0);
+    let out =
+        strict.map_features(&yanimoji::mapper::features::measure(&face::project(&stretch, 0.0, 0.0, 0.0)));
+    assert!(out.weights[B::MouthSmileL] > 0.3, "{:?}", out.weights);
 }
 
 #[test]
@@ -84,11 +97,11 @@ fn the_bindings_hold_exactly() {
     let wide_eyes = face::moved(&open, &[37, 38, 43, 44], Vec3::new(0.0, -2.0, 0.0));
     let w = map(&wide_eyes).weights;
     assert!(w[B::BrowsUL] > 0.0 && w[B::BrowsUR] > w[B::BrowsUL], "{w:?}");
-    assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeOpenL] > 0.0 && w[B::EyeOpenR] > 0.0, "{w:?}");
+    assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeUpL] > 0.0 && w[B::EyeUpR] > 0.0, "{w:?}");
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);
     assert_eq!(w[B::LipsPucker], w[B::LipsFunnel] / 2.0);
-    assert_eq!(w[B::EyeUpL], w[B::EyeOpenL]);
-    assert_eq!(w[B::EyeUpR], w[B::EyeOpenR]);
+    assert_eq!(w[B::EyeOpenL], w[B::EyeUpL]);
+    assert_eq!(w[B::EyeOpenR], w[B::EyeUpR]);
 }
 
 #[test]
@@ -198,7 +211,9 @@ fn the_smile_frown_exclusion_holds_whatever_the_bias() {
     for bias in [-0.05, 0.0, 0.1] {
         let mut profile = Profile::default();
         profile.bias = bias;
-        let seed = Seed::new(&profile, &face::calibration(), &Smoothing::None).unwrap();
+        // The seed's rules as written: our smile gate (the corner must rise) leaves no smile on a
+        // dropped corner to exclude a frown by.
+        let seed = Seed::new(&profile, &face::calibration(), &Smoothing::None).unwrap().strict();
         let at = |p: &[Vec3; 68]| {
             seed.map_features(&yanimoji::mapper::features::measure(&face::project(p, 0.0, 0.0, 0.0))).weights
         };
