@@ -136,3 +136,46 @@ fn map_with_the_shipped_profile_saves_a_calibration_that_only_a_profiled_run_acc
         let _ = std::fs::remove_file(p);
     }
 }
+
+#[test]
+fn the_seed_profile_fits_on_saved_detections_and_the_round_trip_replays_with_it() {
+    let profile = temp("seed-profile.json");
+    let out = yanimoji(&[
+        "fit",
+        "--detections",
+        &saved(101),
+        "--detections",
+        &saved(102),
+        "--out",
+        profile.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("detected samples") && text.contains("20 zero-control lead-ins"), "{text}");
+    let fitted = std::fs::read_to_string(&profile).unwrap();
+    let unfitted = temp("unfitted.json");
+    assert!(yanimoji(&["fit", "--unfitted", "--out", unfitted.to_str().unwrap()]).status.success());
+    assert_ne!(fitted, std::fs::read_to_string(&unfitted).unwrap(), "the fit moved no parameter");
+    let out = yanimoji(&[
+        "roundtrip",
+        "--mapper",
+        "seed",
+        "--profile",
+        profile.to_str().unwrap(),
+        "--detections",
+        &saved(104),
+        "--count",
+        "500",
+        "--seed",
+        "104",
+        "--max-yaw",
+        "25",
+        "--max-pitch",
+        "25",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("S+M: mae_zero"));
+    for p in [profile, unfitted] {
+        let _ = std::fs::remove_file(p);
+    }
+}

@@ -11,6 +11,7 @@ use yanimoji::avatar;
 use yanimoji::face::Generator;
 use yanimoji::mapper::Profile;
 use yanimoji::output::{atomic, distinct};
+use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::fit_set::{self, FitSpec};
 
 use super::Outcome;
@@ -50,6 +51,11 @@ pub struct FitArgs {
     /// Where to write the profile JSON.
     #[arg(long)]
     pub out: PathBuf,
+    /// Fit on a detector's points instead of the generator's: round trips' saved detections
+    /// (`roundtrip --landmarks detector --save-detections`, repeatable); the pose bounds are the
+    /// files'. Round trips reported on must use other seeds.
+    #[arg(long, conflicts_with = "unfitted")]
+    pub detections: Vec<PathBuf>,
 }
 
 /// Runs `fit`.
@@ -73,7 +79,12 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
             bail!("{flag} must be a finite number in [0, 80), got {v}");
         }
     }
-    distinct::check(&[("--avatar", &args.avatar)], &[("--out", &args.out)])?;
+    let mut inputs = vec![("--avatar", args.avatar.as_path())];
+    inputs.extend(args.detections.iter().map(|p| ("--detections", p.as_path())));
+    distinct::check(&inputs, &[("--out", &args.out)])?;
+    if !args.detections.is_empty() {
+        return fit_on_detections(&args);
+    }
     if args.unfitted {
         atomic::write(&args.out, Profile::default().to_json_string().as_bytes())?;
         println!("fit: the unfitted default profile → {}", args.out.display());
@@ -108,6 +119,42 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         fitted.profile.rotation.yaw_gain,
         fitted.profile.rotation.pitch_gain,
         started.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(Outcome::Ok)
+}
+
+/// `fit --detections`: the fit set from saved round-trip detections.
+fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
+    let mut frames = fit_set::FitFrames { groups: Vec::new() };
+    let mut spec = FitSpec {
+        strict: args.seed_strict,
+        max_yaw_deg: 0.0,
+        max_pitch_deg: 0.0,
+        max_roll_deg: 0.0,
+        ..FitSpec::default()
+    };
+    for path in &args.detections {
+        let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let saved = SavedDetections::from_json_lines(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let more = saved.fit_frames().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        frames.groups.extend(more.groups);
+        spec.max_yaw_deg = spec.max_yaw_deg.max(saved.key.max_yaw_deg);
+        spec.max_pitch_deg = spec.max_pitch_deg.max(saved.key.max_pitch_deg);
+        spec.max_roll_deg = spec.max_roll_deg.max(saved.key.max_roll_deg);
+    }
+    let (fitted, _) = fit_set::fit_on(&frames, &spec)?;
+    atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
+    println!(
+        "fit: {} detected samples ({} zero-control lead-ins), {} identities; mean slack {:.4} → {:.4} (C* = {}) → {}",
+        fitted.samples,
+        fitted.controls,
+        frames.groups.len(),
+        fitted.slack_start,
+        fitted.slack_fitted,
+        fitted.profile.bias,
         args.out.display()
     );
     Ok(Outcome::Ok)

@@ -6,11 +6,15 @@
 use serde::{Deserialize, Serialize};
 
 use super::detector_fit::DetectedSample;
-use super::roundtrip::{group_identity, sample_params, RoundTripSpec};
+use super::fit_set::{FitFrame, FitFrames};
+use super::roundtrip::{group_identity, lead_in_frames, sample_params, RoundTripError, RoundTripSpec};
 use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::Blendshape;
+use crate::blendshape::Weights;
 use crate::face::FaceParams;
 use crate::landmarks::Landmarks;
+use crate::mapper::Calibration;
+use crate::pose::HeadPose;
 
 /// The header's `format` field.
 pub const FORMAT: &str = "yanimoji round-trip detections";
@@ -162,6 +166,46 @@ impl SavedDetections {
             }
         }
         (lead_ins, samples)
+    }
+
+    /// The seed mapper's fit set (§4) on these pictures: per identity whose lead-in had a face,
+    /// the calibration on that detected lead-in (held for the lead-in's second) and the detected
+    /// samples with their truth; the lead-in itself joins as a zero-control frame (eq. 31), the
+    /// only kind a round trip's samples do not include.
+    ///
+    /// # Errors
+    /// A lead-in that cannot calibrate.
+    pub fn fit_frames(&self) -> Result<FitFrames, RoundTripError> {
+        let spec = self.spec();
+        let per = spec.samples_per_identity.max(1);
+        let frames = lead_in_frames(&spec);
+        let mut groups = Vec::new();
+        for (g, lead_in) in self.lead_ins.iter().enumerate() {
+            let Some(detected) = lead_in else { continue };
+            let held = (0..frames).map(|k| (k as f64 / spec.fps, detected));
+            let calibration =
+                Calibration::from_lead_in(held).map_err(|e| RoundTripError::Seed(e.to_string()))?.calibration;
+            let identity = group_identity(&spec, g);
+            let mut fit = vec![FitFrame {
+                landmarks: *detected,
+                truth: Weights::NEUTRAL,
+                pose: HeadPose::default(),
+                control: true,
+            }];
+            for i in g * per..((g + 1) * per).min(spec.count) {
+                if let Some(landmarks) = self.samples[i] {
+                    let params = sample_params(&spec, identity, i);
+                    fit.push(FitFrame {
+                        landmarks,
+                        truth: params.weights,
+                        pose: params.pose,
+                        control: false,
+                    });
+                }
+            }
+            groups.push((calibration, fit));
+        }
+        Ok(FitFrames { groups })
     }
 
     /// Why these detections are not `spec`'s pictures of the avatar `avatar`, if they are not.
