@@ -49,6 +49,14 @@ impl ObservabilityClass {
             ObservabilityClass::Unobservable => 'U',
         }
     }
+
+    /// The class of a [`ObservabilityClass::letter`], if it is one.
+    #[must_use]
+    pub fn from_letter(letter: char) -> Option<Self> {
+        [Self::Strong, Self::Moderate, Self::Weak, Self::Unobservable]
+            .into_iter()
+            .find(|c| c.letter() == letter)
+    }
 }
 
 /// One row: a blendshape (or an unmapped target, driven by index) at weight 1.
@@ -77,6 +85,20 @@ pub struct Observability {
     pub rows: Vec<ObservabilityRow>,
     /// Blendshapes no target maps to.
     pub missing: Vec<Blendshape>,
+}
+
+impl Observability {
+    /// Each blendshape's class in seed order; a shape no target maps to is `Unobservable`.
+    #[must_use]
+    pub fn classes(&self) -> [ObservabilityClass; Blendshape::COUNT] {
+        let mut classes = [ObservabilityClass::Unobservable; Blendshape::COUNT];
+        for row in &self.rows {
+            if let Some(b) = row.blendshape {
+                classes[b.index()] = row.class;
+            }
+        }
+        classes
+    }
 }
 
 /// The table for `avatar`; `None` without landmark anchors or with a zero interocular distance.

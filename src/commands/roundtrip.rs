@@ -8,7 +8,6 @@ use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 
 use yanimoji::avatar::{self, observability};
-use yanimoji::blendshape::Blendshape;
 use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
@@ -200,12 +199,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     let table = observability::observability(&avatar).with_context(|| {
         format!("{}: no landmark anchors, so no observability table", args.avatar.display())
     })?;
-    let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
-    for row in &table.rows {
-        if let Some(b) = row.blendshape {
-            classes[b.index()] = row.class;
-        }
-    }
+    let mut classes = table.classes();
     let saved = match &args.detections {
         Some(path) => {
             let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)

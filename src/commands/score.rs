@@ -109,12 +109,7 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<Outcome> {
     let table = observability::observability(&avatar).with_context(|| {
         format!("{}: no landmark anchors, so no observability table", args.avatar.display())
     })?;
-    let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
-    for row in &table.rows {
-        if let Some(b) = row.blendshape {
-            classes[b.index()] = row.class;
-        }
-    }
+    let classes = table.classes();
     let mut samples = Vec::new();
     let mut unmapped = 0;
     for (frame, answer) in &truth {

@@ -144,12 +144,7 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
     let pixmap = if args.roundtrip {
         let generator = generator.as_ref().context("checked above")?;
         let table = observability::observability(&avatar).context("no observability table")?;
-        let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
-        for row in &table.rows {
-            if let Some(b) = row.blendshape {
-                classes[b.index()] = row.class;
-            }
-        }
+        let classes = table.classes();
         let mapper = match args.mapper {
             MapperName::Seed => {
                 MapperChoice::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false }

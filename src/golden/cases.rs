@@ -29,13 +29,8 @@ fn settings_of(case: &Case) -> Result<Settings, String> {
 }
 
 fn classes(avatar: &Avatar) -> [observability::ObservabilityClass; Blendshape::COUNT] {
-    let mut classes = [observability::ObservabilityClass::Unobservable; Blendshape::COUNT];
-    for row in observability::observability(avatar).map(|t| t.rows).unwrap_or_default() {
-        if let Some(b) = row.blendshape {
-            classes[b.index()] = row.class;
-        }
-    }
-    classes
+    observability::observability(avatar)
+        .map_or([observability::ObservabilityClass::Unobservable; Blendshape::COUNT], |t| t.classes())
 }
 
 /// Renders `case` (avatar path relative to `root`) into `out`.

@@ -96,17 +96,6 @@ fn points_of(landmarks: &Option<Landmarks>) -> Option<Vec<[f32; 2]>> {
     landmarks.as_ref().map(|l| l.points().iter().map(|p| [p.x, p.y]).collect())
 }
 
-fn class_of(letter: char) -> Option<ObservabilityClass> {
-    [
-        ObservabilityClass::Strong,
-        ObservabilityClass::Moderate,
-        ObservabilityClass::Weak,
-        ObservabilityClass::Unobservable,
-    ]
-    .into_iter()
-    .find(|c| c.letter() == letter)
-}
-
 impl SavedDetections {
     /// An empty record for `spec`'s pictures.
     #[must_use]
@@ -272,7 +261,8 @@ impl SavedDetections {
         }
         let mut classes = [ObservabilityClass::Unobservable; Blendshape::COUNT];
         for (c, &letter) in classes.iter_mut().zip(&letters) {
-            *c = class_of(letter).ok_or_else(|| format!("line 1: class `{letter}` is not S, M, W or U"))?;
+            *c = ObservabilityClass::from_letter(letter)
+                .ok_or_else(|| format!("line 1: class `{letter}` is not S, M, W or U"))?;
         }
         let key = header.spec;
         let groups = key.count.div_ceil(key.samples_per_identity.max(1));

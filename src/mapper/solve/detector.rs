@@ -234,10 +234,7 @@ impl DetectorProfile {
     /// A 64-bit FNV-1a hash of the profile's JSON text, in hex: what a calibration was made with.
     #[must_use]
     pub fn fingerprint(&self) -> String {
-        let hash = self
-            .to_json_string()
-            .bytes()
-            .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+        let hash = super::saved::fnv1a64(self.to_json_string().bytes());
         format!("detector-profile-fnv1a64:{hash:016x}")
     }
 

@@ -105,17 +105,20 @@ impl CameraRecord {
 /// the head pivot, as f32 bits), in hex: what a calibration file was made for.
 #[must_use]
 pub fn avatar_fingerprint(model: &FaceModel) -> String {
-    let mut hash = 0xcbf2_9ce4_8422_2325_u64;
-    let mut eat = |v: f32| {
-        for byte in v.to_bits().to_le_bytes() {
-            hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
-        }
-    };
+    let pivot = model.head_pivot();
     let points = model.neutral_anchors().iter().chain(model.anchor_deltas.iter().flatten());
-    for p in points.chain(std::iter::once(&model.head_pivot())) {
-        p.to_array().into_iter().for_each(&mut eat);
-    }
-    format!("fnv1a64:{hash:016x}")
+    let bytes = points
+        .chain(std::iter::once(&pivot))
+        .flat_map(|p| p.to_array())
+        .flat_map(|v| v.to_bits().to_le_bytes());
+    format!("fnv1a64:{:016x}", fnv1a64(bytes))
+}
+
+/// The 64-bit FNV-1a hash of `bytes`.
+pub(super) fn fnv1a64(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes
+        .into_iter()
+        .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 impl Solve {
