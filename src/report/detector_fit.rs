@@ -7,6 +7,7 @@
 
 use glam::{DMat3, DVec2, DVec3, Vec3};
 
+use super::dense::{jacobi_eigen, solve_dense};
 use crate::blendshape::Blendshape;
 use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
@@ -247,53 +248,6 @@ fn error_modes(left: &[[[f64; 2]; 68]], count: usize) -> (Vec<ErrorMode>, [f64; 
     (modes, sum.map(|s| (s / (2.0 * samples)).sqrt().max(1e-3)))
 }
 
-/// Eigenvalues and eigenvectors (columns of the row-major `n × n` result) of a symmetric matrix,
-/// by cyclic Jacobi rotations.
-fn jacobi_eigen(mut a: Vec<f64>, n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        v[i * n + i] = 1.0;
-    }
-    for _sweep in 0..50 {
-        let off: f64 = (0..n)
-            .flat_map(|p| (0..n).filter(move |&q| q != p).map(move |q| (p, q)))
-            .map(|(p, q)| a[p * n + q].powi(2))
-            .sum();
-        let diag: f64 = (0..n).map(|p| a[p * n + p].powi(2)).sum();
-        if off <= 1e-22 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq.abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let (c, s) = (1.0 / (t * t + 1.0).sqrt(), t / (t * t + 1.0).sqrt());
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ((0..n).map(|i| a[i * n + i]).collect(), v)
-}
-
 /// Each sample's residual at the truth, per landmark `(x, y)` in IODs, of `profile` on
 /// detections: each face's offset taken from its lead-in (the residual there, in the image plane,
 /// as calibration takes it), then the detected point against the anchor moved by the profile and
@@ -345,40 +299,6 @@ pub fn held_out_residual(
     std::array::from_fn(|i| {
         (all.iter().map(|r| r[i][0].powi(2) + r[i][1].powi(2)).sum::<f64>() / count).sqrt()
     })
-}
-
-/// Solves the symmetric positive-definite `a · x = b` (Cholesky, row-major `n × n`).
-fn solve_dense(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Vec<f64> {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        let d = d.max(1e-300).sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    b
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! Reports that measure the mapper against the generator's ground truth.
 
+mod dense;
 pub mod detected;
 pub mod detections;
 pub mod detector_fit;
