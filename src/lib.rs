@@ -30,6 +30,7 @@ pub mod detect;
 pub mod face;
 pub mod golden;
 pub mod input;
+pub mod landmark_model;
 pub mod landmarks;
 pub mod mapper;
 pub mod output;

@@ -10,7 +10,6 @@ use clap::Args;
 
 use yanimoji::avatar;
 use yanimoji::face::Generator;
-use yanimoji::mapper::solve::avatar_fingerprint;
 use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::detector_fit::{fit_profile, FitRidges};
@@ -60,7 +59,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar)
         .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
-    let here = avatar_fingerprint(generator.model());
+    let here = generator.model().landmarks().fingerprint();
     let (mut lead_ins, mut samples, mut sources) = (Vec::new(), Vec::new(), Vec::new());
     for path in &args.detections {
         let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)

@@ -303,14 +303,14 @@ fn calibrated_solver(args: &MapArgs, sequence: &Sequence) -> anyhow::Result<Solv
     let generator = Generator::from_avatar(&avatar)?;
     let camera = solve_camera(args, sequence)?;
     let mut solve = match args.detector_profile.as_deref() {
-        None => Solve::new(generator.model().clone(), &camera, SolveSettings::default()),
+        None => Solve::new(generator.model().landmarks().clone(), &camera, SolveSettings::default()),
         Some(choice) => {
             let profile = match choice {
                 "shipped" => DetectorProfile::shipped(),
                 path => DetectorProfile::load(Path::new(path))?,
             };
             Solve::with_detector_profile(
-                generator.model().clone(),
+                generator.model().landmarks().clone(),
                 &camera,
                 SolveSettings::detected(),
                 Arc::new(profile),

@@ -27,9 +27,9 @@ use glam::{Affine3A, Vec2, Vec3, Vec3A};
 use crate::blendshape::Weights;
 use crate::camera::Camera;
 
-use super::identity::IdentityWarp;
 use super::outline::{outermost_visible, Cut, Exit};
 use super::patch::{FacePatch, BORDER};
+use crate::landmark_model::IdentityWarp;
 
 /// Where the jaw points 0–16 go.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -7,10 +7,7 @@
 //! renderer reproduces the same geometry with `Avatar::morph` → [`IdentityWarp::warp_mesh`] →
 //! `PosedMesh::transformed(pose.transform_about(pivot))`.
 
-pub mod camera_defaults;
 pub mod contour;
-pub mod frame;
-pub mod identity;
 pub mod model;
 pub mod noise;
 mod outline;
@@ -18,16 +15,19 @@ pub mod patch;
 pub mod plot;
 pub mod presets;
 pub mod random;
+mod random_identity;
 pub mod record;
 pub mod rng;
 pub mod sequence;
 
+pub use crate::landmark_model::{FaceFrame, Identity, IdentityWarp, ModelError};
 pub use contour::Contour;
-pub use identity::{FaceFrame, Identity, IdentityWarp};
-pub use model::{FaceModel, MeshBasis, ModelError};
+pub use model::FaceModel;
 pub use noise::Noise;
+pub use patch::MeshBasis;
 pub use presets::{sweep, Preset};
 pub use random::RandomExpression;
+pub use random_identity::TRUNCATE_SIGMA;
 pub use sequence::{Sequence, SequenceSpec};
 
 use glam::{Affine3A, Vec2, Vec3};
@@ -90,10 +90,10 @@ pub struct Generator {
 }
 
 impl Generator {
-    /// A generator for `model`, with [`camera_defaults::default_camera`].
+    /// A generator for `model`, with the landmark model's [`default camera`](crate::landmark_model::default_camera).
     #[must_use]
     pub fn new(model: FaceModel) -> Self {
-        let camera = camera_defaults::default_camera(model.neutral_anchors());
+        let camera = model.landmarks().default_camera();
         Self { model, camera }
     }
 
@@ -127,13 +127,13 @@ impl Generator {
     /// The warp of `identity` on this avatar, for [`IdentityWarp::warp_mesh`].
     #[must_use]
     pub fn identity_warp(&self, identity: &Identity) -> IdentityWarp {
-        identity.warp(self.model.frame())
+        self.model.landmarks().identity_warp(identity)
     }
 
     /// The rigid transform of `pose` about this avatar's head pivot.
     #[must_use]
     pub fn pose_transform(&self, pose: &HeadPose) -> Affine3A {
-        pose.transform_about(self.model.head_pivot())
+        self.model.landmarks().pose_transform(pose)
     }
 
     /// The morphed, warped and posed anchors in world space (what the camera projects).

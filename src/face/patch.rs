@@ -10,9 +10,21 @@
 
 use glam::{Vec2, Vec3};
 
+use crate::avatar::PosedMesh;
 use crate::blendshape::Blendshape;
 
-use super::model::MeshBasis;
+/// A mesh, its triangles and its 51 blendshape displacements (positions and normals), the raw
+/// input of [`super::FaceModel::from_parts`].
+#[derive(Clone, Debug, Default)]
+pub struct MeshBasis {
+    /// The neutral mesh.
+    pub neutral: PosedMesh,
+    /// Triangles (vertex indices, counter-clockwise seen from outside); without them the
+    /// silhouette contour keeps the anchors.
+    pub triangles: Vec<[u32; 3]>,
+    /// `(shape, position deltas, normal deltas)`; shapes that move no vertex may be left out.
+    pub deltas: Vec<(Blendshape, Vec<Vec3>, Vec<Vec3>)>,
+}
 
 /// The patch extends this far (degrees about the face centre) beyond jaw points 0 and 16. With the
 /// head turned 30° and tipped 15°, jaw point 0's ray meets the far cheek's outline beside the eye,

@@ -26,7 +26,7 @@ pub const VERSION: u32 = 1;
 pub struct SavedDetections {
     /// The spec's fields that decide the pictures.
     pub key: SpecKey,
-    /// The avatar's landmark-model fingerprint (`mapper::solve::avatar_fingerprint`).
+    /// The avatar's landmark-model fingerprint (`LandmarkModel::fingerprint`).
     pub avatar: String,
     /// The detector's observability class per blendshape (seed order), as the run used them.
     pub classes: [ObservabilityClass; Blendshape::COUNT],

@@ -11,7 +11,7 @@ use super::dense::{jacobi_eigen, solve_dense};
 use crate::blendshape::Blendshape;
 use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
-use crate::mapper::solve::{avatar_fingerprint, DetectorProfile, ErrorMode};
+use crate::mapper::solve::{DetectorProfile, ErrorMode};
 
 /// One render and what the detector found on it.
 #[derive(Clone, Copy, Debug)]
@@ -97,7 +97,7 @@ pub fn observable(generator: &Generator) -> Vec<Blendshape> {
     let model = generator.model();
     Blendshape::ALL
         .into_iter()
-        .filter(|b| model.anchor_deltas[b.index()].iter().any(|d| d.length() >= 1e-6))
+        .filter(|b| model.landmarks().anchor_deltas(*b).iter().any(|d| d.length() >= 1e-6))
         .collect()
 }
 
@@ -180,7 +180,7 @@ pub fn fit_profile(
         }
     }
     let mut profile = DetectorProfile {
-        avatar: avatar_fingerprint(generator.model()),
+        avatar: generator.model().landmarks().fingerprint(),
         detector: detector.to_owned(),
         fit: format!(
             "{} samples of {} faces; ridges (sample equivalents): neutral {}, shapes {}, face {}",

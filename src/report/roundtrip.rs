@@ -14,7 +14,7 @@ use crate::camera::Camera;
 use crate::face::rng;
 use crate::face::{Contour, FaceParams, Generator, Identity, Noise, RandomExpression};
 use crate::landmarks::Landmarks;
-use crate::mapper::solve::{avatar_fingerprint, DetectorProfile, Solve, SolveSettings};
+use crate::mapper::solve::{DetectorProfile, Solve, SolveSettings};
 use crate::mapper::{Calibration, Mapper, Profile, Seed, Smoothing};
 use crate::pose::HeadPose;
 
@@ -301,7 +301,7 @@ fn calibrate(
         }
         MapperChoice::Solve(settings) => {
             let camera = spec.camera.unwrap_or(*generator.camera());
-            let model = generator.model().clone();
+            let model = generator.model().landmarks().clone();
             let mut solve = match source.profile() {
                 Some(profile) => Solve::with_detector_profile(model, &camera, *settings, profile.clone())
                     .map_err(RoundTripError::Solve)?,
@@ -356,7 +356,7 @@ pub fn run_from(
     let groups: Vec<usize> = (0..spec.count.div_ceil(per)).collect();
     let lead_in_frames = lead_in_frames(spec);
     if let LandmarkSource::Saved(saved, _) = source {
-        if let Some(problem) = saved.mismatch(spec, &avatar_fingerprint(generator.model())) {
+        if let Some(problem) = saved.mismatch(spec, &generator.model().landmarks().fingerprint()) {
             return Err(RoundTripError::Saved(problem));
         }
     }
@@ -419,7 +419,7 @@ pub fn run_from(
         .collect();
     let results = results?;
     let detections = detecting.then(|| {
-        let mut saved = SavedDetections::new(spec, avatar_fingerprint(generator.model()), *classes);
+        let mut saved = SavedDetections::new(spec, generator.model().landmarks().fingerprint(), *classes);
         for (g, r) in results.iter().enumerate() {
             saved.lead_ins[g] = r.lead_in_points;
             for &(i, points) in &r.sample_points {

@@ -2,67 +2,15 @@
 //! the face shape (identity), the head pose, and a per-landmark neutral offset, so that the lead-in
 //! fits with every weight at 0 and everything after is measured against it.
 
-use glam::{DMat3, DQuat, DVec2, DVec3, EulerRot};
+use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::basis::LinearBasis;
+use super::calibration::SolveCalibration;
 use super::face_basis::{expression_basis, identity_basis, rigid_face, rigid_landmark_weights};
 use super::gauss_newton::{fit, Estimate, Iterations, Projector};
 use super::solver::Solve;
-use crate::blendshape::Blendshape;
-use crate::face::identity::Identity;
+use crate::landmark_model::Identity;
 use crate::landmarks::Landmarks;
-use crate::pose::HeadPose;
-
-/// A lead-in whose mean frame, fitted before the neutral offsets exist, reads a weight above this
-/// on some shape is probably not neutral (a smile held through the first second): the offsets
-/// would make that expression the new zero, so the caller warns. See [`SolveCalibration::expression`].
-pub const NOT_NEUTRAL_WEIGHT: f64 = 0.35;
-
-/// What calibration found: all a later run needs to map single frames as this run does.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SolveCalibration {
-    /// The estimated face shape.
-    pub identity: Identity,
-    /// The lead-in's head rotation (world axes), where a cold frame's search starts.
-    pub rotation: DQuat,
-    /// The lead-in's head translation, metres.
-    pub translation: DVec3,
-    /// Per landmark, the neutral offset in the head's frame (model space, metres): where this face
-    /// at rest puts the point, less where the identity-warped avatar anchor is. It lies in the
-    /// image plane of the lead-in (depth is not observable from one view).
-    pub neutral_offsets_m: [DVec3; 68],
-    /// Root-mean-square reprojection residual of the identity fit before the offsets, pixels.
-    pub rms_residual_px: f64,
-    /// Frames averaged.
-    pub frames: usize,
-    /// The strongest weight the lead-in's mean frame reads before the offsets, and its shape.
-    pub expression: Option<(Blendshape, f64)>,
-}
-
-impl SolveCalibration {
-    /// The lead-in's head pose (degrees, README conventions).
-    #[must_use]
-    pub fn pose(&self) -> HeadPose {
-        to_head_pose(self.rotation, self.translation)
-    }
-
-    /// The shape and weight when the lead-in reads as an expression ([`NOT_NEUTRAL_WEIGHT`]).
-    #[must_use]
-    pub fn not_neutral(&self) -> Option<(Blendshape, f64)> {
-        self.expression.filter(|&(_, w)| w > NOT_NEUTRAL_WEIGHT)
-    }
-}
-
-/// `R` and `t` as a head pose.
-pub(super) fn to_head_pose(rotation: DQuat, translation: DVec3) -> HeadPose {
-    let (yaw, pitch, roll) = rotation.to_euler(EulerRot::YXZ);
-    HeadPose {
-        yaw: yaw.to_degrees() as f32,
-        pitch: pitch.to_degrees() as f32,
-        roll: roll.to_degrees() as f32,
-        translation: translation.as_vec3(),
-    }
-}
 
 impl Solve {
     /// Calibrates on neutral frames: identity and pose by Gauss–Newton on their mean (the
@@ -226,7 +174,8 @@ mod tests {
     fn the_neutral_offsets_make_the_lead_in_fit_with_every_weight_at_zero() {
         let generator = bundled();
         let lead_in = offset_lead_in(&generator, Identity::random(4, 1));
-        let mut plain = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+        let mut plain =
+            Solve::new(generator.model().landmarks().clone(), generator.camera(), SolveSettings::default());
         let mut offset = plain.clone();
         let calibration = offset.calibrate(&lead_in);
         // Without the offsets the same identity and pose read the shifts as expressions.
@@ -254,7 +203,8 @@ mod tests {
                 generator.generate(&params).unwrap().landmarks
             })
             .collect();
-        let mut solve = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+        let mut solve =
+            Solve::new(generator.model().landmarks().clone(), generator.camera(), SolveSettings::default());
         let calibration = solve.calibrate(&lead_in);
         assert!(calibration.not_neutral().is_none(), "{:?}", calibration.expression);
         let largest = calibration.neutral_offsets_m.iter().map(|o| o.length()).fold(0.0, f64::max);
@@ -276,7 +226,7 @@ mod tests {
                 generator.generate(&params).unwrap().landmarks
             })
             .collect();
-        let mut solve = Solve::new(generator.model().clone(), &camera, SolveSettings::default());
+        let mut solve = Solve::new(generator.model().landmarks().clone(), &camera, SolveSettings::default());
         let calibration = solve.calibrate(&lead_in);
         let degrees = calibration.pose().rotation().angle_between(truth.rotation()).to_degrees();
         assert!(degrees < 0.05 && calibration.rms_residual_px < 0.5, "{degrees}° {calibration:?}");

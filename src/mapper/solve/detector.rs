@@ -22,7 +22,7 @@ const SHIPPED: &str = include_str!("../detector_profile.json");
 /// How one detector sees one avatar.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DetectorProfile {
-    /// The avatar measured ([`super::avatar_fingerprint`]).
+    /// The avatar measured ([`LandmarkModel::fingerprint`](crate::landmark_model::LandmarkModel::fingerprint)).
     pub avatar: String,
     /// The detector measured, in words (model file and hash).
     pub detector: String,
@@ -234,7 +234,7 @@ impl DetectorProfile {
     /// A 64-bit FNV-1a hash of the profile's JSON text, in hex: what a calibration was made with.
     #[must_use]
     pub fn fingerprint(&self) -> String {
-        let hash = super::saved::fnv1a64(self.to_json_string().bytes());
+        let hash = crate::landmark_model::fnv1a64(self.to_json_string().bytes());
         format!("detector-profile-fnv1a64:{hash:016x}")
     }
 
@@ -267,7 +267,7 @@ mod tests {
         let avatar = crate::avatar::load(Path::new(crate::avatar::BUNDLED_PATH)).expect("bundled avatar");
         let generator = crate::face::Generator::from_avatar(&avatar).expect("anchors");
         let profile = DetectorProfile::shipped();
-        assert_eq!(profile.avatar, super::super::avatar_fingerprint(generator.model()));
+        assert_eq!(profile.avatar, generator.model().landmarks().fingerprint());
         assert!(profile.modes.len() >= super::super::SolveSettings::detected().error_modes);
         assert!(profile.sigma_iod.iter().all(|s| (1e-4..0.1).contains(s)), "{:?}", profile.sigma_iod);
         assert_eq!(DetectorProfile::from_json(&profile.to_json_string()).unwrap(), profile);

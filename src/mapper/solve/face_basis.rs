@@ -6,10 +6,9 @@ use glam::{DVec3, Vec3};
 
 use super::basis::{Column, LinearBasis};
 use super::detector::DetectorProfile;
-use super::solver::SolveSettings;
+use super::settings::SolveSettings;
 use crate::blendshape::Blendshape;
-use crate::face::identity::{Identity, SIGMA};
-use crate::face::FaceModel;
+use crate::landmark_model::{Identity, LandmarkModel, SIGMA};
 
 /// The weaker member of each confusable pair of `faces.md` §3 (both sides where sided).
 const CONFUSABLE_WEAKER: [Blendshape; 12] = [
@@ -32,7 +31,7 @@ fn dvec(v: Vec3) -> DVec3 {
 }
 
 /// The avatar's neutral anchors in model space, moved to where `profile`'s detector finds them.
-fn neutral_points(model: &FaceModel, profile: Option<&DetectorProfile>) -> [Vec3; 68] {
+fn neutral_points(model: &LandmarkModel, profile: Option<&DetectorProfile>) -> [Vec3; 68] {
     let mut points = *model.neutral_anchors();
     if let Some(profile) = profile {
         for (p, d) in points.iter_mut().zip(&profile.neutral_m) {
@@ -45,7 +44,7 @@ fn neutral_points(model: &FaceModel, profile: Option<&DetectorProfile>) -> [Vec3
 /// The basis of the seven identity parameters over the neutral anchors (as `profile`'s detector
 /// sees them), with the generator's prior (σ per parameter, bounds at ±4σ): what calibration fits
 /// to the mean lead-in frame.
-pub(super) fn identity_basis(model: &FaceModel, profile: Option<&DetectorProfile>) -> LinearBasis {
+pub(super) fn identity_basis(model: &LandmarkModel, profile: Option<&DetectorProfile>) -> LinearBasis {
     let frame = model.frame();
     let points = neutral_points(model, profile);
     let neutral = points.map(dvec);
@@ -69,7 +68,7 @@ pub(super) fn identity_basis(model: &FaceModel, profile: Option<&DetectorProfile
 /// order in the delta; the warps bend on the scale of centimetres). With a detector profile, both
 /// as that detector sees them.
 pub(super) fn expression_basis(
-    model: &FaceModel,
+    model: &LandmarkModel,
     identity: &Identity,
     settings: &SolveSettings,
     profile: Option<&DetectorProfile>,
@@ -81,7 +80,7 @@ pub(super) fn expression_basis(
     let mut columns = Vec::new();
     let mut shapes = Vec::new();
     for shape in Blendshape::ALL {
-        let raw = &model.anchor_deltas[shape.index()];
+        let raw = model.anchor_deltas(shape);
         if raw.iter().all(|d| d.length() < 1e-6) {
             continue;
         }

@@ -3,20 +3,25 @@
 
 pub mod basis;
 mod calibrate;
+mod calibration;
 mod cholesky;
 mod detector;
+mod estimate;
 mod face_basis;
 pub mod gauss_newton;
 mod normal;
+mod projector;
 mod saved;
+mod settings;
 mod solver;
 #[cfg(test)]
 mod solver_tests;
 
-pub use calibrate::{SolveCalibration, NOT_NEUTRAL_WEIGHT};
+pub use calibration::{SolveCalibration, NOT_NEUTRAL_WEIGHT};
 pub use detector::{DetectorProfile, DetectorProfileError, ErrorMode};
-pub use saved::{avatar_fingerprint, image_camera, SolveFileError, FORMAT, VERSION};
-pub use solver::{Solve, SolveSettings};
+pub use saved::{image_camera, SolveFileError, FORMAT, VERSION};
+pub use settings::SolveSettings;
+pub use solver::Solve;
 
 pub use basis::{Column, LinearBasis};
 pub use gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};

@@ -10,7 +10,8 @@ use glam::{DVec2, DVec3};
 
 use super::basis::LinearBasis;
 use super::cholesky::solve_in_place;
-use super::gauss_newton::{Estimate, Projector, Slope};
+use super::estimate::Estimate;
+use super::projector::{Projector, Slope};
 
 /// Marks a variable outside the step's active list.
 const PINNED: usize = usize::MAX;

@@ -7,12 +7,11 @@ use std::path::{Path, PathBuf};
 use glam::{Affine3A, DMat3, DQuat, DVec3, Vec2};
 use serde::{Deserialize, Serialize};
 
-use super::calibrate::SolveCalibration;
+use super::calibration::SolveCalibration;
 use super::solver::Solve;
 use crate::blendshape::Blendshape;
 use crate::camera::Camera;
-use crate::face::identity::Identity;
-use crate::face::FaceModel;
+use crate::landmark_model::Identity;
 
 /// The file's `format` field.
 pub const FORMAT: &str = "yanimoji solve calibration";
@@ -45,7 +44,7 @@ pub enum SolveFileError {
 struct File {
     format: String,
     version: u32,
-    /// [`avatar_fingerprint`] of the avatar calibrated for.
+    /// [`LandmarkModel::fingerprint`](crate::landmark_model::LandmarkModel::fingerprint) of the avatar calibrated for.
     avatar: String,
     camera: CameraRecord,
     identity: Identity,
@@ -101,26 +100,6 @@ impl CameraRecord {
     }
 }
 
-/// A 64-bit FNV-1a hash of the avatar's landmark model (neutral anchors, the 51 anchor deltas and
-/// the head pivot, as f32 bits), in hex: what a calibration file was made for.
-#[must_use]
-pub fn avatar_fingerprint(model: &FaceModel) -> String {
-    let pivot = model.head_pivot();
-    let points = model.neutral_anchors().iter().chain(model.anchor_deltas.iter().flatten());
-    let bytes = points
-        .chain(std::iter::once(&pivot))
-        .flat_map(|p| p.to_array())
-        .flat_map(|v| v.to_bits().to_le_bytes());
-    format!("fnv1a64:{:016x}", fnv1a64(bytes))
-}
-
-/// The 64-bit FNV-1a hash of `bytes`.
-pub(super) fn fnv1a64(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes
-        .into_iter()
-        .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
-}
-
 impl Solve {
     /// The calibration as the JSON text of a file, or `None` before calibration.
     #[must_use]
@@ -131,7 +110,7 @@ impl Solve {
         let file = File {
             format: FORMAT.to_owned(),
             version: VERSION,
-            avatar: avatar_fingerprint(&self.model),
+            avatar: self.model.fingerprint(),
             camera: CameraRecord::of(&self.camera),
             identity: c.identity,
             rotation_xyzw: (DQuat::from_mat3(&axes.transpose()) * c.rotation).normalize().to_array(),
@@ -177,7 +156,7 @@ impl Solve {
             }
         }
         let file: File = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
-        let here = avatar_fingerprint(&self.model);
+        let here = self.model.fingerprint();
         if file.avatar != here {
             return Err(invalid(format!(
                 "made for another avatar (landmark model {}, this avatar's is {here}): calibrate again with \
@@ -306,7 +285,8 @@ mod tests {
                 l.map(|i, p| p + glam::Vec2::new((i % 3) as f32 - 1.0, (i % 4) as f32 * 0.5)).unwrap()
             })
             .collect();
-        let mut solve = Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+        let mut solve =
+            Solve::new(generator.model().landmarks().clone(), generator.camera(), SolveSettings::default());
         solve.calibrate(&lead_in);
         let path = std::env::temp_dir().join(format!("yanimoji-solve-{tag}-{}.json", std::process::id()));
         (solve.clone(), solve.calibration_json().unwrap(), path)
@@ -320,7 +300,8 @@ mod tests {
         // Another camera pose with the same intrinsics: only the pose relative to it carries over.
         let moved = Camera { world_from_camera: Affine3A::IDENTITY, ..*generator.camera() };
         for camera in [*generator.camera(), moved] {
-            let mut restored = Solve::new(generator.model().clone(), &camera, SolveSettings::default());
+            let mut restored =
+                Solve::new(generator.model().landmarks().clone(), &camera, SolveSettings::default());
             let calibration = restored.load_calibration(&path).unwrap();
             assert_eq!(calibration.identity, solve.calibration().unwrap().identity);
             let offset =
@@ -349,7 +330,7 @@ mod tests {
     fn a_file_for_another_avatar_version_camera_or_mapper_is_refused_by_name() {
         let generator = bundled();
         let (_, json, path) = calibrated(&generator, "refuse");
-        let fingerprint = avatar_fingerprint(generator.model());
+        let fingerprint = generator.model().landmarks().fingerprint();
         let seed = "{\"fps\": 30.0, \"frames\": 30, \"interocular_px\": 90.0, \"lead_in_motion_iod\": 0.0, \"neutral\": {}}";
         let cases = [
             (json.replace(&fingerprint, "fnv1a64:0123456789abcdef"), "made for another avatar"),
@@ -361,8 +342,11 @@ mod tests {
         ];
         for (text, expected) in cases {
             std::fs::write(&path, text).unwrap();
-            let mut solve =
-                Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default());
+            let mut solve = Solve::new(
+                generator.model().landmarks().clone(),
+                generator.camera(),
+                SolveSettings::default(),
+            );
             let error = solve.load_calibration(&path).unwrap_err().to_string();
             assert!(error.starts_with(&path.display().to_string()) && error.contains(expected), "{error}");
             assert!(solve.calibration().is_none());

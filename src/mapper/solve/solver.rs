@@ -1,92 +1,28 @@
 //! The `Solve` mapper: fits every frame's pose and bounded weights to its landmarks against the
 //! calibrated face, warm-started from the last two frames and re-solved cold when that start fails.
 
+use std::sync::Arc;
+
 use glam::DQuat;
 
 use super::basis::LinearBasis;
-use std::sync::Arc;
-
-use super::calibrate::{to_head_pose, SolveCalibration};
+use super::calibration::SolveCalibration;
 use super::detector::DetectorProfile;
+use super::estimate::to_head_pose;
 use super::face_basis::{expression_basis, rigid_face, rigid_landmark_weights};
 use super::gauss_newton::{fit, penalty, Estimate, Iterations, Projector, Workspace};
-use super::saved::avatar_fingerprint;
+use super::settings::SolveSettings;
+use crate::avatar::Avatar;
 use crate::blendshape::{Blendshape, Weights};
 use crate::camera::Camera;
-use crate::face::identity::Identity;
-use crate::face::FaceModel;
+use crate::landmark_model::{Identity, LandmarkModel, ModelError};
 use crate::landmarks::Landmarks;
 use crate::mapper::{Mapper, MapperOutput};
-
-/// How the solver weighs data against its priors.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SolveSettings {
-    /// Ridge on every weight, in px² per unit² (the data term is in px²).
-    pub ridge_px2: f64,
-    /// Extra ridge on the weaker member of each confusable pair (`faces.md` §3), so the pair
-    /// shares weight smoothly instead of trading it.
-    pub confusable_ridge_px2: f64,
-    /// Lasso on every weight, px² per unit: keeps inactive shapes at zero under noise.
-    pub lasso_px2: f64,
-    /// Weight of jaw-line points 0–16 except the chin 8: 1 for anchored contours; lower when the
-    /// detector slides them along the silhouette.
-    pub jaw_outline_weight: f64,
-    /// Gauss–Newton steps for a frame without a warm start.
-    pub cold_steps: u32,
-    /// Gauss–Newton steps for a warm-started frame.
-    pub warm_steps: u32,
-    /// Pose-only steps that align the neutral face before a frame without a warm start.
-    pub rigid_steps: u32,
-    /// A fit stops once an accepted step moves no weight (units) and no rotation (radians) by
-    /// more than this.
-    pub tolerance: f64,
-    /// A warm-started frame is re-solved cold (and the better fit kept) when it does not converge
-    /// in its steps, or when its weighted squared residual exceeds this multiple of the previous
-    /// frame's plus [`SolveSettings::jump_floor_px2`].
-    pub jump_ratio: f64,
-    /// The weighted squared residual (px²) a warm frame may reach above `jump_ratio` times the
-    /// previous frame's before it is re-solved cold.
-    pub jump_floor_px2: f64,
-    /// With a detector profile: how many of its correlated error modes the fit may use.
-    pub error_modes: usize,
-    /// With a detector profile: the ridge on a mode coefficient, px², divided by the mode's
-    /// variance (IOD²).
-    pub mode_ridge_px2: f64,
-}
-
-impl SolveSettings {
-    /// The settings for a detector's points with its profile: a stronger lasso and the profile's
-    /// error modes, chosen by cross-validation on the fitting round trips (fit on one, scored on
-    /// the other; see the README's "Through the detector").
-    #[must_use]
-    pub fn detected() -> Self {
-        Self { lasso_px2: 40.0, error_modes: 40, ..Self::default() }
-    }
-}
-
-impl Default for SolveSettings {
-    fn default() -> Self {
-        Self {
-            ridge_px2: 0.05,
-            lasso_px2: 12.0,
-            confusable_ridge_px2: 1.0,
-            jaw_outline_weight: 1.0,
-            cold_steps: 10,
-            warm_steps: 3,
-            rigid_steps: 2,
-            tolerance: 2e-4,
-            jump_ratio: 2.0,
-            jump_floor_px2: 5.0,
-            error_modes: 12,
-            mode_ridge_px2: 1.0,
-        }
-    }
-}
 
 /// The model-based mapper.
 #[derive(Clone, Debug)]
 pub struct Solve {
-    pub(super) model: FaceModel,
+    pub(super) model: LandmarkModel,
     pub(super) camera: Camera,
     pub(super) projector: Projector,
     pub(super) settings: SolveSettings,
@@ -112,10 +48,34 @@ pub struct Solve {
 }
 
 impl Solve {
-    /// A solver for the avatar's face model seen through `camera`, uncalibrated (neutral identity).
+    /// A solver for the landmark model `model` seen through `camera`, uncalibrated (neutral
+    /// identity).
     #[must_use]
-    pub fn new(model: FaceModel, camera: &Camera, settings: SolveSettings) -> Self {
+    pub fn new(model: LandmarkModel, camera: &Camera, settings: SolveSettings) -> Self {
         Self::build(model, camera, settings, None)
+    }
+
+    /// A solver for `avatar`'s landmark model (see [`LandmarkModel::from_avatar`]) seen through
+    /// `camera`, uncalibrated.
+    ///
+    /// # Errors
+    /// The avatar has no landmark anchors.
+    ///
+    /// # Example
+    /// ```
+    /// use yanimoji::{avatar, Camera, Mapper, Solve, SolveSettings};
+    /// let avatar = avatar::load(std::path::Path::new(avatar::BUNDLED_PATH))?;
+    /// let camera = Camera::look_at(glam::Vec3::new(0.0, 1.6, 0.6), glam::Vec3::new(0.0, 1.6, 0.0), glam::Vec3::Y, 50.0, 640, 480);
+    /// let solve = Solve::from_avatar(&avatar, &camera, SolveSettings::default())?;
+    /// assert!(solve.calibration().is_none());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn from_avatar(
+        avatar: &Avatar,
+        camera: &Camera,
+        settings: SolveSettings,
+    ) -> Result<Self, ModelError> {
+        Ok(Self::new(LandmarkModel::from_avatar(avatar)?, camera, settings))
     }
 
     /// A solver for points from the detector `profile` describes: the bases as that detector sees
@@ -124,12 +84,12 @@ impl Solve {
     /// # Errors
     /// The profile was measured on another avatar.
     pub fn with_detector_profile(
-        model: FaceModel,
+        model: LandmarkModel,
         camera: &Camera,
         settings: SolveSettings,
         profile: Arc<DetectorProfile>,
     ) -> Result<Self, String> {
-        let here = avatar_fingerprint(&model);
+        let here = model.fingerprint();
         if profile.avatar != here {
             return Err(format!(
                 "the detector profile was measured on another avatar (landmark model {}, this avatar's is {here})",
@@ -140,7 +100,7 @@ impl Solve {
     }
 
     fn build(
-        model: FaceModel,
+        model: LandmarkModel,
         camera: &Camera,
         settings: SolveSettings,
         profile: Option<Arc<DetectorProfile>>,
@@ -193,9 +153,9 @@ impl Solve {
         &self.camera
     }
 
-    /// The face model the solver fits.
+    /// The landmark model the solver fits.
     #[must_use]
-    pub fn model(&self) -> &FaceModel {
+    pub fn model(&self) -> &LandmarkModel {
         &self.model
     }
 

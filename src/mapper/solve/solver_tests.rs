@@ -3,10 +3,11 @@
 use glam::DQuat;
 
 use super::gauss_newton::Estimate;
-use super::solver::{Solve, SolveSettings};
+use super::settings::SolveSettings;
+use super::solver::Solve;
 use crate::blendshape::{Blendshape, Weights};
-use crate::face::identity::Identity;
 use crate::face::{FaceParams, Generator};
+use crate::landmark_model::Identity;
 use crate::landmarks::Landmarks;
 use crate::mapper::Mapper;
 use crate::pose::HeadPose;
@@ -26,7 +27,7 @@ fn calibrated(generator: &Generator, identity: Identity, settings: SolveSettings
                 .landmarks
         })
         .collect();
-    let mut solve = Solve::new(generator.model().clone(), generator.camera(), settings);
+    let mut solve = Solve::new(generator.model().landmarks().clone(), generator.camera(), settings);
     solve.calibrate(&lead_in);
     solve
 }

@@ -11,8 +11,7 @@ use glam::{Mat3, Vec3};
 
 use crate::avatar::PosedMesh;
 
-pub use super::frame::FaceFrame;
-use super::rng::{stream, Draws};
+use super::frame::FaceFrame;
 
 /// The shape parameters, fractions of the avatar's own measurements.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -34,7 +33,8 @@ pub struct Identity {
     pub jaw_width: f32,
 }
 
-/// Standard deviations of [`Identity::random`]: independent normals truncated at ±2σ. Chosen so
+/// The identity prior: standard deviations of the seven parameters (the generator draws
+/// independent normals truncated at ±2σ; the solver's calibration uses them as its prior). Chosen so
 /// that ±2σ spans everyday adult variation of these proportions (roughly ±10 % face width and
 /// length, ±16 % eye gap); they are design values, not anthropometric measurements.
 pub const SIGMA: Identity = Identity {
@@ -46,9 +46,6 @@ pub const SIGMA: Identity = Identity {
     mouth_width: 0.08,
     jaw_width: 0.06,
 };
-
-/// Truncation of [`Identity::random`], in σ.
-pub const TRUNCATE_SIGMA: f32 = 2.0;
 
 impl Identity {
     /// The avatar as built: the identity warp.
@@ -88,19 +85,6 @@ impl Identity {
             mouth_width: a[5],
             jaw_width: a[6],
         }
-    }
-
-    /// Identity number `index` under `seed`: each parameter an independent normal with the
-    /// [`SIGMA`] of its field, truncated to ±[`TRUNCATE_SIGMA`]·σ by rejection.
-    #[must_use]
-    pub fn random(seed: u64, index: u64) -> Self {
-        let mut draws = Draws::new(seed, stream::IDENTITY, index * 1024);
-        let sigma = SIGMA.to_array();
-        Self::from_array(sigma.map(|s| {
-            // Rejection leaves ≈ 4.6 % of draws; 100 tries fail with probability 1e-133.
-            let z = (0..100).map(|_| draws.normal()).find(|z| z.abs() <= f64::from(TRUNCATE_SIGMA));
-            s * z.unwrap_or(0.0) as f32
-        }))
     }
 
     /// Whether this is the identity warp.
@@ -290,22 +274,6 @@ mod tests {
         let corner = left_eye + Vec3::new(0.015, 0.0, 0.0);
         assert!(w.apply(corner).x > corner.x + 0.001);
         assert!((w.apply(left_eye) - left_eye).length() < 1e-4, "the eye centre stays");
-    }
-
-    #[test]
-    fn random_identities_follow_the_documented_distribution() {
-        let n = 20_000;
-        let draws: Vec<[f32; 7]> = (0..n).map(|i| Identity::random(9, i).to_array()).collect();
-        for (k, &s) in SIGMA.to_array().iter().enumerate() {
-            let xs: Vec<f32> = draws.iter().map(|a| a[k]).collect();
-            assert!(xs.iter().all(|x| x.abs() <= 2.0 * s + 1e-7));
-            let mean = xs.iter().sum::<f32>() / n as f32;
-            let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / n as f32).sqrt();
-            // A normal truncated at ±2σ has standard deviation 0.8796σ.
-            assert!((sd / s - 0.8796).abs() < 0.02, "param {k}: {sd} vs {s}");
-            assert!(mean.abs() < 0.03 * s, "param {k}: mean {mean}");
-        }
-        assert_eq!(Identity::random(9, 3), Identity::random(9, 3));
     }
 
     #[test]

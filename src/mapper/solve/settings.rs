@@ -1,0 +1,66 @@
+//! How the solver weighs data against its priors, and how hard it iterates.
+
+/// How the solver weighs data against its priors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveSettings {
+    /// Ridge on every weight, in px² per unit² (the data term is in px²).
+    pub ridge_px2: f64,
+    /// Extra ridge on the weaker member of each confusable pair (`faces.md` §3), so the pair
+    /// shares weight smoothly instead of trading it.
+    pub confusable_ridge_px2: f64,
+    /// Lasso on every weight, px² per unit: keeps inactive shapes at zero under noise.
+    pub lasso_px2: f64,
+    /// Weight of jaw-line points 0–16 except the chin 8: 1 for anchored contours; lower when the
+    /// detector slides them along the silhouette.
+    pub jaw_outline_weight: f64,
+    /// Gauss–Newton steps for a frame without a warm start.
+    pub cold_steps: u32,
+    /// Gauss–Newton steps for a warm-started frame.
+    pub warm_steps: u32,
+    /// Pose-only steps that align the neutral face before a frame without a warm start.
+    pub rigid_steps: u32,
+    /// A fit stops once an accepted step moves no weight (units) and no rotation (radians) by
+    /// more than this.
+    pub tolerance: f64,
+    /// A warm-started frame is re-solved cold (and the better fit kept) when it does not converge
+    /// in its steps, or when its weighted squared residual exceeds this multiple of the previous
+    /// frame's plus [`SolveSettings::jump_floor_px2`].
+    pub jump_ratio: f64,
+    /// The weighted squared residual (px²) a warm frame may reach above `jump_ratio` times the
+    /// previous frame's before it is re-solved cold.
+    pub jump_floor_px2: f64,
+    /// With a detector profile: how many of its correlated error modes the fit may use.
+    pub error_modes: usize,
+    /// With a detector profile: the ridge on a mode coefficient, px², divided by the mode's
+    /// variance (IOD²).
+    pub mode_ridge_px2: f64,
+}
+
+impl SolveSettings {
+    /// The settings for a detector's points with its profile: a stronger lasso and the profile's
+    /// error modes, chosen by cross-validation on the fitting round trips (fit on one, scored on
+    /// the other; see the README's "Through the detector").
+    #[must_use]
+    pub fn detected() -> Self {
+        Self { lasso_px2: 40.0, error_modes: 40, ..Self::default() }
+    }
+}
+
+impl Default for SolveSettings {
+    fn default() -> Self {
+        Self {
+            ridge_px2: 0.05,
+            lasso_px2: 12.0,
+            confusable_ridge_px2: 1.0,
+            jaw_outline_weight: 1.0,
+            cold_steps: 10,
+            warm_steps: 3,
+            rigid_steps: 2,
+            tolerance: 2e-4,
+            jump_ratio: 2.0,
+            jump_floor_px2: 5.0,
+            error_modes: 12,
+            mode_ridge_px2: 1.0,
+        }
+    }
+}
