@@ -39,11 +39,11 @@ fn bench(c: &mut Criterion) {
         .collect();
     let profile = std::sync::Arc::new(DetectorProfile::shipped());
     let solvers = [
-        ("", Solve::new(generator.model().clone(), generator.camera(), SolveSettings::default())),
+        ("", Solve::new(generator.model().landmarks().clone(), generator.camera(), SolveSettings::default())),
         (
             "_profile",
             Solve::with_detector_profile(
-                generator.model().clone(),
+                generator.model().landmarks().clone(),
                 generator.camera(),
                 SolveSettings::detected(),
                 profile,
