@@ -11,7 +11,7 @@ use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
 use yanimoji::report::detections::SavedDetections;
-use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
+use yanimoji::report::{self, LandmarkSource, MapperConfig, RoundTripSpec};
 
 fn detector() -> &'static LandmarkDetector {
     static DETECTOR: OnceLock<LandmarkDetector> = OnceLock::new();
@@ -34,7 +34,7 @@ fn a_round_trip_through_the_detector_maps_detected_points_and_reports_them() {
         ..RoundTripSpec::default()
     };
     let classes = [ObservabilityClass::Strong; Blendshape::COUNT];
-    let mapper = MapperChoice::Solve(SolveSettings::default());
+    let mapper = MapperConfig::Solve(SolveSettings::default());
     let result =
         report::run_from(generator, &classes, &spec, &mapper, LandmarkSource::Detector(&rig)).unwrap();
     let d = result.detector.as_ref().expect("a detector report");
@@ -69,7 +69,7 @@ fn a_round_trip_through_the_detector_maps_detected_points_and_reports_them() {
         generator,
         &classes,
         &spec,
-        &MapperChoice::Solve(SolveSettings::detected()),
+        &MapperConfig::Solve(SolveSettings::detected()),
         LandmarkSource::Saved(&saved, Some(&profile)),
     )
     .unwrap();

@@ -6,7 +6,7 @@ use yanimoji::avatar::{self, observability};
 use yanimoji::blendshape::Blendshape;
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::SolveSettings;
-use yanimoji::report::{self, MapperChoice, RoundTrip, RoundTripSpec};
+use yanimoji::report::{self, MapperConfig, RoundTrip, RoundTripSpec};
 
 fn run(count: usize, noise_px: f32) -> RoundTrip {
     let avatar =
@@ -18,7 +18,7 @@ fn run(count: usize, noise_px: f32) -> RoundTrip {
         classes[row.blendshape.unwrap().index()] = row.class;
     }
     let spec = RoundTripSpec { count, seed: 11, noise: Noise::Pixels(noise_px), ..RoundTripSpec::default() };
-    report::run(&generator, &classes, &spec, &MapperChoice::Solve(SolveSettings::default())).unwrap()
+    report::run(&generator, &classes, &spec, &MapperConfig::Solve(SolveSettings::default())).unwrap()
 }
 
 #[test]
@@ -60,7 +60,7 @@ fn the_seed_summary_is_sparsity_honest_and_consistent_with_its_rows() {
         classes[row.blendshape.unwrap().index()] = row.class;
     }
     let spec = RoundTripSpec { count: 200, seed: 11, ..RoundTripSpec::default() };
-    let seed = MapperChoice::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false };
+    let seed = MapperConfig::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false };
     let r = report::run(&generator, &classes, &spec, &seed).unwrap();
     let s = &r.summary;
     let rows: Vec<_> = r.blendshapes.iter().filter(|b| matches!(b.observability, 'S' | 'M')).collect();

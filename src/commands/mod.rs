@@ -9,6 +9,8 @@ pub mod fit_detector;
 pub mod golden;
 pub mod install;
 pub mod map;
+mod map_build;
+mod map_output;
 pub mod render;
 mod render_input;
 mod render_preview;

@@ -11,11 +11,11 @@ use yanimoji::avatar::{self, observability};
 use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
-use yanimoji::mapper::Profile;
+use yanimoji::mapper::{MapperKind, Profile};
 use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
 use yanimoji::report::detections::SavedDetections;
-use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
+use yanimoji::report::{self, LandmarkSource, MapperConfig, RoundTripSpec};
 
 use super::synth::{ContourChoice, IdentityChoice};
 use super::Outcome;
@@ -24,21 +24,12 @@ use super::Outcome;
 /// and pose) for the report, so this bounds it near 120 MB.
 pub const MAX_COUNT: usize = 100_000;
 
-/// `--mapper`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MapperName {
-    /// The 2018 YAnimoji algorithm.
-    Seed,
-    /// The model-based solver.
-    Solve,
-}
-
 /// Flags of `roundtrip`.
 #[derive(Debug, Args)]
 pub struct RoundtripArgs {
     /// Which mapper to measure.
-    #[arg(long, value_enum, default_value_t = MapperName::Solve)]
-    pub mapper: MapperName,
+    #[arg(long, value_enum, default_value_t = MapperKind::Solve)]
+    pub mapper: MapperKind,
     /// A seed-mapper profile JSON (θ and C); the shipped fitted profile otherwise.
     #[arg(long)]
     pub profile: Option<PathBuf>,
@@ -174,20 +165,20 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     .collect();
     distinct::check(&inputs, &outputs)?;
     let mapper = match args.mapper {
-        MapperName::Seed => MapperChoice::Seed {
+        MapperKind::Seed => MapperConfig::Seed {
             profile: Box::new(match &args.profile {
                 Some(path) => Profile::load(path)?,
                 None => Profile::fitted(),
             }),
             strict: args.seed_strict,
         },
-        MapperName::Solve => {
+        MapperKind::Solve => {
             let defaults = if landmarks == LandmarkChoice::Detector {
                 SolveSettings::detected()
             } else {
                 SolveSettings::default()
             };
-            MapperChoice::Solve(SolveSettings {
+            MapperConfig::Solve(SolveSettings {
                 ridge_px2: args.ridge_px2.unwrap_or(defaults.ridge_px2),
                 lasso_px2: args.lasso_px2.unwrap_or(defaults.lasso_px2),
                 ..defaults
@@ -227,7 +218,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         classes = detected_classes(&rows);
     }
     let profile = match (args.mapper, landmarks) {
-        (MapperName::Solve, LandmarkChoice::Detector) => detector_profile(args.detector_profile.as_deref())?,
+        (MapperKind::Solve, LandmarkChoice::Detector) => detector_profile(args.detector_profile.as_deref())?,
         _ => None,
     };
     let rig = rig.map(|r| r.with_profile(profile.clone()));

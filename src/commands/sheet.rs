@@ -16,12 +16,13 @@ use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::output::{atomic, exr};
 use yanimoji::render::{Film, Settings};
 use yanimoji::report::detected::DetectorRig;
-use yanimoji::report::{self, LandmarkSource, MapperChoice, RoundTripSpec};
+use yanimoji::report::{self, LandmarkSource, MapperConfig, RoundTripSpec};
 use yanimoji::sheet::{self, expression, TileRenderer};
 
 use super::render_input::parse_size;
-use super::roundtrip::{LandmarkChoice, MapperName};
+use super::roundtrip::LandmarkChoice;
 use super::Outcome;
+use yanimoji::mapper::MapperKind;
 
 /// Flags of `sheet`.
 #[derive(Debug, Args)]
@@ -63,8 +64,8 @@ pub struct SheetArgs {
     #[arg(long)]
     pub roundtrip: bool,
     /// Round trip: which mapper.
-    #[arg(long, value_enum, default_value_t = MapperName::Solve)]
-    pub mapper: MapperName,
+    #[arg(long, value_enum, default_value_t = MapperKind::Solve)]
+    pub mapper: MapperKind,
     /// Round trip: number of samples (columns).
     #[arg(long, default_value_t = 6)]
     pub count: usize,
@@ -146,10 +147,10 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
         let table = observability::observability(&avatar).context("no observability table")?;
         let classes = table.classes();
         let mapper = match args.mapper {
-            MapperName::Seed => {
-                MapperChoice::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false }
+            MapperKind::Seed => {
+                MapperConfig::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false }
             }
-            MapperName::Solve => MapperChoice::Solve(SolveSettings::default()),
+            MapperKind::Solve => MapperConfig::Solve(SolveSettings::default()),
         };
         let spec = RoundTripSpec {
             count: args.count,

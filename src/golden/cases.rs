@@ -10,7 +10,7 @@ use crate::mapper::solve::SolveSettings;
 use crate::output::{atomic, exr, png};
 use crate::pose::HeadPose;
 use crate::render::{Integrator, Settings};
-use crate::report::{self, MapperChoice, RoundTripSpec};
+use crate::report::{self, MapperConfig, RoundTripSpec};
 use crate::sheet::{self, expression, TileRenderer};
 
 use super::manifest::{Case, CaseKind, OutputKind};
@@ -77,7 +77,7 @@ pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
                 generator,
                 &classes(&avatar),
                 &spec,
-                &MapperChoice::Solve(SolveSettings::default()),
+                &MapperConfig::Solve(SolveSettings::default()),
             )
             .map_err(|e| e.to_string())?;
             sheet::render_roundtrip_sheet(&mut renderer, &result.samples, None, &|_| {})

@@ -13,6 +13,7 @@ pub mod fit;
 pub mod fit_frontal;
 pub mod frontal;
 pub mod input;
+mod kind;
 pub mod openface;
 pub mod profile;
 pub mod rel;
@@ -21,6 +22,7 @@ pub mod smooth;
 pub mod solve;
 
 pub use calibration::{Calibrated, Calibration, CalibrationError, CalibrationWarning};
+pub use kind::MapperKind;
 pub use profile::{Profile, ProfileError};
 pub use seed::{Seed, SeedError};
 pub use smooth::{OneEuroParams, Smoothing};

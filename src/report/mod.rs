@@ -11,6 +11,6 @@ mod stats;
 pub mod table;
 
 pub use roundtrip::{
-    run, run_from, DetectorReport, LandmarkSource, MapperChoice, RoundTrip, RoundTripSpec, SampleResult,
+    run, run_from, DetectorReport, LandmarkSource, MapperConfig, RoundTrip, RoundTripSpec, SampleResult,
 };
 pub use stats::{BlendshapeStats, Summary};

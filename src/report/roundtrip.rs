@@ -15,7 +15,7 @@ use crate::face::rng;
 use crate::face::{Contour, FaceParams, Generator, Identity, Noise, RandomExpression};
 use crate::landmarks::Landmarks;
 use crate::mapper::solve::{DetectorProfile, Solve, SolveSettings};
-use crate::mapper::{Calibration, Mapper, Profile, Seed, Smoothing};
+use crate::mapper::{Calibration, Mapper, MapperKind, Profile, Seed, Smoothing};
 use crate::pose::HeadPose;
 
 /// What to generate.
@@ -64,9 +64,9 @@ impl Default for RoundTripSpec {
     }
 }
 
-/// Which mapper to measure.
+/// The mapper to measure, configured.
 #[derive(Clone, Debug)]
-pub enum MapperChoice {
+pub enum MapperConfig {
     /// The 2018 algorithm with this profile; `strict`: without our pose compensation.
     Seed {
         /// θ and C.
@@ -78,14 +78,20 @@ pub enum MapperChoice {
     Solve(SolveSettings),
 }
 
-impl MapperChoice {
+impl MapperConfig {
+    /// Which mapper this configures.
+    #[must_use]
+    pub fn kind(&self) -> MapperKind {
+        match self {
+            MapperConfig::Seed { .. } => MapperKind::Seed,
+            MapperConfig::Solve(_) => MapperKind::Solve,
+        }
+    }
+
     /// `seed` or `solve`.
     #[must_use]
     pub fn name(&self) -> &'static str {
-        match self {
-            MapperChoice::Seed { .. } => "seed",
-            MapperChoice::Solve(_) => "solve",
-        }
+        self.kind().name()
     }
 }
 
@@ -291,15 +297,15 @@ impl Calibrated {
 fn calibrate(
     generator: &Generator,
     spec: &RoundTripSpec,
-    mapper: &MapperChoice,
+    mapper: &MapperConfig,
     source: LandmarkSource<'_>,
     lead_in: &[(f64, Landmarks)],
 ) -> Result<Calibrated, RoundTripError> {
     Ok(match mapper {
-        MapperChoice::Seed { profile, strict } => {
+        MapperConfig::Seed { profile, strict } => {
             Calibrated::Seed(Box::new(calibrate_seed(profile, *strict, lead_in)?))
         }
-        MapperChoice::Solve(settings) => {
+        MapperConfig::Solve(settings) => {
             let camera = spec.camera.unwrap_or(*generator.camera());
             let model = generator.model().landmarks().clone();
             let mut solve = match source.profile() {
@@ -323,7 +329,7 @@ pub fn run(
     generator: &Generator,
     classes: &[ObservabilityClass; Blendshape::COUNT],
     spec: &RoundTripSpec,
-    mapper: &MapperChoice,
+    mapper: &MapperConfig,
 ) -> Result<RoundTrip, RoundTripError> {
     run_from(generator, classes, spec, mapper, LandmarkSource::Anchors)
 }
@@ -349,7 +355,7 @@ pub fn run_from(
     generator: &Generator,
     classes: &[ObservabilityClass; Blendshape::COUNT],
     spec: &RoundTripSpec,
-    mapper: &MapperChoice,
+    mapper: &MapperConfig,
     source: LandmarkSource<'_>,
 ) -> Result<RoundTrip, RoundTripError> {
     let per = spec.samples_per_identity.max(1);
