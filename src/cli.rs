@@ -1,9 +1,12 @@
 //! The command line, as clap derive types only; each command's flags live beside its code in
 //! `commands/`.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
-use crate::commands;
+use crate::commands::{
+    self, animate, avatar, detect, fit, fit_detector, golden, install, map, render, roundtrip, score, sheet,
+    synth, Outcome,
+};
 
 /// Facial landmarks to avatar expressions, with a synthetic face generator, a BVH ray tracer and
 /// golden-image tests.
@@ -56,4 +59,26 @@ pub enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
+}
+
+impl Cli {
+    /// Runs the parsed command line.
+    pub fn run(self) -> anyhow::Result<Outcome> {
+        match self.command {
+            Command::Animate(args) => animate::run(args),
+            Command::Avatar(command) => avatar::run(command),
+            Command::Render(args) => render::run(*args),
+            Command::Detect(args) => detect::run(args),
+            Command::Map(args) => map::run(args),
+            Command::Synth(args) => synth::run(args),
+            Command::Roundtrip(args) => roundtrip::run(args),
+            Command::Fit(args) => fit::run(args),
+            Command::FitDetector(args) => fit_detector::run(args),
+            Command::Score(args) => score::run(&args),
+            Command::Sheet(args) => sheet::run(args),
+            Command::Golden(command) => golden::run(command),
+            Command::Completions { shell } => install::completions(shell, Cli::command()),
+            Command::Manpage { out } => install::manpages(&out, Cli::command()),
+        }
+    }
 }

@@ -10,7 +10,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
-    match commands::run(cli) {
+    match cli.run() {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(error) => {
             eprintln!("error: {}", message(&error));

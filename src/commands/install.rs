@@ -4,23 +4,19 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{ensure, Context};
-use clap::CommandFactory;
 
 use super::Outcome;
-use crate::cli::Cli;
 use yanimoji::output::atomic;
 
-/// Writes the completion script for `shell` to standard output.
-pub fn completions(shell: clap_complete::Shell) -> anyhow::Result<Outcome> {
-    let mut command = Cli::command();
+/// Writes the completion script of the command line `command` for `shell` to standard output.
+pub fn completions(shell: clap_complete::Shell, mut command: clap::Command) -> anyhow::Result<Outcome> {
     clap_complete::generate(shell, &mut command, "yanimoji", &mut std::io::stdout());
     Ok(Outcome::Ok)
 }
 
-/// Writes `yanimoji.1` and one `yanimoji-<command>.1` per subcommand into `dir`.
-pub fn manpages(dir: &Path) -> anyhow::Result<Outcome> {
+/// Writes `yanimoji.1` and one `yanimoji-<command>.1` per subcommand of `command` into `dir`.
+pub fn manpages(dir: &Path, command: clap::Command) -> anyhow::Result<Outcome> {
     ensure!(dir.is_dir(), "--out {}: not an existing directory", dir.display());
-    let command = Cli::command();
     let mut pages: Vec<(PathBuf, clap::Command)> = vec![(dir.join("yanimoji.1"), command.clone())];
     for sub in command.get_subcommands() {
         let name = format!("yanimoji-{}", sub.get_name());

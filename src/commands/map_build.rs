@@ -16,7 +16,7 @@ use yanimoji::mapper::{
     Calibration, CalibrationWarning, Mapper, MapperKind, OneEuroParams, Profile, Seed, Smoothing,
 };
 
-use super::map::{MapArgs, SmoothChoice};
+use super::map_args::{MapArgs, SmoothChoice};
 use super::render_input::parse_size;
 
 /// The mapper of one run, with what it was calibrated on.

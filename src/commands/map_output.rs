@@ -10,7 +10,7 @@ use yanimoji::blendshape::Weights;
 use yanimoji::output::atomic;
 use yanimoji::output::curves::{arkit_json, livelink, CurveFrame};
 
-use super::map::{MapArgs, OutputFormat};
+use super::map_args::{MapArgs, OutputFormat};
 
 #[derive(Serialize)]
 struct OutputLine<'a> {

@@ -45,15 +45,6 @@ impl Noise {
     }
 }
 
-/// Box–Muller: two independent standard normals from two uniforms in [0, 1). `u1` is mapped to
-/// (0, 1] so the logarithm is finite.
-#[must_use]
-pub fn box_muller(u1: f64, u2: f64) -> (f64, f64) {
-    let r = (-2.0 * (1.0 - u1).ln()).sqrt();
-    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-    (r * c, r * s)
-}
-
 /// The noise offset (pixels) of landmark `point` in sample `sample` under `seed`, for σ = 1.
 ///
 /// One 64-bit hash gives both uniforms (24 bits each) and the transform runs in f32: the f64
@@ -91,13 +82,5 @@ mod tests {
         assert!(Noise::Pixels(f32::INFINITY).validated().is_err());
         assert_eq!(Noise::Pixels(0.5).validated(), Ok(Noise::Pixels(0.5)));
         assert_eq!(Noise::Interocular(0.02).sigma_px(100.0), 2.0);
-    }
-
-    #[test]
-    fn box_muller_stays_finite_at_the_ends() {
-        let (a, b) = box_muller(0.0, 0.0);
-        assert_eq!((a, b), (0.0, 0.0));
-        let (a, _) = box_muller(1.0 - f64::EPSILON, 0.25);
-        assert!(a.is_finite());
     }
 }

@@ -77,9 +77,18 @@ impl Draws {
 
     /// The next standard normal (Box–Muller, cosine branch; one pair of uniforms per draw).
     pub fn normal(&mut self) -> f64 {
-        let (z, _) = crate::face::noise::box_muller(self.unit(), self.unit());
+        let (z, _) = box_muller(self.unit(), self.unit());
         z
     }
+}
+
+/// Box–Muller: two independent standard normals from two uniforms in [0, 1). `u1` is mapped to
+/// (0, 1] so the logarithm is finite.
+#[must_use]
+pub fn box_muller(u1: f64, u2: f64) -> (f64, f64) {
+    let r = (-2.0 * (1.0 - u1).ln()).sqrt();
+    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+    (r * c, r * s)
 }
 
 #[cfg(test)]
@@ -113,5 +122,13 @@ mod tests {
             counts[d.below(6) as usize] += 1;
         }
         assert!(counts.iter().all(|&c| (9_500..10_500).contains(&c)), "{counts:?}");
+    }
+
+    #[test]
+    fn box_muller_stays_finite_at_the_ends() {
+        let (a, b) = box_muller(0.0, 0.0);
+        assert_eq!((a, b), (0.0, 0.0));
+        let (a, _) = box_muller(1.0 - f64::EPSILON, 0.25);
+        assert!(a.is_finite());
     }
 }

@@ -14,6 +14,7 @@ pub mod fit_frontal;
 pub mod frontal;
 pub mod input;
 mod kind;
+pub mod landmark_sequence;
 pub mod openface;
 pub mod profile;
 pub mod rel;

@@ -13,7 +13,7 @@ use std::path::Path;
 
 use glam::Vec2;
 
-use super::input::{BadFrame, Frame, InputError, InputKind, Sequence};
+use super::landmark_sequence::{BadFrame, Frame, InputError, InputKind, Sequence};
 use crate::landmarks::{Landmarks, COUNT};
 
 /// The columns a file must have besides the landmarks.

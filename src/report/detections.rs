@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::detector_fit::DetectedSample;
 use super::fit_set::{FitFrame, FitFrames};
-use super::roundtrip::{group_identity, lead_in_frames, sample_params, RoundTripError, RoundTripSpec};
+use super::sampling::{group_identity, lead_in_frames, sample_params, RoundTripError, RoundTripSpec};
 use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::Blendshape;
 use crate::blendshape::Weights;

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use super::roundtrip::{group_identity, lead_in, RoundTripError, RoundTripSpec};
+use super::sampling::{group_identity, lead_in, RoundTripError, RoundTripSpec};
 use crate::blendshape::{Blendshape, Weights};
 use crate::face::rng;
 use crate::face::{FaceParams, Generator, RandomExpression};

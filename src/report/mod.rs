@@ -7,6 +7,7 @@ pub mod detector_fit;
 pub mod fit_set;
 pub mod plot;
 pub mod roundtrip;
+mod sampling;
 mod stats;
 pub mod table;
 
