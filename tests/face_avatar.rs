@@ -108,7 +108,7 @@ fn each_blendshape_moves_the_landmarks_its_observability_row_says() {
             assert!(max_iod_2d < 0.01, "{shape}: unobservable row but 2D {max_iod_2d}");
         }
     }
-    // The cues of faces.md §3 for the strong shapes.
+    // The cues of docs/faces.md §3 for the strong shapes.
     let y = |l: &Landmarks, i: usize| l.point(i).y;
     assert!(y(&one(Blendshape::BrowsUC), 21) < y(&neutral, 21) - 1.0, "inner brow rises");
     assert!(y(&one(Blendshape::BrowsUL), 26) < y(&neutral, 26) - 1.0, "subject's left outer brow (26) rises");

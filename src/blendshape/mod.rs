@@ -1,7 +1,7 @@
 //! The closed vocabulary of the seed's 51 Faceshift-style blendshapes and the `Weights` indexed by it.
 //!
 //! Names, order and the ARKit / MediaPipe equivalents follow the seed's list (§2.1) and the table in
-//! `faces.md` §2 (Apple `ARFaceAnchor.BlendShapeLocation`, MediaPipe `face_blendshapes_graph.cc`).
+//! `docs/faces.md` §2 (Apple `ARFaceAnchor.BlendShapeLocation`, MediaPipe `face_blendshapes_graph.cc`).
 //! `_L`/`_R` are the *subject's* left and right, as in ARKit.
 
 mod weights;

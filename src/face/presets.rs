@@ -2,7 +2,7 @@
 //!
 //! The emotion presets follow the prototypes of Ekman & Friesen's EMFACS (happiness AU6+12,
 //! surprise AU1+2+5+26, anger AU4+5+7+23, sadness AU1+4+15, disgust AU9+15+16, fear
-//! AU1+2+4+5+7+20+26), translated to the seed's blendshapes through `head-anatomy.md`'s AU table;
+//! AU1+2+4+5+7+20+26), translated to the seed's blendshapes through `docs/head-anatomy.md`'s AU table;
 //! the intensities are ours (moderate, so that presets stay inside the avatar's plausible range).
 
 use std::fmt;

@@ -1,6 +1,7 @@
-//! The default camera both the generator and the mapper assume: 640×480, focal length 640 px (about a webcam's 53° horizontal
-//! field of view; `faces.md` §5 uses focal ≈ image width), straight in front of the face, at the
-//! distance that makes the neutral face's jaw width (points 0–16) 200 px wide.
+//! The default camera both the generator and the mapper assume: 640×480, focal length 640 px
+//! (about a webcam's 53° horizontal field of view; `docs/faces.md` §5 uses focal ≈ image width),
+//! straight in front of the face, at the distance that makes the neutral face's jaw width
+//! (points 0–16) 200 px wide.
 
 use glam::{Affine3A, Vec2, Vec3};
 

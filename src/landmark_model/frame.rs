@@ -1,5 +1,5 @@
 //! Where identity warps act on an avatar: eye, nose and mouth centres and sizes, measured once on
-//! its neutral, unposed landmark anchors (index meanings from `faces.md` §1).
+//! its neutral, unposed landmark anchors (index meanings from `docs/faces.md` §1).
 
 use glam::Vec3;
 

@@ -1,6 +1,6 @@
 //! The 68 iBUG 300-W / dlib facial landmarks and the named groups of Python `face_recognition`.
 //!
-//! Points are image pixels, x right, y down. Index facts: `faces.md` §1 (iBUG 300-W markup;
+//! Points are image pixels, x right, y down. Index facts: `docs/faces.md` §1 (iBUG 300-W markup;
 //! `face_recognition/api.py`, `face_landmarks()`).
 
 mod io;
@@ -169,7 +169,7 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&s| s));
-        // seed §3.4 eq. 3–13 through faces.md §1
+        // seed §3.4 eq. 3–13 through docs/faces.md §1
         assert_eq!(Group::Chin.indices()[1], 1);
         assert_eq!(Group::Chin.indices()[15], 15);
         assert_eq!(Group::Chin.indices()[8], 8);

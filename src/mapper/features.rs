@@ -3,7 +3,7 @@
 //!
 //! Every measure is a ratio of image distances, so it does not depend on the face's size in
 //! pixels. Image-left / image-right in a name are sides of the image: image-left is the
-//! subject's RIGHT (`faces.md` §1).
+//! subject's RIGHT (`docs/faces.md` §1).
 
 use std::ops::{Index, IndexMut};
 

@@ -1,5 +1,5 @@
 //! Temporal smoothing of the per-frame measures: the seed's weighted moving average (§3.2), a One
-//! Euro filter (Casiez, Roussel, Vogel, CHI 2012; `faces.md` §4), or none.
+//! Euro filter (Casiez, Roussel, Vogel, CHI 2012; `docs/faces.md` §4), or none.
 
 use std::f64::consts::PI;
 
@@ -31,7 +31,7 @@ impl Smoothing {
     }
 }
 
-/// One Euro parameters (`faces.md` §4). Speeds are in measure units per second; the measures are
+/// One Euro parameters (`docs/faces.md` §4). Speeds are in measure units per second; the measures are
 /// ratios of order 0.1–1, so `beta` is in Hz per (ratio per second).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OneEuroParams {
@@ -136,7 +136,7 @@ impl MovingAverage {
     }
 }
 
-/// A One Euro filter for one scalar signal (`faces.md` §4).
+/// A One Euro filter for one scalar signal (`docs/faces.md` §4).
 #[derive(Clone, Copy, Debug)]
 pub struct OneEuro {
     params: OneEuroParams,

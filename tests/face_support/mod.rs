@@ -22,7 +22,7 @@ pub fn surface(x: f32, y: f32) -> Vec3 {
 }
 
 /// 68 points (x, y) in metres relative to the head centre, x towards the subject's left. Index
-/// layout from `faces.md` §1: 36–41 and 17–21 are the subject's right (−x).
+/// layout from `docs/faces.md` §1: 36–41 and 17–21 are the subject's right (−x).
 pub fn template() -> [Vec2; 68] {
     let mut p = [Vec2::ZERO; 68];
     for (k, q) in p.iter_mut().take(17).enumerate() {

@@ -1,4 +1,4 @@
-//! The 68 landmark anchors (iBUG 300-W order, `faces.md` §1), each on a vertex of the skin or
+//! The 68 landmark anchors (iBUG 300-W order, `docs/faces.md` §1), each on a vertex of the skin or
 //! the brows, found from the geometry: lid and lip margins on the slits' edges, the jaw line on
 //! the frontal outline, brows on their upper edge. Pairs are exact mirror images: the +X member
 //! is found and its partner is the mirror vertex.

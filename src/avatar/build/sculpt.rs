@@ -2,7 +2,7 @@
 //! sampled along a fixed family of rays, so that every skin point has a ray and skin can slide
 //! over the head (lids over the eyeball, brows over the forehead) without leaving the surface.
 //!
-//! Proportions follow `head-anatomy.md` (an average adult, metres): eyes at y = 0, outer eye
+//! Proportions follow `docs/head-anatomy.md` (an average adult, metres): eyes at y = 0, outer eye
 //! corners ≈ 90 mm apart, nose tip ≈ 37 mm in front of the eye corners, chin ≈ 115 mm below the
 //! eyes, mouth corners ≈ 58 mm apart.
 

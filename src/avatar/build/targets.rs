@@ -3,7 +3,7 @@
 //! a smooth mask; gaze turns iris and pupil. `_L` shapes are authored on the +X side, `_R`
 //! shapes (and `JawRight`, `MouthRight`) are their exact reflections.
 //!
-//! Motions follow the FACS table in `head-anatomy.md` (Ekman & Friesen action units).
+//! Motions follow the FACS table in `docs/head-anatomy.md` (Ekman & Friesen action units).
 
 use glam::DVec3;
 

@@ -10,7 +10,7 @@ use super::settings::SolveSettings;
 use crate::blendshape::Blendshape;
 use crate::landmark_model::{Identity, LandmarkModel, SIGMA};
 
-/// The weaker member of each confusable pair of `faces.md` §3 (both sides where sided).
+/// The weaker member of each confusable pair of `docs/faces.md` §3 (both sides where sided).
 const CONFUSABLE_WEAKER: [Blendshape; 12] = [
     Blendshape::CheekSquintL,
     Blendshape::CheekSquintR,

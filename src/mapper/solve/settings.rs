@@ -5,7 +5,7 @@
 pub struct SolveSettings {
     /// Ridge on every weight, in px² per unit² (the data term is in px²).
     pub ridge_px2: f64,
-    /// Extra ridge on the weaker member of each confusable pair (`faces.md` §3), so the pair
+    /// Extra ridge on the weaker member of each confusable pair (`docs/faces.md` §3), so the pair
     /// shares weight smoothly instead of trading it.
     pub confusable_ridge_px2: f64,
     /// Lasso on every weight, px² per unit: keeps inactive shapes at zero under noise.
