@@ -7,6 +7,13 @@
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 
 /// A pinhole camera: intrinsics in pixels and a rigid pose in world space.
+/// # Example
+/// ```
+/// use glam::Vec3;
+/// let camera = yanimoji::Camera::look_at(Vec3::new(0.0, 0.0, 1.0), Vec3::ZERO, Vec3::Y, 40.0, 640, 480);
+/// let centre = camera.project(Vec3::ZERO).expect("in front of the camera");
+/// assert!((centre - glam::Vec2::new(320.0, 240.0)).length() < 1e-3);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     /// Image width in pixels.

@@ -1,10 +1,11 @@
 //! yanimoji: facial landmarks to avatar blendshapes, proven with pictures.
 //!
-//! Data flows one way; each arrow is one call, and a module only uses the stages to its left:
+//! Data flows one way; each arrow is one call. The generator and the mapper both stand on the
+//! shared [`landmark_model`] and neither uses the other (`docs/architecture.md` draws the modules):
 //!
 //! ```text
-//! FaceParams ─face::generate─▶ FaceSample { landmarks, truth: Weights }
-//! Landmarks ─mapper─▶ Weights + HeadPose          (seed algorithm, model-based solver)
+//! FaceParams ─face::Generator─▶ FaceSample { landmarks, truth: Weights }
+//! image ─detect─▶ Landmarks ─mapper─▶ Weights + HeadPose   (seed algorithm, model-based solver)
 //! Avatar (avatar::load validates) + Weights ─morph─▶ PosedMesh
 //! PosedMesh ─render::Scene─▶ BVH ─render::trace─▶ Film (linear beauty + AOVs)
 //! Film ─output::{exr, png} (atomic)─▶ files;  image + golden ─compare─▶ verdict
@@ -39,7 +40,14 @@ pub mod render;
 pub mod report;
 pub mod sheet;
 
+pub use avatar::{load as load_avatar, Avatar, MorphWeights, PosedMesh};
 pub use blendshape::{Blendshape, Weights};
 pub use camera::Camera;
+pub use compare::{compare, Raster, Tolerance, Verdict};
+pub use detect::{FaceBox, FaceDetector, GreyImage, LandmarkDetector, ShapePredictor};
+pub use face::{FaceParams, FaceSample, Generator};
+pub use landmark_model::{Identity, LandmarkModel};
 pub use landmarks::Landmarks;
+pub use mapper::solve::{DetectorProfile, Solve, SolveCalibration, SolveSettings};
+pub use mapper::{Calibration, Mapper, MapperKind, MapperOutput, Profile, Seed, Smoothing};
 pub use pose::HeadPose;

@@ -13,6 +13,13 @@ use glam::{Affine3A, EulerRot, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// A rigid head pose.
+/// # Example
+/// ```
+/// let pose = yanimoji::HeadPose::from_degrees(20.0, 0.0, 0.0);
+/// // A yaw turns the head about +Y: the nose (+Z) swings towards +X, the subject's left.
+/// let nose = pose.rotation() * glam::Vec3::Z;
+/// assert!(nose.x > 0.3);
+/// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct HeadPose {
     /// Rotation about +Y in degrees; positive turns the face to the subject's left.

@@ -13,6 +13,17 @@ use serde::{Deserialize, Serialize};
 
 /// How far an image may differ from its golden and still pass. Differences are in *levels*:
 /// 8-bit code values for PNG, linear units for EXR (see [`Raster::levels_per_unit`]).
+/// # Example
+/// ```
+/// use yanimoji::{compare, Raster, Tolerance, Verdict};
+/// let golden = Raster::from_rgba8(2, 1, &[10, 20, 30, 255, 40, 50, 60, 255]);
+/// let actual = Raster::from_rgba8(2, 1, &[10, 20, 31, 255, 40, 50, 60, 255]);
+/// let loose = Tolerance { max_failing_fraction: 0.5, max_mean_diff: 1.0, ..Tolerance::default() };
+/// assert_eq!(compare(&golden, &golden, &Tolerance::default()).verdict(), Verdict::Identical);
+/// assert_eq!(compare(&golden, &actual, &loose).verdict(), Verdict::WithinTolerance);
+/// let strict = Tolerance { max_channel_diff: 0.0, max_failing_fraction: 0.0, ..Tolerance::default() };
+/// assert_eq!(compare(&golden, &actual, &strict).verdict(), Verdict::Different);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tolerance {
@@ -63,6 +74,8 @@ pub struct Comparison {
 }
 
 /// The outcome of a comparison.
+/// # Example
+/// See [`Tolerance`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
@@ -89,6 +102,8 @@ impl Comparison {
 }
 
 /// Compares `actual` with `expected`: exact equality first; only if that fails, the tolerance.
+/// # Example
+/// See [`Tolerance`].
 #[must_use]
 pub fn compare(expected: &Raster, actual: &Raster, tolerance: &Tolerance) -> Comparison {
     let mut failures = Vec::new();

@@ -6,6 +6,12 @@ use std::path::Path;
 ///
 /// PNG channels are `R`, `G`, `B`, `A` holding the stored 8-bit code values divided by 255;
 /// EXR channels keep their full names (`R`, `Z`, `N.X`, `albedo.R`, …) and linear values.
+/// # Example
+/// ```
+/// let raster = yanimoji::Raster::from_rgba8(1, 1, &[255, 0, 0, 255]);
+/// assert_eq!(raster.channel("R"), Some(&[1.0_f32][..]));
+/// assert_eq!(raster.to_rgba8(), vec![255, 0, 0, 255]);
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Raster {
     /// Width in pixels.

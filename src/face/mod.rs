@@ -39,6 +39,16 @@ use crate::landmarks::Landmarks;
 use crate::pose::HeadPose;
 
 /// Everything that defines one sample.
+/// # Example
+/// ```
+/// use yanimoji::{Blendshape, FaceParams, HeadPose, Weights};
+/// let params = FaceParams {
+///     weights: Weights::NEUTRAL.with(Blendshape::JawOpen, 0.8),
+///     pose: HeadPose::from_degrees(10.0, -5.0, 0.0),
+///     ..FaceParams::default()
+/// };
+/// assert_eq!(params.weights[Blendshape::JawOpen], 0.8);
+/// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FaceParams {
     /// The expression (the ground truth).
@@ -60,6 +70,15 @@ pub struct FaceParams {
 }
 
 /// One generated sample.
+/// # Example
+/// ```
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let generator = yanimoji::Generator::from_avatar(&avatar)?;
+/// let sample = generator.generate(&yanimoji::FaceParams::default())?;
+/// assert_eq!(sample.truth, yanimoji::Weights::NEUTRAL);
+/// assert!(sample.landmarks.interocular_distance() > 10.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FaceSample {
     /// The 68 points, image pixels, y down.
@@ -83,6 +102,17 @@ pub enum GenerateError {
 }
 
 /// A face model and its default camera.
+/// # Example
+/// ```
+/// use yanimoji::{Blendshape, FaceParams, Generator, Weights};
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let generator = Generator::from_avatar(&avatar)?;
+/// let open = FaceParams { weights: Weights::NEUTRAL.with(Blendshape::JawOpen, 1.0), ..FaceParams::default() };
+/// let (rest, jaw) = (generator.generate(&FaceParams::default())?, generator.generate(&open)?);
+/// // The chin (point 8) drops: image y grows downwards.
+/// assert!(jaw.landmarks.point(8).y > rest.landmarks.point(8).y + 5.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct Generator {
     model: FaceModel,

@@ -14,6 +14,13 @@ use crate::avatar::PosedMesh;
 use super::frame::FaceFrame;
 
 /// The shape parameters, fractions of the avatar's own measurements.
+/// # Example
+/// ```
+/// use yanimoji::Identity;
+/// let wide = Identity { face_width: 0.05, ..Identity::NEUTRAL };
+/// assert!(!wide.is_neutral() && Identity::NEUTRAL.is_neutral());
+/// assert_eq!(Identity::random(1, 2), Identity::random(1, 2));
+/// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Identity {

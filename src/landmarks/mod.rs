@@ -97,6 +97,16 @@ impl Group {
 }
 
 /// 68 landmark points in image pixels (x right, y down), all finite.
+/// # Example
+/// ```
+/// let mut points = [glam::Vec2::ZERO; 68];
+/// points[36] = glam::Vec2::new(100.0, 100.0);
+/// points[45] = glam::Vec2::new(160.0, 100.0);
+/// let landmarks = yanimoji::Landmarks::new(points).expect("finite");
+/// assert_eq!(landmarks.point(45).x, 160.0);
+/// points[7].x = f32::NAN;
+/// assert_eq!(yanimoji::Landmarks::new(points), Err(7));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Landmarks {
     points: [Vec2; COUNT],

@@ -25,6 +25,18 @@ pub const MOTION_WARNING_IOD: f32 = 0.05;
 pub const FRONTAL_WARNING_DEG: f32 = 10.0;
 
 /// The saved neutral face (the seed's `self.someValue`s).
+/// # Example
+/// See [`Seed`](crate::Seed) for a calibration made from a lead-in; it round-trips through JSON:
+/// ```
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let generator = yanimoji::Generator::from_avatar(&avatar)?;
+/// let neutral = generator.generate(&yanimoji::FaceParams::default())?.landmarks;
+/// let frames: Vec<_> = (0..30).map(|k| (k as f64 / 30.0, neutral)).collect();
+/// let made = yanimoji::Calibration::from_lead_in(frames.iter().map(|(t, l)| (*t, l)))?;
+/// assert!(made.warnings.is_empty());
+/// assert_eq!(made.calibration.frames, 30);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Calibration {

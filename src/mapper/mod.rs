@@ -33,6 +33,8 @@ use crate::landmarks::Landmarks;
 use crate::pose::HeadPose;
 
 /// What a mapper recovers from one frame.
+/// # Example
+/// See [`Mapper`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MapperOutput {
     /// The 51 weights, each in [0, 1].
@@ -43,6 +45,19 @@ pub struct MapperOutput {
 
 /// A landmarks → weights mapper that may keep state between frames of one sequence (smoothing,
 /// warm starts).
+/// # Example
+/// Generated landmarks in, weights out, through the solver (the seed mapper works the same way):
+/// ```
+/// use yanimoji::{Blendshape, FaceParams, Generator, Mapper, Solve, SolveSettings, Weights};
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let generator = Generator::from_avatar(&avatar)?;
+/// let mut solve = Solve::from_avatar(&avatar, generator.camera(), SolveSettings::default())?;
+/// let truth = Weights::NEUTRAL.with(Blendshape::JawOpen, 0.7);
+/// let sample = generator.generate(&FaceParams { weights: truth, ..FaceParams::default() })?;
+/// let out = solve.map(0.0, &sample.landmarks);
+/// assert!((out.weights[Blendshape::JawOpen] - 0.7).abs() < 0.05);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub trait Mapper {
     /// Maps the frame taken at `t_s` seconds. Frames of a sequence come in increasing `t_s`.
     fn map(&mut self, t_s: f64, landmarks: &Landmarks) -> MapperOutput;

@@ -104,6 +104,12 @@ impl Default for RotationParams {
 }
 
 /// The parameters θ and bias C of the seed mapper (§4 eq. 27–33).
+/// # Example
+/// ```
+/// let shipped = yanimoji::Profile::fitted();
+/// let text = shipped.to_json_string();
+/// assert!(text.contains("bias"));
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Profile {
     /// §4 eq. 32–33: the global offset added to every rule output before clamping to [0, 1].

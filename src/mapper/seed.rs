@@ -49,6 +49,21 @@ pub enum SeedError {
 
 /// The seed mapper: the calibration's neutral measures and the profile's ramps, precomputed, plus
 /// the smoothing state. Mapping a frame allocates nothing.
+/// # Example
+/// Calibrate on a second of neutral frames, then map:
+/// ```
+/// use yanimoji::{Blendshape, Calibration, FaceParams, Generator, Mapper, Profile, Seed, Smoothing, Weights};
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let generator = Generator::from_avatar(&avatar)?;
+/// let neutral = generator.generate(&FaceParams::default())?.landmarks;
+/// let lead_in: Vec<_> = (0..30).map(|k| (k as f64 / 30.0, neutral)).collect();
+/// let calibration = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))?.calibration;
+/// let mut seed = Seed::new(&Profile::fitted(), &calibration, &Smoothing::None)?;
+/// let open = FaceParams { weights: Weights::NEUTRAL.with(Blendshape::JawOpen, 1.0), ..FaceParams::default() };
+/// let out = seed.map(1.0, &generator.generate(&open)?.landmarks);
+/// assert!(out.weights[Blendshape::JawOpen] > 0.5);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct Seed {
     neutral: Features,

@@ -9,6 +9,13 @@ use super::features::{Features, FEATURE_COUNT};
 pub const MAX_WINDOW: usize = 64;
 
 /// Which smoothing to apply, and its parameters.
+/// # Example
+/// ```
+/// use yanimoji::mapper::OneEuroParams;
+/// let seed_default = yanimoji::Smoothing::Average { weights: vec![1.0, 1.0, 1.0] };
+/// let one_euro = yanimoji::Smoothing::OneEuro(OneEuroParams::default());
+/// assert_ne!(seed_default, one_euro);
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub enum Smoothing {
     /// No smoothing (single frames, or when the caller smooths).

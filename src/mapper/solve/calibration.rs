@@ -14,6 +14,18 @@ use crate::pose::HeadPose;
 pub const NOT_NEUTRAL_WEIGHT: f64 = 0.35;
 
 /// What calibration found: all a later run needs to map single frames as this run does.
+/// # Example
+/// ```
+/// use yanimoji::{FaceParams, Generator, Identity, Solve, SolveSettings};
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let generator = Generator::from_avatar(&avatar)?;
+/// let face = FaceParams { identity: Identity::random(3, 0), ..FaceParams::default() };
+/// let lead_in = vec![generator.generate(&face)?.landmarks; 10];
+/// let mut solve = Solve::from_avatar(&avatar, generator.camera(), SolveSettings::default())?;
+/// let calibration = solve.calibrate(&lead_in);
+/// assert!(calibration.rms_residual_px < 1.0 && calibration.not_neutral().is_none());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolveCalibration {
     /// The estimated face shape.

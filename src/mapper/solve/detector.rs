@@ -20,6 +20,14 @@ pub const VERSION: u32 = 1;
 const SHIPPED: &str = include_str!("../detector_profile.json");
 
 /// How one detector sees one avatar.
+/// # Example
+/// ```
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let profile = yanimoji::DetectorProfile::shipped();
+/// // Measured on the bundled avatar's landmark model.
+/// assert_eq!(profile.avatar, yanimoji::LandmarkModel::from_avatar(&avatar)?.fingerprint());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct DetectorProfile {
     /// The avatar measured ([`LandmarkModel::fingerprint`](crate::landmark_model::LandmarkModel::fingerprint)).

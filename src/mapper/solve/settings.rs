@@ -1,6 +1,12 @@
 //! How the solver weighs data against its priors, and how hard it iterates.
 
 /// How the solver weighs data against its priors.
+/// # Example
+/// ```
+/// // Points from a detector: a stronger lasso and the detector profile's error modes.
+/// let detected = yanimoji::SolveSettings::detected();
+/// assert!(detected.lasso_px2 > yanimoji::SolveSettings::default().lasso_px2);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveSettings {
     /// Ridge on every weight, in px² per unit² (the data term is in px²).
