@@ -56,7 +56,8 @@ fn the_fit_lowers_the_slack_on_its_samples_and_on_unseen_ones() {
     assert!(after < 0.9 * default, "fitted {after} vs default {default}");
     // Other identities and expressions (another seed): the gain is not memorised.
     let frames = fit_frames(generator(), &FitSpec { samples: 900, seed: 77, ..FitSpec::default() }).unwrap();
-    let unseen = fit_samples(&frames, &fitted.profile, false).unwrap();
+    let unseen =
+        fit_samples(&frames, &fitted.profile, yanimoji::mapper::SeedVariant::PoseCompensated).unwrap();
     let (default, after) =
         (fit::slack(&Profile::default(), &unseen).unwrap(), fit::slack(&fitted.profile, &unseen).unwrap());
     assert!(after < 0.9 * default, "unseen: fitted {after} vs default {default}");

@@ -60,7 +60,10 @@ fn the_seed_summary_is_sparsity_honest_and_consistent_with_its_rows() {
         classes[row.blendshape.unwrap().index()] = row.class;
     }
     let spec = RoundTripSpec { count: 200, seed: 11, ..RoundTripSpec::default() };
-    let seed = MapperConfig::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false };
+    let seed = MapperConfig::Seed {
+        profile: Box::new(yanimoji::mapper::Profile::fitted()),
+        variant: yanimoji::mapper::SeedVariant::PoseCompensated,
+    };
     let r = report::run(&generator, &classes, &spec, &seed).unwrap();
     let s = &r.summary;
     let rows: Vec<_> = r.blendshapes.iter().filter(|b| matches!(b.observability, 'S' | 'M')).collect();

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Subcommand;
 
+use super::avatar_info::InfoFormat;
 use super::Outcome;
 
 /// The `avatar` subcommands.
@@ -43,7 +44,8 @@ pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
             Ok(Outcome::Ok)
         }
         AvatarCommand::Info { path, json, detector, model } => {
-            super::avatar_info::run(&path, json, detector.then_some(model.as_deref()))
+            let format = if json { InfoFormat::Json } else { InfoFormat::Text };
+            super::avatar_info::run(&path, format, detector.then_some(model.as_deref()))
         }
     }
 }

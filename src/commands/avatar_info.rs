@@ -14,16 +14,25 @@ use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::Generator;
 use yanimoji::report::detected::{detected_observability, DetectedRow, DetectorRig};
 
+/// How `avatar info` prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InfoFormat {
+    /// For people.
+    Text,
+    /// One JSON document.
+    Json,
+}
+
 /// Loads `path` and prints its description, as text or JSON. With `detector` (`Some(model flag)`),
 /// adds the detector's observability table.
-pub fn run(path: &Path, as_json: bool, detector: Option<Option<&Path>>) -> anyhow::Result<Outcome> {
+pub fn run(path: &Path, format: InfoFormat, detector: Option<Option<&Path>>) -> anyhow::Result<Outcome> {
     let avatar = avatar::load(path)?;
     let table = observability(&avatar);
     let detected = match detector {
         None => None,
         Some(model) => Some(detected_table(&avatar, model)?),
     };
-    let text = if as_json {
+    let text = if format == InfoFormat::Json {
         let mut value = to_json(&avatar, table.as_ref());
         if let Some(rows) = &detected {
             value["detector_observability"] = json!({"legend": legend(), "rows": rows});

@@ -9,7 +9,7 @@ use clap::Args;
 
 use yanimoji::avatar;
 use yanimoji::face::Generator;
-use yanimoji::mapper::Profile;
+use yanimoji::mapper::{Profile, SeedVariant};
 use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::fit_set::{self, FitSpec};
@@ -100,7 +100,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         max_yaw_deg: args.max_yaw,
         max_pitch_deg: args.max_pitch,
         max_roll_deg: args.max_roll,
-        strict: args.seed_strict,
+        variant: SeedVariant::strict_if(args.seed_strict),
         ..FitSpec::default()
     };
     let fitted = fit_set::fit_profile(&generator, &spec)?;
@@ -128,7 +128,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
 fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
     let mut frames = fit_set::FitFrames { groups: Vec::new() };
     let mut spec = FitSpec {
-        strict: args.seed_strict,
+        variant: SeedVariant::strict_if(args.seed_strict),
         max_yaw_deg: 0.0,
         max_pitch_deg: 0.0,
         max_roll_deg: 0.0,

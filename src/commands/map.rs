@@ -2,7 +2,7 @@
 //! folder) → weights and head pose as JSON Lines, a Live Link Face CSV or ARKit JSON, through the
 //! seed mapper or the solver.
 
-use yanimoji::mapper::input::{self, Sequence};
+use yanimoji::mapper::input::{self, LeadIn, Sequence};
 use yanimoji::mapper::{MapperKind, Profile};
 use yanimoji::output::curves::CurveFrame;
 use yanimoji::output::distinct;
@@ -19,7 +19,8 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
         Some(path) => Profile::load(path)?,
         None => Profile::fitted(),
     };
-    let sequence = input::read(&args.input, args.fps)?.accept(args.calibration.is_none())?;
+    let lead_in = if args.calibration.is_none() { LeadIn::Calibrates } else { LeadIn::Ordinary };
+    let sequence = input::read(&args.input, args.fps)?.accept(lead_in)?;
     let mut mapper = BuiltMapper::new(&args, &profile, &sequence)?;
     let mapped = map_frames(mapper.as_mapper(), &sequence);
     map_output::write(&args, &mapped, mapper.calibration_json())?;

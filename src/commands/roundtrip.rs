@@ -11,7 +11,7 @@ use yanimoji::avatar::{self, observability};
 use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::{Generator, Noise};
 use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
-use yanimoji::mapper::{MapperKind, Profile};
+use yanimoji::mapper::{MapperKind, Profile, SeedVariant};
 use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
 use yanimoji::report::detections::SavedDetections;
@@ -170,7 +170,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
                 Some(path) => Profile::load(path)?,
                 None => Profile::fitted(),
             }),
-            strict: args.seed_strict,
+            variant: SeedVariant::strict_if(args.seed_strict),
         },
         MapperKind::Solve => {
             let defaults = if landmarks == LandmarkChoice::Detector {

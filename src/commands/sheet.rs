@@ -147,9 +147,10 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
         let table = observability::observability(&avatar).context("no observability table")?;
         let classes = table.classes();
         let mapper = match args.mapper {
-            MapperKind::Seed => {
-                MapperConfig::Seed { profile: Box::new(yanimoji::mapper::Profile::fitted()), strict: false }
-            }
+            MapperKind::Seed => MapperConfig::Seed {
+                profile: Box::new(yanimoji::mapper::Profile::fitted()),
+                variant: yanimoji::mapper::SeedVariant::PoseCompensated,
+            },
             MapperKind::Solve => MapperConfig::Solve(SolveSettings::default()),
         };
         let spec = RoundTripSpec {

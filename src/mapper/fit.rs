@@ -265,6 +265,15 @@ fn quantise(v: f64) -> f32 {
     ((v * 1e5).round() / 1e5) as f32
 }
 
+/// How a coordinate scan spaces its trial values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Spacing {
+    /// Evenly.
+    Linear,
+    /// Evenly in the logarithm (for scale factors).
+    Logarithmic,
+}
+
 impl Search<'_> {
     /// The score of output `shape`'s ramp replaced by `params` (bias 0): first how far its largest
     /// zero-control output is from below γ (eq. 31; its bindings never exceed it and its frown
@@ -304,8 +313,8 @@ impl Search<'_> {
         Score { violation: (above - bound).max(0.0), total }
     }
 
-    /// Scans one coordinate of `shape` over [lo, hi] (log-spaced if `log`), keeps the best value if
-    /// it beats `current`; returns the new score.
+    /// Scans one coordinate of `shape` over [lo, hi] with `spacing`, keeps the best value if it
+    /// beats `current`; returns the new score.
     #[allow(clippy::too_many_arguments)]
     fn scan(
         &mut self,
@@ -313,7 +322,7 @@ impl Search<'_> {
         settings: &FitSettings,
         lo: f64,
         hi: f64,
-        log: bool,
+        spacing: Spacing,
         set: fn(RelParams, f32) -> RelParams,
         current: Score,
     ) -> Score {
@@ -321,7 +330,13 @@ impl Search<'_> {
             return current;
         }
         let base = self.params[shape.index()].expect("rule output");
-        let at = |t: f64| if log { (lo.ln() + t * (hi.ln() - lo.ln())).exp() } else { lo + t * (hi - lo) };
+        let at = |t: f64| {
+            if spacing == Spacing::Logarithmic {
+                (lo.ln() + t * (hi.ln() - lo.ln())).exp()
+            } else {
+                lo + t * (hi - lo)
+            }
+        };
         let eval = |s: &Self, t: f64| {
             let v = quantise(at(t));
             (s.score(shape, set(base, v)), v)
@@ -439,16 +454,32 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
             let min_gap = span * 1e-3;
             let hi = f64::from(p.max) - min_gap;
             let hi = if relaxed { hi } else { hi.min(ignore_hi) };
-            score = search.scan(shape, settings, 0.0, hi, false, |p, v| RelParams { ignore: v, ..p }, score);
+            score = search.scan(
+                shape,
+                settings,
+                0.0,
+                hi,
+                Spacing::Linear,
+                |p, v| RelParams { ignore: v, ..p },
+                score,
+            );
             let p = search.params[i].expect("rule output");
             let lo = f64::from(p.ignore) + min_gap;
-            score = search.scan(shape, settings, lo, span, false, |p, v| RelParams { max: v, ..p }, score);
+            score = search.scan(
+                shape,
+                settings,
+                lo,
+                span,
+                Spacing::Linear,
+                |p, v| RelParams { max: v, ..p },
+                score,
+            );
             search.scan(
                 shape,
                 settings,
                 f64::from(AMPLIFIER_MIN),
                 f64::from(AMPLIFIER_MAX),
-                true,
+                Spacing::Logarithmic,
                 |p, v| RelParams { amplifier: v, ..p },
                 score,
             );

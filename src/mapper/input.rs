@@ -9,7 +9,7 @@ use serde_json::Value;
 use crate::landmarks::{read_file, Landmarks, LandmarksError};
 
 pub use super::landmark_sequence::{
-    BadFrame, Frame, FrameImage, InputError, InputKind, Sequence, MAX_BAD_FRACTION,
+    BadFrame, Frame, FrameImage, InputError, InputKind, LeadIn, Sequence, MAX_BAD_FRACTION,
 };
 
 /// Largest image edge accepted from a line, pixels.

@@ -149,14 +149,24 @@ pub enum InputError {
     },
 }
 
+/// Whether the mapper calibrates on this sequence's first second (so a bad frame there is fatal).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LeadIn {
+    /// The first [`WINDOW_S`] seconds are the calibration.
+    Calibrates,
+    /// The calibration comes from elsewhere (a file): the first second is ordinary frames.
+    Ordinary,
+}
+
 impl Sequence {
     /// Applies the bad-frame policy: a bad frame is fatal in a single-frame input, before the first
-    /// good frame, or (when `calibrating`) inside the first [`WINDOW_S`] seconds; elsewhere it is
-    /// skipped, unless more than [`MAX_BAD_FRACTION`] of the frames are bad.
+    /// good frame, or (when the `lead_in` calibrates) inside the first [`WINDOW_S`] seconds;
+    /// elsewhere it is skipped, unless more than [`MAX_BAD_FRACTION`] of the frames are bad.
     ///
     /// # Errors
     /// The first fatal bad frame, or too many bad frames.
-    pub fn accept(self, calibrating: bool) -> Result<Self, InputError> {
+    pub fn accept(self, lead_in: LeadIn) -> Result<Self, InputError> {
+        let calibrating = lead_in == LeadIn::Calibrates;
         let lead_in_end = self.frames.first().map_or(f64::NEG_INFINITY, |f| f.t_s + WINDOW_S);
         for b in &self.bad {
             // The frame after a bad one tells whether it fell inside the lead-in.

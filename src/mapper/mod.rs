@@ -25,7 +25,7 @@ pub mod solve;
 pub use calibration::{Calibrated, Calibration, CalibrationError, CalibrationWarning};
 pub use kind::MapperKind;
 pub use profile::{Profile, ProfileError};
-pub use seed::{Seed, SeedError};
+pub use seed::{Seed, SeedError, SeedVariant};
 pub use smooth::{OneEuroParams, Smoothing};
 
 use crate::blendshape::Weights;

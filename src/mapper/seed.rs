@@ -47,6 +47,29 @@ pub enum SeedError {
     Smoothing(#[from] SmoothingError),
 }
 
+/// Which seed: the write-up's rules with our pose compensation, or the algorithm exactly as
+/// written (`--seed-strict`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SeedVariant {
+    /// Landmarks compensated for the estimated head pose before measuring (our extension).
+    #[default]
+    PoseCompensated,
+    /// The algorithm exactly as written: no compensation, the rules to the letter.
+    Strict,
+}
+
+impl SeedVariant {
+    /// `Strict` when `strict`, as the `--seed-strict` flag reads.
+    #[must_use]
+    pub fn strict_if(strict: bool) -> Self {
+        if strict {
+            SeedVariant::Strict
+        } else {
+            SeedVariant::PoseCompensated
+        }
+    }
+}
+
 /// The seed mapper: the calibration's neutral measures and the profile's ramps, precomputed, plus
 /// the smoothing state. Mapping a frame allocates nothing.
 /// # Example
@@ -122,6 +145,15 @@ impl Seed {
         self.frontal = None;
         self.strict_rules = true;
         self
+    }
+
+    /// This mapper as `variant` says ([`Seed::strict`] for [`SeedVariant::Strict`]).
+    #[must_use]
+    pub fn with_variant(self, variant: SeedVariant) -> Self {
+        match variant {
+            SeedVariant::PoseCompensated => self,
+            SeedVariant::Strict => self.strict(),
+        }
     }
 
     /// Whether frames are turned back to frontal before measuring: not [`Seed::strict`], and the

@@ -15,7 +15,7 @@ use crate::mapper::features::measure;
 use crate::mapper::fit::{self, FitError, FitSample, FitSettings, Fitted, PoseSample, GAMMA};
 use crate::mapper::fit_frontal::{fit_frontal, DepthGroup};
 use crate::mapper::profile::RULE_OUTPUTS;
-use crate::mapper::{Calibration, Profile, Seed, Smoothing};
+use crate::mapper::{Calibration, Profile, Seed, SeedVariant, Smoothing};
 use crate::pose::HeadPose;
 
 /// What to fit on.
@@ -33,8 +33,8 @@ pub struct FitSpec {
     pub max_pitch_deg: f32,
     /// Roll drawn uniformly in ±this, degrees.
     pub max_roll_deg: f32,
-    /// Fit the seed exactly as written (no pose compensation).
-    pub strict: bool,
+    /// Fit the pose-compensated seed, or the seed exactly as written.
+    pub variant: SeedVariant,
 }
 
 impl Default for FitSpec {
@@ -50,7 +50,7 @@ impl Default for FitSpec {
             max_yaw_deg: 30.0,
             max_pitch_deg: 30.0,
             max_roll_deg: 10.0,
-            strict: false,
+            variant: SeedVariant::PoseCompensated,
         }
     }
 }
@@ -187,14 +187,14 @@ pub fn fit_frames(generator: &Generator, spec: &FitSpec) -> Result<FitFrames, Ro
 }
 
 /// Each frame's rule inputs as a seed mapper with `profile`'s rotation gains measures them
-/// (pose compensation, unless `strict`, depends on the gains; θ and C do not enter).
+/// (pose compensation, unless `variant` is strict, depends on the gains; θ and C do not enter).
 ///
 /// # Errors
 /// The profile is unusable.
 pub fn fit_samples(
     frames: &FitFrames,
     profile: &Profile,
-    strict: bool,
+    variant: SeedVariant,
 ) -> Result<Vec<FitSample>, RoundTripError> {
     let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = frames
         .groups
@@ -202,7 +202,7 @@ pub fn fit_samples(
         .map(|(calibration, frames)| {
             let seed = Seed::new(profile, calibration, &Smoothing::None)
                 .map_err(|e| RoundTripError::Seed(e.to_string()))?;
-            let seed = if strict { seed.strict() } else { seed };
+            let seed = seed.with_variant(variant);
             Ok(frames
                 .iter()
                 .map(|f| FitSample {
@@ -264,11 +264,11 @@ pub fn fit_on(frames: &FitFrames, spec: &FitSpec) -> Result<(Fitted, Vec<FitSamp
     let mut start = Profile::default();
     if spec.posed() {
         start.rotation = fit::fit_rotation(&pose_samples(frames), start.rotation);
-        if !spec.strict {
+        if spec.variant == SeedVariant::PoseCompensated {
             start.frontal = fit_frontal(&depth_groups(frames, &start)?, &start.frontal);
         }
     }
-    let samples = fit_samples(frames, &start, spec.strict)?;
+    let samples = fit_samples(frames, &start, spec.variant)?;
     Ok((fit::fit(&start, &samples, &FitSettings::default())?, samples))
 }
 

@@ -16,18 +16,18 @@ use crate::blendshape::{Blendshape, Weights};
 use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
 use crate::mapper::solve::{DetectorProfile, Solve, SolveSettings};
-use crate::mapper::{Calibration, Mapper, MapperKind, Profile, Seed, Smoothing};
+use crate::mapper::{Calibration, Mapper, MapperKind, Profile, Seed, SeedVariant, Smoothing};
 use crate::pose::HeadPose;
 
 /// The mapper to measure, configured.
 #[derive(Clone, Debug)]
 pub enum MapperConfig {
-    /// The 2018 algorithm with this profile; `strict`: without our pose compensation.
+    /// The 2018 algorithm with this profile, as written or with our pose compensation.
     Seed {
         /// θ and C.
         profile: Box<Profile>,
-        /// The seed exactly as written (`--seed-strict`).
-        strict: bool,
+        /// Pose-compensated, or exactly as written (`--seed-strict`).
+        variant: SeedVariant,
     },
     /// The model-based solver.
     Solve(SolveSettings),
@@ -122,20 +122,20 @@ pub struct DetectorReport {
 }
 
 /// A seed mapper with `profile`, calibrated on `lead_in`, unsmoothed (samples are single frames);
-/// `strict`: without pose compensation.
+/// as `variant` says.
 ///
 /// # Errors
 /// The lead-in cannot calibrate, or the profile is unusable.
 pub fn calibrate_seed(
     profile: &Profile,
-    strict: bool,
+    variant: SeedVariant,
     lead_in: &[(f64, Landmarks)],
 ) -> Result<Seed, RoundTripError> {
     let calibrated = Calibration::from_lead_in(lead_in.iter().map(|(t, l)| (*t, l)))
         .map_err(|e| RoundTripError::Seed(e.to_string()))?;
     let seed = Seed::new(profile, &calibrated.calibration, &Smoothing::None)
         .map_err(|e| RoundTripError::Seed(e.to_string()))?;
-    Ok(if strict { seed.strict() } else { seed })
+    Ok(seed.with_variant(variant))
 }
 
 /// A mapper calibrated on one identity's lead-in.
@@ -165,8 +165,8 @@ fn calibrate(
     lead_in: &[(f64, Landmarks)],
 ) -> Result<Calibrated, RoundTripError> {
     Ok(match mapper {
-        MapperConfig::Seed { profile, strict } => {
-            Calibrated::Seed(Box::new(calibrate_seed(profile, *strict, lead_in)?))
+        MapperConfig::Seed { profile, variant } => {
+            Calibrated::Seed(Box::new(calibrate_seed(profile, *variant, lead_in)?))
         }
         MapperConfig::Solve(settings) => {
             let camera = spec.camera.unwrap_or(*generator.camera());
