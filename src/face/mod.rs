@@ -8,10 +8,10 @@
 //! `PosedMesh::transformed(pose.transform_about(pivot))`.
 
 pub mod contour;
-pub mod model;
+mod model;
 pub mod noise;
 mod outline;
-pub mod patch;
+mod patch;
 pub mod plot;
 pub mod presets;
 pub mod random;

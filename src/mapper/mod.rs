@@ -10,12 +10,12 @@
 pub mod calibration;
 pub mod features;
 pub mod fit;
-pub mod fit_frontal;
+pub(crate) mod fit_frontal;
 pub mod frontal;
 pub mod input;
 mod kind;
-pub mod landmark_sequence;
-pub mod openface;
+mod landmark_sequence;
+mod openface;
 pub mod profile;
 pub mod rel;
 pub mod seed;

@@ -79,10 +79,4 @@ impl LinearBasis {
         }
         out
     }
-
-    /// Whether column `k` moves any landmark at all (an unobservable shape does not).
-    #[must_use]
-    pub fn is_observable(&self, k: usize) -> bool {
-        !self.by_column[k].is_empty()
-    }
 }

@@ -1,14 +1,14 @@
 //! `mapper::Solve`: a model-based solver that fits head pose and bounded weights to the 2D
 //! landmarks by minimising reprojection error against the avatar's landmark blendshape basis.
 
-pub mod basis;
+mod basis;
 mod calibrate;
 mod calibration;
 mod cholesky;
 mod detector;
 mod estimate;
 mod face_basis;
-pub mod gauss_newton;
+mod gauss_newton;
 mod normal;
 mod projector;
 mod saved;
@@ -23,8 +23,10 @@ pub use saved::{image_camera, SolveFileError, FORMAT, VERSION};
 pub use settings::SolveSettings;
 pub use solver::Solve;
 
-pub use basis::{Column, LinearBasis};
-pub use gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
+#[cfg(test)]
+use basis::{Column, LinearBasis};
+#[cfg(test)]
+use gauss_newton::{fit, Estimate, Iterations, Projector, Workspace};
 
 #[cfg(test)]
 mod tests {

@@ -68,6 +68,7 @@ impl Projector {
     }
 
     /// Projects a world point.
+    #[cfg(test)]
     #[must_use]
     pub fn project(&self, world: DVec3) -> DVec2 {
         self.project_camera(self.camera_from_world * world + self.camera_offset).0
