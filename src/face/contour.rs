@@ -3,7 +3,7 @@
 //!
 //! Silhouette rule: the outermost visible occluding contour. Each jaw point j searches along a ray
 //! in the image, from the projected face centre c through its projected anchor. The face patch
-//! ([`super::patch`]: the lower face between the ears, chosen once) is morphed, warped, posed and
+//! (`face/patch.rs`: the lower face between the ears, chosen once) is morphed, warped, posed and
 //! projected, and the ray cuts its front-facing triangles (`face/outline.rs`). A cut that leaves
 //! its triangle into a back-facing one crosses the occluding contour there; the jaw point is the
 //! outermost such crossing with no other cut over it in front or less than a tolerance behind (the

@@ -120,7 +120,7 @@ pub struct Generator {
 }
 
 impl Generator {
-    /// A generator for `model`, with the landmark model's [`default camera`](crate::landmark_model::default_camera).
+    /// A generator for `model`, with the landmark model's [`default camera`](crate::landmark_model::default_camera()).
     #[must_use]
     pub fn new(model: FaceModel) -> Self {
         let camera = model.landmarks().default_camera();

@@ -137,7 +137,7 @@ impl LandmarkModel {
         pose.transform_about(self.head_pivot)
     }
 
-    /// The camera both sides assume when none is given ([`default_camera`]).
+    /// The camera both sides assume when none is given ([`default_camera()`]).
     #[must_use]
     pub fn default_camera(&self) -> Camera {
         default_camera(&self.neutral_anchors)
