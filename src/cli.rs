@@ -1,5 +1,5 @@
-//! The command line, as clap derive types only; each command's flags live beside its code in
-//! `commands/`.
+//! The command line: clap derive types and the dispatch to each command's `run` (each command's flags
+//! live beside its code in `commands/`).
 
 use clap::{CommandFactory, Parser, Subcommand};
 
