@@ -11,6 +11,7 @@ pub mod integrator_direct;
 pub mod integrator_path;
 pub mod lights;
 pub mod packet;
+pub mod ray;
 pub mod sampling;
 pub mod scene;
 pub mod settings;

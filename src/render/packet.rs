@@ -14,9 +14,10 @@
 use glam::{Mat4, Vec3A, Vec4};
 
 use super::beam::{Beam, Verdict};
+use super::ray::{better, limit_after, Hit, Ray};
 use super::stack::Stack;
-use super::traverse::{ChildRef, FlatNode, Hit, Ray, TriangleGroup, SLAB_FAR_SCALE, SLAB_NEAR_SCALE};
-use super::triangles::LaneShear;
+use super::traverse::{ChildRef, FlatNode, SLAB_FAR_SCALE, SLAB_NEAR_SCALE};
+use super::triangles::{LaneShear, TriangleGroup};
 
 /// Rays per 4-wide lane group; a packet holds `4 * K` rays.
 const LANES: usize = 4;
@@ -193,34 +194,6 @@ struct Entry {
 
 /// Entries the stack holds in place.
 const STACK_SIZE: usize = 48;
-
-/// The bound a ray's further hits must stay below to compete with `t`: the next float up, so a
-/// hit at exactly `t` with a lower slot still wins the tie.
-#[inline(always)]
-pub(super) fn limit_after(t: f32) -> f32 {
-    next_float_up(t)
-}
-
-/// The least float above `t` (`f32::next_up`, which is newer than our MSRV).
-#[inline(always)]
-pub(super) fn next_float_up(t: f32) -> f32 {
-    let bits = t.to_bits();
-    if t.is_nan() || t == f32::INFINITY {
-        t
-    } else if t == 0.0 {
-        f32::from_bits(1)
-    } else if bits >> 31 == 0 {
-        f32::from_bits(bits + 1)
-    } else {
-        f32::from_bits(bits - 1)
-    }
-}
-
-/// Whether `hit` beats `best`: nearer, or as near with a lower slot.
-#[inline(always)]
-pub(super) fn better(hit: &Hit, best: &Option<Hit>) -> bool {
-    best.is_none_or(|b| hit.t < b.t || (hit.t == b.t && hit.slot < b.slot))
-}
 
 /// Which rays of `mask` (bits) some triangle of `leaf` blocks, ray by ray through the groups.
 #[inline(always)]
@@ -422,22 +395,5 @@ pub fn occluded(nodes: &[FlatNode], groups: &[TriangleGroup], rays: &[Ray], bloc
     }
     for (r, b) in chunks.remainder().iter().zip(outs.into_remainder()) {
         *b = super::traverse::occluded(nodes, groups, r);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn next_float_up_is_the_neighbour_above() {
-        for t in [1.0f32, 0.37, 1e-30, -2.5, -1e-30, 1e30] {
-            let up = next_float_up(t);
-            assert!(up > t, "{t}");
-            assert_eq!(up.to_bits().abs_diff(t.to_bits()), 1, "{t}");
-        }
-        assert_eq!(next_float_up(0.0), f32::from_bits(1));
-        assert_eq!(next_float_up(-0.0), f32::from_bits(1));
-        assert_eq!(next_float_up(f32::INFINITY), f32::INFINITY);
     }
 }

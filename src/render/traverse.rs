@@ -1,6 +1,7 @@
 //! Our own single-ray traversal over obvhs-built BVH2 nodes: each flat node holds both children's
 //! boxes (one fetch tests two boxes), children are visited near-first, the stack spills to the
-//! heap rather than overwrite (`stack`), and triangles are tested four at a time (`triangles`).
+//! heap rather than overwrite (`stack`), and triangles are tested four at a time (`triangles`);
+//! the ray, its hit and the tie-breaking float helpers are in `ray`.
 //! Coherent rays go faster in packets (`packet`), with the same answers.
 //!
 //! Measured per CPU-second on the bundled avatar (31k triangles, 56 % of rays hitting): 8.3 M
@@ -12,88 +13,11 @@ use std::ops::ControlFlow;
 
 use glam::{Vec3A, Vec4, Vec4Swizzles};
 
-use super::packet::{better, limit_after};
+use super::ray::{better, limit_after};
 use super::stack::Stack;
 
+pub use super::ray::{Hit, Ray};
 pub use super::triangles::{intersect_any_axis, TriangleGroup, TrianglePositions};
-
-/// A ray with the per-ray constants of the box and triangle tests precomputed.
-#[derive(Clone, Copy, Debug)]
-pub struct Ray {
-    /// Origin.
-    pub origin: Vec3A,
-    /// Direction (need not be unit length; `t` is in units of it).
-    pub direction: Vec3A,
-    /// Hits closer than this are ignored.
-    pub tmin: f32,
-    /// Hits further than this are ignored.
-    pub tmax: f32,
-    pub(super) inv_direction: Vec3A,
-    /// origin × inv_direction, so a slab distance is one multiply and one subtract.
-    pub(super) origin_scaled: Vec3A,
-    /// Per axis, whether the direction is negative (the far plane comes first).
-    pub(super) negative: [bool; 3],
-    /// Woop's shear constants (Sx, Sy, Sz) for the dominant axis `kz`.
-    pub(crate) shear: Vec3A,
-    pub(crate) kz: u8,
-}
-
-/// Largest inverse direction component: a zero component gets this, not ∞, so the slab test's
-/// `plane·inv − origin·inv` never meets 0·∞ or ∞ − ∞ (coordinates stay below 10⁸ m).
-const MAX_INVERSE: f32 = 1e30;
-
-fn safe_inverse(x: f32) -> f32 {
-    // Clamping at 1/ε instead (as before) let a ray in a mirror plane, its origin 1e-10 off it
-    // by rounding, "leave" the seam's boxes within the scene: the whole plane missed the head.
-    if x == 0.0 {
-        MAX_INVERSE.copysign(x)
-    } else {
-        (1.0 / x).clamp(-MAX_INVERSE, MAX_INVERSE)
-    }
-}
-
-impl Ray {
-    /// A ray from `origin` along `direction`, accepting hits with `tmin < t < tmax`.
-    #[must_use]
-    pub fn new(origin: Vec3A, direction: Vec3A, tmin: f32, tmax: f32) -> Self {
-        let abs = direction.abs();
-        let kz = if abs.x >= abs.y && abs.x >= abs.z {
-            0
-        } else if abs.y >= abs.z {
-            1
-        } else {
-            2
-        };
-        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
-        let dz = direction[kz];
-        let shear = Vec3A::new(direction[kx] / dz, direction[ky] / dz, 1.0 / dz);
-        let inv_direction =
-            Vec3A::new(safe_inverse(direction.x), safe_inverse(direction.y), safe_inverse(direction.z));
-        let negative = [inv_direction.x < 0.0, inv_direction.y < 0.0, inv_direction.z < 0.0];
-        let origin_scaled = origin * inv_direction;
-        Self { origin, direction, tmin, tmax, inv_direction, origin_scaled, negative, shear, kz: kz as u8 }
-    }
-
-    /// The point at distance `t`.
-    #[must_use]
-    pub fn at(&self, t: f32) -> Vec3A {
-        self.origin + self.direction * t
-    }
-}
-
-/// Where a ray hit: distance and barycentrics (P = (1−b1−b2)·v0 + b1·v1 + b2·v2) of the
-/// triangle in BVH order.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit {
-    /// Distance along the ray, in units of its direction.
-    pub t: f32,
-    /// Index into the scene's triangles in BVH order.
-    pub slot: u32,
-    /// Barycentric weight of the second vertex.
-    pub b1: f32,
-    /// Barycentric weight of the third vertex.
-    pub b2: f32,
-}
 
 /// A reference to a child: an inner flat node (`count == 0`) or a leaf of `count` (≤ 15)
 /// triangle groups starting at a group index, packed as `count << 28 | index`.

@@ -8,7 +8,7 @@
 
 use glam::{BVec4A, Mat4, Vec3A, Vec4};
 
-use super::traverse::{Hit, Ray};
+use super::ray::{Hit, Ray};
 
 /// A triangle's three vertices, stored in BVH order.
 #[derive(Clone, Copy, Debug, Default)]
@@ -259,7 +259,7 @@ impl TriangleGroup {
             let mask = exact_zero.bitmask();
             for lane in 0..4 {
                 if mask & (1 << lane) != 0 {
-                    let limit = if best.is_some() { super::packet::next_float_up(best_t) } else { best_t };
+                    let limit = if best.is_some() { super::ray::next_float_up(best_t) } else { best_t };
                     if let Some((t, b1, b2)) = intersect_triangle::<KZ>(&self.lane(lane), ray, limit) {
                         let hit = Hit { t, slot: self.slots[lane], b1, b2 };
                         if best.is_none_or(|b| t < b.t || (t == b.t && hit.slot < b.slot)) {
