@@ -64,7 +64,7 @@ fn blessing_is_refused_under_ci() {
     // Run the refusal in a child process so the variable does not leak into other tests.
     if std::env::var_os("YANIMOJI_BLESS_CHILD").is_some() {
         let err = golden::bless(&cases, &root, &root.join("scratch"), &producer(1.0)).unwrap_err();
-        assert!(err.contains("CI"), "{err}");
+        assert!(err.to_string().contains("CI"), "{err}");
         assert!(!root.join("disc.png").exists());
         return;
     }

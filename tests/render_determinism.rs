@@ -25,7 +25,7 @@ fn threads_and_tile_sizes_do_not_change_a_byte() {
             })
             .collect();
         let bytes: Vec<Vec<u8>> =
-            films.iter().map(|f| png::encode(f, Tonemap::Filmic, false).unwrap()).collect();
+            films.iter().map(|f| png::encode(f, Tonemap::Filmic, png::Channels::Rgb).unwrap()).collect();
         for (i, f) in films.iter().enumerate().skip(1) {
             let same = f
                 .beauty

@@ -80,7 +80,7 @@ fn a_synth_line_renders_with_its_camera_and_identity() {
     // And the command drew exactly that scene through exactly that camera.
     let settings = Settings { samples_per_pixel: 1, ..Settings::default() };
     let film = yanimoji::render::render(&scene, &camera, &settings, &|_, _| {}).unwrap();
-    let expected = png::encode(&film, Tonemap::None, false).unwrap();
+    let expected = png::encode(&film, Tonemap::None, png::Channels::Rgb).unwrap();
     let expected = image::load_from_memory(&expected).unwrap().to_rgb8();
     assert!(expected == image.to_rgb8(), "the command's frame differs from the scene the line describes");
     std::fs::remove_dir_all(&dir).unwrap();

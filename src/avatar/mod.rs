@@ -12,6 +12,8 @@ mod material;
 mod morph;
 pub mod observability;
 
+/// The weights [`Avatar::morph`] takes (parsed and checked in `blendshape`).
+pub use crate::blendshape::MorphWeights;
 pub use container::glb_bytes;
 pub use material::{Material, Texture};
 
@@ -19,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Affine3A, Vec2, Vec3, Vec4};
 
-use crate::blendshape::{Blendshape, Weights};
+use crate::blendshape::Blendshape;
 
 /// Where the bundled avatar lives, relative to the repository root: every command's default
 /// `--avatar`. The program carries a copy of it, which [`load`] reads when this path is asked for
@@ -164,25 +166,6 @@ impl Avatar {
     #[must_use]
     pub fn vertex_count(&self) -> usize {
         self.deformation.base_positions.len()
-    }
-}
-
-/// The weights that drive an avatar's morph targets.
-///
-/// A target whose index is in `by_index` takes that weight; otherwise a target mapped to a
-/// blendshape takes `blendshapes[b]`; otherwise it keeps the file's default weight (the node's
-/// `weights`, else the mesh's).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct MorphWeights {
-    /// Weights by blendshape, for targets whose names map to one.
-    pub blendshapes: Weights,
-    /// Explicit `(target index, weight)` overrides, for any mesh's target of that index.
-    pub by_index: Vec<(usize, f32)>,
-}
-
-impl From<Weights> for MorphWeights {
-    fn from(blendshapes: Weights) -> Self {
-        Self { blendshapes, by_index: Vec::new() }
     }
 }
 

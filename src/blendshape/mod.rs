@@ -4,8 +4,10 @@
 //! `faces.md` §2 (Apple `ARFaceAnchor.BlendShapeLocation`, MediaPipe `face_blendshapes_graph.cc`).
 //! `_L`/`_R` are the *subject's* left and right, as in ARKit.
 
+mod morph_weights;
 mod weights;
 
+pub use morph_weights::MorphWeights;
 pub use weights::{Weights, WeightsError};
 
 use std::fmt;

@@ -29,6 +29,14 @@ pub enum WeightsError {
     /// The JSON is not an object of names to numbers.
     #[error("weights JSON: {0}")]
     Json(String),
+    /// A weight is outside [0, 1].
+    #[error("{name}={value} is outside [0, 1]")]
+    OutOfRange {
+        /// The blendshape, or `target N`.
+        name: String,
+        /// The weight.
+        value: f32,
+    },
 }
 
 /// One weight per blendshape, indexed by [`Blendshape`]; 0 is neutral, 1 the full shape.

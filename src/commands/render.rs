@@ -13,18 +13,17 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::render_input::{
     check_angles, check_directory, check_weights_fit, check_weights_range, missing_blendshapes,
-    output_format, parse_size, parse_vec3, parse_weights, read_sequence, resolve_shard, weights_from_json,
-    Format, SequenceFrame,
+    output_format, parse_size, parse_vec3, read_sequence, resolve_shard, Format, SequenceFrame,
 };
 use super::render_preview::{frame_rate, Preview};
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
 use yanimoji::camera::Camera;
-use yanimoji::face::presets::Preset;
-use yanimoji::face::{Generator, Identity};
+use yanimoji::face::presets::{Preset, PresetParser};
+use yanimoji::face::Generator;
 use yanimoji::output::exr::{self, ExrPrecision};
-use yanimoji::output::png::{self, Tonemap};
-use yanimoji::render::{framing, DirectionalLight, Environment, Film, Integrator, Scene, Settings};
+use yanimoji::output::png::{self, Channels, Tonemap};
+use yanimoji::render::{framing, DirectionalLight, Environment, Film, Frame, Integrator, Renderer, Settings};
 use yanimoji::{Blendshape, HeadPose};
 
 /// Flags of `yanimoji render`.
@@ -40,10 +39,9 @@ pub struct RenderArgs {
     /// Morph weights from a JSON object of names (or target indices) to numbers.
     #[arg(long, conflicts_with = "preset")]
     pub weights_file: Option<PathBuf>,
-    /// A named expression (neutral, smile, surprise, anger, sadness, disgust, fear, wink_left,
-    /// wink_right, kiss, jaw_left, jaw_right).
-    #[arg(long, conflicts_with = "weights")]
-    pub preset: Option<String>,
+    /// A named expression.
+    #[arg(long, conflicts_with = "weights", value_parser = PresetParser)]
+    pub preset: Option<Preset>,
     /// Head yaw in degrees (positive: nose to image-right).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub yaw: f32,
@@ -61,8 +59,8 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 16)]
     pub spp: u32,
     /// Light transport.
-    #[arg(long, value_enum, default_value_t = IntegratorArg::Direct)]
-    pub integrator: IntegratorArg,
+    #[arg(long, value_enum, default_value_t = Integrator::Direct)]
+    pub integrator: Integrator,
     /// Maximum bounces of the path integrator.
     #[arg(long, default_value_t = 8)]
     pub bounces: u32,
@@ -142,15 +140,6 @@ pub struct RenderArgs {
     pub out: Option<PathBuf>,
 }
 
-/// `--integrator` values.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum IntegratorArg {
-    /// Key + fill lights with shadows, sky with ambient occlusion.
-    Direct,
-    /// Unbiased path tracing with next-event estimation.
-    Path,
-}
-
 /// `--tonemap` values.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum TonemapArg {
@@ -160,35 +149,26 @@ pub enum TonemapArg {
     Filmic,
 }
 
-/// Everything one frame needs besides its weights and pose.
-struct Job {
-    avatar: Avatar,
-    camera: Camera,
-    settings: Settings,
-    tonemap: Tonemap,
-    precision: ExrPrecision,
-    pivot: Vec3,
-    /// The face model, for identity warps and the generator's camera; only when a sequence
-    /// needs them.
-    generator: Option<Generator>,
-}
-
-impl Job {
-    fn posed(&self, weights: &MorphWeights, pose: HeadPose, identity: &Identity) -> avatar::PosedMesh {
-        let mut mesh = self.avatar.morph(weights);
-        if let (Some(generator), false) = (&self.generator, identity.is_neutral()) {
-            generator.identity_warp(identity).warp_mesh(&mut mesh);
-        }
-        if pose == HeadPose::FRONTAL {
-            mesh
-        } else {
-            mesh.transformed(&pose.transform_about(self.pivot))
+impl From<TonemapArg> for Tonemap {
+    fn from(arg: TonemapArg) -> Self {
+        match arg {
+            TonemapArg::None => Tonemap::None,
+            TonemapArg::Filmic => Tonemap::Filmic,
         }
     }
+}
 
+/// How frames are written.
+struct Writer {
+    tonemap: Tonemap,
+    precision: ExrPrecision,
+    channels: Channels,
+}
+
+impl Writer {
     fn write(&self, film: &Film, path: &Path, format: Format) -> anyhow::Result<()> {
         match format {
-            Format::Png => png::write(path, film, self.tonemap, self.settings.transparent)?,
+            Format::Png => png::write(path, film, self.tonemap, self.channels)?,
             Format::Exr => exr::write(path, film, self.precision)?,
         }
         Ok(())
@@ -236,11 +216,8 @@ fn camera_for(
             h,
         ));
     }
-    let (lo, hi) = neutral
-        .bounds()
-        .with_context(|| format!("{}: the avatar has no vertices", avatar.source().display()))?;
-    let fov = args.yfov.unwrap_or(framing::DEFAULT_VERTICAL_FOV_DEG);
-    Ok(framing::front_camera_with(lo, hi, w, h, fov, framing::DEFAULT_FILL))
+    framing::avatar_camera(neutral, w, h, args.yfov)
+        .with_context(|| format!("{}: the avatar has no vertices", avatar.source().display()))
 }
 
 fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
@@ -250,10 +227,7 @@ fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
     ensure!(args.threads != Some(0), "--threads 0: at least one thread is needed");
     let mut settings = Settings {
         samples_per_pixel: args.spp,
-        integrator: match args.integrator {
-            IntegratorArg::Direct => Integrator::Direct,
-            IntegratorArg::Path => Integrator::Path,
-        },
+        integrator: args.integrator,
         max_bounces: args.bounces,
         seed: args.seed,
         threads: args.threads,
@@ -301,7 +275,7 @@ fn warn_of_missing_targets(avatar: &Avatar, frames: &[SequenceFrame]) {
 
 /// Renders with a progress bar on stderr that appears only on a terminal and only once the
 /// render has taken a second.
-fn render_with_progress(scene: &Scene, job: &Job, camera: &Camera, label: &str) -> anyhow::Result<Film> {
+fn render_with_progress(renderer: &mut Renderer<'_>, frame: &Frame<'_>, label: &str) -> anyhow::Result<Film> {
     let bar = ProgressBar::hidden();
     let interactive = std::io::stderr().is_terminal();
     let shown = AtomicBool::new(false);
@@ -318,7 +292,7 @@ fn render_with_progress(scene: &Scene, job: &Job, camera: &Camera, label: &str) 
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let film = yanimoji::render::render(scene, camera, &job.settings, &progress)?;
+    let film = renderer.render(frame, Some(&progress))?;
     bar.finish_and_clear();
     Ok(film)
 }
@@ -363,21 +337,19 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     };
     // The weights, and the flag they came from (for messages).
     let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
-        (Some(list), _) => (parse_weights(list)?, "--weights"),
+        (Some(list), _) => (MorphWeights::parse_list(list).context("--weights")?, "--weights"),
         (None, Some(file)) => {
             let text = yanimoji::input::read_text(file, yanimoji::input::Cap::Text)
                 .with_context(|| format!("--weights-file {}", file.display()))?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;
             (
-                weights_from_json(&value).with_context(|| format!("--weights-file {}", file.display()))?,
+                MorphWeights::from_json_value(&value)
+                    .with_context(|| format!("--weights-file {}", file.display()))?,
                 "--weights-file",
             )
         }
-        (None, None) => match &args.preset {
-            Some(name) => (name.parse::<Preset>().context("--preset")?.weights().into(), "--preset"),
-            None => (MorphWeights::default(), "--preset"),
-        },
+        (None, None) => (args.preset.map(|p| p.weights().into()).unwrap_or_default(), "--preset"),
     };
     check_weights_range(&weights, weights_flag)?;
     check_angles(&[("--yaw", args.yaw), ("--pitch", args.pitch), ("--roll", args.roll)])?;
@@ -386,13 +358,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         Some(frames) => {
             let times: Vec<Option<f64>> = frames.iter().map(|f| f.t_s).collect();
             let fps = frame_rate(args.animation_fps, &times)?;
-            let tonemap = match args.tonemap {
-                TonemapArg::None => Tonemap::None,
-                TonemapArg::Filmic => Tonemap::Filmic,
-            };
-            Preview::new(args.animation.as_deref(), args.video.as_deref(), fps, args.transparent, tonemap)?
+            Preview::new(
+                args.animation.as_deref(),
+                args.video.as_deref(),
+                fps,
+                Channels::of(&settings),
+                args.tonemap.into(),
+            )?
         }
-        None => Preview::new(None, None, 30.0, false, Tonemap::None)?,
+        None => Preview::new(None, None, 30.0, Channels::Rgb, Tonemap::None)?,
     };
     let avatar = avatar::load(&args.avatar).context("--avatar")?;
     match &frames {
@@ -401,10 +375,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     }
     let neutral = avatar.morph(&MorphWeights::default());
     let camera = camera_for(&args, &avatar, &neutral, size)?;
-    let pivot = avatar
-        .head_pivot()
-        .or_else(|| neutral.bounds().map(|(lo, hi)| 0.5 * (lo + hi)))
-        .unwrap_or(Vec3::ZERO);
+    // The face model, for identity warps and the generator's camera; only when a sequence
+    // needs them.
     let generator = match &frames {
         Some(frames) if frames.iter().any(|f| !f.identity.is_neutral() || f.camera.is_some()) => {
             Some(Generator::from_avatar(&avatar).with_context(|| {
@@ -417,30 +389,20 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         }
         _ => None,
     };
-    let job = Job {
-        camera,
-        generator,
-        settings,
-        tonemap: match args.tonemap {
-            TonemapArg::None => Tonemap::None,
-            TonemapArg::Filmic => Tonemap::Filmic,
-        },
+    let writer = Writer {
+        tonemap: args.tonemap.into(),
         precision: if args.exr_float { ExrPrecision::Float } else { ExrPrecision::Half },
-        pivot,
-        avatar,
+        channels: Channels::of(&settings),
     };
+    let mut renderer = Renderer::new(&avatar, camera, settings);
     let Some(frames) = frames else {
         let pose = HeadPose::from_degrees(args.yaw, args.pitch, args.roll);
-        let posed = job.posed(&weights, pose, &Identity::NEUTRAL);
-        let scene =
-            Scene::build(job.avatar.topology(), &posed, job.avatar.materials(), job.avatar.textures());
-        let film = render_with_progress(&scene, &job, &job.camera, "render")?;
+        let film = render_with_progress(&mut renderer, &Frame::new(&weights).posed(pose), "render")?;
         let out = args.out.as_deref().context("--out is checked above")?;
-        job.write(&film, out, format)?;
+        writer.write(&film, out, format)?;
         return Ok(Outcome::Ok);
     };
     let (k, n) = shard.unwrap_or((0, 1));
-    let mut scene: Option<Scene> = None;
     let camera_flags = args.camera_pos.is_some() || args.gltf_camera.is_some();
     let mut skipped = 0;
     if args.skip_existing {
@@ -458,7 +420,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
                 continue;
             }
         }
-        let camera = match (&frame.camera, &job.generator, camera_flags) {
+        let camera = match (&frame.camera, &generator, camera_flags) {
             (Some(record), Some(generator), false) => {
                 let camera = record
                     .to_camera(generator.camera().world_from_camera)
@@ -468,25 +430,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
                     None => camera,
                 }
             }
-            _ => job.camera,
+            _ => *renderer.camera(),
         };
-        let posed = job.posed(&frame.weights, frame.pose, &frame.identity);
+        let warp = generator
+            .as_ref()
+            .filter(|_| !frame.identity.is_neutral())
+            .map(|g| g.identity_warp(&frame.identity));
         // One BVH build, then a refit per frame (same topology; see benches/render.rs).
-        match scene.as_mut() {
-            Some(s) => s.update(&posed),
-            None => {
-                scene = Some(Scene::build(
-                    job.avatar.topology(),
-                    &posed,
-                    job.avatar.materials(),
-                    job.avatar.textures(),
-                ))
-            }
-        }
-        let scene = scene.as_ref().expect("built above");
-        let film = render_with_progress(scene, &job, &camera, &format!("frame {index}"))?;
+        let frame = Frame::new(&frame.weights).posed(frame.pose).warped(warp.as_ref()).through(camera);
+        let film = render_with_progress(&mut renderer, &frame, &format!("frame {index}"))?;
         if let Some(dir) = &args.out {
-            job.write(&film, &dir.join(frame_name(index)), format)?;
+            writer.write(&film, &dir.join(frame_name(index)), format)?;
         }
         preview.push(&film)?;
     }

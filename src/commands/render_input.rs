@@ -108,46 +108,6 @@ fn parse_shard(text: &str) -> anyhow::Result<(usize, usize)> {
     }
 }
 
-/// `--weights` items: names go to the blendshapes, bare indices to `by_index`.
-pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
-    let mut names = Vec::new();
-    let mut by_index = Vec::new();
-    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        match item.split_once('=') {
-            Some((key, value)) if key.trim().parse::<usize>().is_ok() => {
-                let weight = yanimoji::input::number::parse_f32(value)
-                    .with_context(|| format!("--weights: `{item}`: the weight is not a finite number"))?;
-                by_index.push((key.trim().parse().unwrap_or(0), weight));
-            }
-            _ => names.push(item),
-        }
-    }
-    let blendshapes = Weights::parse_list(&names.join(",")).context("--weights")?;
-    Ok(MorphWeights { blendshapes, by_index })
-}
-
-/// `--weights-file`'s JSON object: blendshape names (seed or ARKit) and, for any model's
-/// targets, bare indices (`{"0": 1.0}`), as `--weights` takes them.
-pub(super) fn weights_from_json(value: &serde_json::Value) -> anyhow::Result<MorphWeights> {
-    // Anything but an object gets the blendshape parser's own message.
-    let Some(object) = value.as_object() else { return Ok(Weights::from_json_value(value)?.into()) };
-    let mut named = serde_json::Map::new();
-    let mut by_index = Vec::new();
-    for (key, weight) in object {
-        match key.trim().parse::<usize>() {
-            Ok(index) => {
-                let weight = yanimoji::input::number::json_f32(weight)
-                    .with_context(|| format!("target {index}: the weight is not a finite number"))?;
-                by_index.push((index, weight));
-            }
-            Err(_) => {
-                named.insert(key.clone(), weight.clone());
-            }
-        }
-    }
-    Ok(MorphWeights { blendshapes: Weights::from_json_value(&named.into())?, by_index })
-}
-
 /// The blendshapes `weights` moves (non-zero) that no morph target of `avatar` maps to.
 pub(super) fn missing_blendshapes(avatar: &Avatar, weights: &Weights) -> Vec<Blendshape> {
     weights
@@ -157,18 +117,10 @@ pub(super) fn missing_blendshapes(avatar: &Avatar, weights: &Weights) -> Vec<Ble
         .collect()
 }
 
-/// Refuses weights the avatar cannot show: a non-zero blendshape weight with no target mapped to
-/// it, or a target index no mesh has. `what` names the flag.
-/// Checks weights as `synth` and the golden manifest do: every one in [0, 1] (a weight outside
-/// extrapolates the morph targets into garbage geometry).
+/// Checks weights as `synth` and the golden manifest do: every one in [0, 1]. `what` names the
+/// flag.
 pub(super) fn check_weights_range(weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
-    if let Some((b, v)) = weights.blendshapes.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
-        bail!("{what}: {b}={v} is outside [0, 1]");
-    }
-    if let Some((i, v)) = weights.by_index.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
-        bail!("{what}: target {i}={v} is outside [0, 1]");
-    }
-    Ok(())
+    weights.check_unit_range().with_context(|| what.to_owned())
 }
 
 /// Checks head angles from the command line: finite, within ±180°.
@@ -182,6 +134,8 @@ pub(super) fn check_angles(angles: &[(&str, f32)]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Refuses weights the avatar cannot show: a non-zero blendshape weight with no target mapped to
+/// it, or a target index no mesh has. `what` names the flag.
 pub(super) fn check_weights_fit(avatar: &Avatar, weights: &MorphWeights, what: &str) -> anyhow::Result<()> {
     let targets = avatar.morph_targets();
     let names = || {

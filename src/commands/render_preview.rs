@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, ensure, Context};
 
 use yanimoji::output::animation::{encode_apng, encode_gif, Frames};
-use yanimoji::output::png::Tonemap;
+use yanimoji::output::png::{Channels, Tonemap};
 use yanimoji::output::{atomic, video};
 use yanimoji::render::Film;
 
@@ -24,7 +24,7 @@ pub(super) struct Preview {
     animation: Option<(PathBuf, Kind)>,
     video: Option<PathBuf>,
     fps: f64,
-    with_alpha: bool,
+    channels: Channels,
     tonemap: Tonemap,
     frames: Option<Frames>,
 }
@@ -47,7 +47,7 @@ impl Preview {
         animation: Option<&Path>,
         video: Option<&Path>,
         fps: f64,
-        with_alpha: bool,
+        channels: Channels,
         tonemap: Tonemap,
     ) -> anyhow::Result<Self> {
         let animation = animation
@@ -68,7 +68,7 @@ impl Preview {
                 bail!("--video {}: {}", path.display(), video::INSTALL_HINT);
             }
         }
-        Ok(Self { animation, video: video.map(Path::to_path_buf), fps, with_alpha, tonemap, frames: None })
+        Ok(Self { animation, video: video.map(Path::to_path_buf), fps, channels, tonemap, frames: None })
     }
 
     /// Whether any preview is asked for.
@@ -91,7 +91,7 @@ impl Preview {
         let Some(frames) = &self.frames else { return Ok(()) };
         if let Some((path, kind)) = &self.animation {
             let bytes = match kind {
-                Kind::Apng => encode_apng(frames, self.with_alpha),
+                Kind::Apng => encode_apng(frames, self.channels),
                 Kind::Gif => encode_gif(frames),
             };
             let bytes =

@@ -182,10 +182,14 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
         let entries =
             if args.presets { expression::preset_entries() } else { expression::blendshape_entries(&shapes) };
         let bar = progress_bar(entries.len());
-        let sheet =
-            sheet::render_sheet(&mut renderer, &entries, args.columns, args.landmarks.is_some(), &|n| {
-                bar.set_position(n as u64)
-            })?;
+        let overlay = if args.landmarks.is_some() {
+            sheet::LandmarkOverlay::Drawn
+        } else {
+            sheet::LandmarkOverlay::Hidden
+        };
+        let sheet = sheet::render_sheet(&mut renderer, &entries, args.columns, overlay, &|n| {
+            bar.set_position(n as u64)
+        })?;
         bar.finish_and_clear();
         if args.exr {
             let beauty: Vec<_> = sheet.tiles.iter().map(|t| t.beauty.clone()).collect();

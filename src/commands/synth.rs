@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 
+use yanimoji::face::presets::PresetParser;
 use yanimoji::face::{self, sequence, Contour, FaceParams, Generator, Identity, Noise, Preset, Sequence};
 use yanimoji::landmarks::LandmarksFormat;
 use yanimoji::output::{atomic, distinct};
@@ -29,10 +30,9 @@ pub struct SynthArgs {
     /// Fixed weights for every frame, `NAME=V,...` (seed or ARKit names, values in [0, 1]).
     #[arg(long, conflicts_with = "preset")]
     weights: Option<String>,
-    /// A named expression for every frame (neutral, smile, surprise, anger, sadness, disgust,
-    /// fear, wink_left, wink_right, kiss, jaw_left, jaw_right).
-    #[arg(long)]
-    preset: Option<String>,
+    /// A named expression for every frame.
+    #[arg(long, value_parser = PresetParser)]
+    preset: Option<Preset>,
     /// Fixed yaw for every frame, degrees (> 0: nose to image-right).
     #[arg(long, allow_negative_numbers = true)]
     yaw: Option<f32>,
@@ -101,7 +101,7 @@ pub enum Format {
 fn weights_from(args: &SynthArgs) -> anyhow::Result<Option<Weights>> {
     let weights = match (&args.weights, &args.preset) {
         (Some(list), _) => Some(Weights::parse_list(list).context("--weights")?),
-        (None, Some(name)) => Some(name.parse::<Preset>().context("--preset")?.weights()),
+        (None, Some(preset)) => Some(preset.weights()),
         (None, None) => None,
     };
     if let Some(w) = &weights {
@@ -237,7 +237,9 @@ mod tests {
             assert!(!err.contains("nonexistent"), "{extra:?} should fail before loading: {err}");
             err
         };
-        assert!(fails(&["--preset", "grin"]).contains("--preset"));
+        // Presets are checked by the flag's parser, before `run`.
+        let grin = Wrapper::try_parse_from(["synth", "--preset", "grin"]).err().map(|e| e.to_string());
+        assert!(grin.is_some_and(|e| e.contains("--preset") && e.contains("unknown preset")));
         assert!(fails(&["--weights", "Jaw=1"]).contains("--weights"));
         assert!(fails(&["--weights", "JawOpen=2"]).contains("outside"));
         assert!(fails(&["--noise-px", "NaN"]).contains("--noise-px"));

@@ -10,8 +10,11 @@ use std::str::FromStr;
 
 use crate::blendshape::{Blendshape, Weights};
 
-/// A named expression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A named expression: `--preset` (through [`PresetParser`]) and the golden manifest's `preset`
+/// take its snake_case names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
 pub enum Preset {
     /// Everything at rest.
     Neutral,
@@ -129,6 +132,30 @@ impl FromStr for Preset {
     }
 }
 
+/// The value parser of a `--preset` flag: clap lists [`Preset`]'s names (help, completions) and
+/// refuses others with [`UnknownPreset`]'s message, which names them too.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PresetParser;
+
+impl clap::builder::TypedValueParser for PresetParser {
+    type Value = Preset;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Preset, clap::Error> {
+        let parse = |text: &str| text.parse::<Preset>();
+        parse.parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        let variants = <Preset as clap::ValueEnum>::value_variants();
+        Some(Box::new(variants.iter().filter_map(clap::ValueEnum::to_possible_value)))
+    }
+}
+
 /// `shape` alone from 0 to 1 in `steps` evenly spaced weights (both ends included); one step is
 /// the full shape.
 #[must_use]
@@ -152,6 +179,17 @@ mod tests {
         }
         let err = "grin".parse::<Preset>().unwrap_err().to_string();
         assert!(err.contains("grin") && err.contains("wink_left"), "{err}");
+    }
+
+    #[test]
+    fn serde_and_clap_take_the_same_names() {
+        for p in Preset::ALL {
+            let json = serde_json::to_string(&p).unwrap();
+            assert_eq!(json, format!("\"{}\"", p.name()));
+            assert_eq!(serde_json::from_str::<Preset>(&json).unwrap(), p);
+            let value = clap::ValueEnum::to_possible_value(&p).unwrap();
+            assert_eq!(value.get_name(), p.name());
+        }
     }
 
     #[test]

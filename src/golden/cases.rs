@@ -1,5 +1,6 @@
 //! Produces a golden case's actual image: a frame through the sheets' tile renderer (PNG, or EXR
-//! with AOVs), an expression sheet, or a round-trip sheet.
+//! with AOVs), a frame as `yanimoji render` frames and writes it, an expression sheet, or a
+//! round-trip sheet.
 
 use std::path::Path;
 
@@ -9,23 +10,17 @@ use crate::face::{Generator, Identity};
 use crate::mapper::solve::SolveSettings;
 use crate::output::{atomic, exr, png};
 use crate::pose::HeadPose;
-use crate::render::{Integrator, Settings};
+use crate::render::{framing, Film, Frame, Renderer, Settings};
 use crate::report::{self, MapperChoice, RoundTripSpec};
-use crate::sheet::{self, expression, TileRenderer};
+use crate::sheet::{self, expression, LandmarkOverlay, TileRenderer};
 
+use super::error::GoldenError;
 use super::manifest::{Case, CaseKind, OutputKind};
 
-fn weights_of(case: &Case) -> Result<MorphWeights, String> {
-    super::validate::weights(case)
-}
-
-fn settings_of(case: &Case) -> Result<Settings, String> {
-    let integrator = match case.integrator.as_str() {
-        "direct" => Integrator::Direct,
-        "path" => Integrator::Path,
-        other => return Err(format!("integrator `{other}`: expected direct or path")),
-    };
-    Ok(Settings { samples_per_pixel: case.spp, integrator, ..Settings::default() })
+/// The settings `yanimoji render --spp N --integrator I` uses for a case (the command's other
+/// defaults are `Settings::default()`'s).
+fn settings_of(case: &Case) -> Settings {
+    Settings { samples_per_pixel: case.spp, integrator: case.integrator, ..Settings::default() }
 }
 
 fn classes(avatar: &Avatar) -> [observability::ObservabilityClass; Blendshape::COUNT] {
@@ -33,44 +28,60 @@ fn classes(avatar: &Avatar) -> [observability::ObservabilityClass; Blendshape::C
         .map_or([observability::ObservabilityClass::Unobservable; Blendshape::COUNT], |t| t.classes())
 }
 
+/// Writes a frame as `yanimoji render` does: PNG without tonemapping (RGB unless the background
+/// is transparent), or half-float EXR.
+fn write_frame(case: &Case, film: &Film, settings: &Settings, out: &Path) -> Result<(), GoldenError> {
+    match case.output {
+        OutputKind::Png => png::write(out, film, png::Tonemap::None, png::Channels::of(settings))?,
+        OutputKind::Exr => exr::write(out, film, exr::ExrPrecision::Half)?,
+    }
+    Ok(())
+}
+
+/// A frame through `yanimoji render`'s own path: its default camera (the neutral mesh framed by
+/// [`framing::avatar_camera`]), the frame [`Renderer`] and the command's writer.
+fn render_command_frame(case: &Case, avatar: &Avatar, out: &Path) -> Result<(), GoldenError> {
+    let [w, h] = case.size;
+    let neutral = avatar.morph(&MorphWeights::default());
+    let camera = framing::avatar_camera(&neutral, w, h, None)
+        .ok_or_else(|| GoldenError::Unsupported("the avatar has no vertices".into()))?;
+    let settings = settings_of(case);
+    let mut renderer = Renderer::new(avatar, camera, settings.clone());
+    let pose = HeadPose::from_degrees(case.yaw, case.pitch, case.roll);
+    let weights = super::validate::weights(case)?;
+    let film = renderer.render(&Frame::new(&weights).posed(pose), None)?;
+    write_frame(case, &film, &settings, out)
+}
+
 /// Renders `case` (avatar path relative to `root`) into `out`.
 ///
 /// # Errors
 /// The avatar does not load, or the case is malformed or cannot render.
-pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
+pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), GoldenError> {
     super::validate::case(case)?;
-    let avatar = avatar::load(&root.join(&case.avatar)).map_err(|e| e.to_string())?;
+    let avatar = avatar::load(&root.join(&case.avatar))?;
+    if case.kind == CaseKind::RenderCommand {
+        return render_command_frame(case, &avatar, out);
+    }
     let generator = Generator::from_avatar(&avatar).ok();
     let [w, h] = case.size;
-    let mut renderer = TileRenderer::new(&avatar, generator.as_ref(), w, h, settings_of(case)?);
+    let settings = settings_of(case);
+    let mut renderer = TileRenderer::new(&avatar, generator.as_ref(), w, h, settings.clone());
     let pixmap = match case.kind {
-        CaseKind::Render => {
+        CaseKind::Render | CaseKind::RenderCommand => {
             let pose = HeadPose::from_degrees(case.yaw, case.pitch, case.roll);
-            let film = renderer
-                .render_film(&weights_of(case)?, &pose, &Identity::NEUTRAL)
-                .map_err(|e| e.to_string())?;
-            return match case.output {
-                OutputKind::Png => {
-                    png::write(out, &film, png::Tonemap::None, false).map_err(|e| e.to_string())
-                }
-                OutputKind::Exr => exr::write(out, &film, exr::ExrPrecision::Half).map_err(|e| e.to_string()),
-            };
+            let film = renderer.render_film(&super::validate::weights(case)?, &pose, &Identity::NEUTRAL)?;
+            return write_frame(case, &film, &settings, out);
         }
         CaseKind::Sheet => {
             let columns = case.count.unwrap_or(8);
-            sheet::render_sheet(
-                &mut renderer,
-                &expression::blendshape_entries(&Blendshape::ALL),
-                columns,
-                false,
-                &|_| {},
-            )
-            .map_err(|e| e.to_string())?
-            .pixmap
+            let entries = expression::blendshape_entries(&Blendshape::ALL);
+            sheet::render_sheet(&mut renderer, &entries, columns, LandmarkOverlay::Hidden, &|_| {})?.pixmap
         }
         CaseKind::RoundtripSheet => {
-            let generator =
-                generator.as_ref().ok_or("a round-trip sheet needs an avatar with landmark anchors")?;
+            let generator = generator.as_ref().ok_or_else(|| {
+                GoldenError::Unsupported("a round-trip sheet needs an avatar with landmark anchors".into())
+            })?;
             let count = case.count.unwrap_or(3) as usize;
             let spec = RoundTripSpec { count, samples_per_identity: count, ..RoundTripSpec::default() };
             let result = report::run(
@@ -79,14 +90,13 @@ pub fn produce(case: &Case, root: &Path, out: &Path) -> Result<(), String> {
                 &spec,
                 &MapperChoice::Solve(SolveSettings::default()),
             )
-            .map_err(|e| e.to_string())?;
-            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, None, &|_| {})
-                .map_err(|e| e.to_string())?
+            .map_err(|e| GoldenError::RoundTrip(e.to_string()))?;
+            sheet::render_roundtrip_sheet(&mut renderer, &result.samples, None, &|_| {})?
         }
     };
     if case.output != OutputKind::Png {
-        return Err("sheets are PNG cases".into());
+        return Err(GoldenError::Unsupported("sheets are PNG cases".into()));
     }
-    let bytes = pixmap.encode_png().map_err(|e| e.to_string())?;
-    atomic::write(out, &bytes).map_err(|e| e.to_string())
+    let bytes = pixmap.encode_png().map_err(|e| GoldenError::Png(e.to_string()))?;
+    Ok(atomic::write(out, &bytes)?)
 }

@@ -5,14 +5,21 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::error::GoldenError;
 use crate::compare::Tolerance;
+use crate::face::Preset;
+use crate::render::Integrator;
 
 /// What a case renders.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CaseKind {
-    /// One ray-traced frame of an avatar.
+    /// One ray-traced frame of an avatar through the sheets' tile renderer (framed on the
+    /// landmark anchors).
     Render,
+    /// One ray-traced frame as `yanimoji render` makes it: its default camera on the neutral
+    /// mesh, the same renderer and PNG or EXR writer.
+    RenderCommand,
     /// An expression sheet.
     Sheet,
     /// A round-trip sheet (truth renders over recovered renders and their difference).
@@ -63,9 +70,9 @@ pub struct Case {
     /// The avatar, relative to the repository root.
     #[serde(default = "default_avatar")]
     pub avatar: PathBuf,
-    /// An expression preset name.
+    /// An expression preset.
     #[serde(default)]
-    pub preset: Option<String>,
+    pub preset: Option<Preset>,
     /// `NAME=VALUE,...` weights (indices allowed for non-face models).
     #[serde(default)]
     pub weights: Option<String>,
@@ -85,8 +92,8 @@ pub struct Case {
     #[serde(default = "default_spp")]
     pub spp: u32,
     /// `direct` or `path`.
-    #[serde(default = "default_integrator")]
-    pub integrator: String,
+    #[serde(default)]
+    pub integrator: Integrator,
     /// PNG or EXR.
     #[serde(default = "default_output")]
     pub output: OutputKind,
@@ -109,9 +116,6 @@ fn default_size() -> [u32; 2] {
 }
 fn default_spp() -> u32 {
     4
-}
-fn default_integrator() -> String {
-    "direct".into()
 }
 fn default_output() -> OutputKind {
     OutputKind::Png
@@ -166,7 +170,7 @@ impl Manifest {
             return Err(err(format!("case `{}` is listed twice", pair[0])));
         }
         for case in &manifest.cases {
-            super::validate::case(case).map_err(err)?;
+            super::validate::case(case).map_err(|e| err(e.to_string()))?;
         }
         Ok(manifest)
     }
@@ -175,14 +179,14 @@ impl Manifest {
     ///
     /// # Errors
     /// A name that is not in the manifest.
-    pub fn select(&self, names: &[String]) -> Result<Vec<&Case>, String> {
+    pub fn select(&self, names: &[String]) -> Result<Vec<&Case>, GoldenError> {
         if names.is_empty() {
             return Ok(self.cases.iter().collect());
         }
         names
             .iter()
             .map(|n| {
-                self.cases.iter().find(|c| &c.name == n).ok_or_else(|| format!("no golden case named `{n}`"))
+                self.cases.iter().find(|c| &c.name == n).ok_or_else(|| GoldenError::UnknownCase(n.clone()))
             })
             .collect()
     }
@@ -236,5 +240,14 @@ mod tests {
         assert!(no_reason.is_err());
         let typo = toml::from_str::<Manifest>("[[case]]\nname = \"a\"\nyaww = 3\n");
         assert!(typo.is_err());
+    }
+
+    #[test]
+    fn presets_and_integrators_are_checked_when_read() {
+        let read = |line: &str| toml::from_str::<Manifest>(&format!("[[case]]\nname = \"a\"\n{line}\n"));
+        assert_eq!(read("preset = \"wink_left\"").unwrap().cases[0].preset, Some(Preset::WinkLeft));
+        assert_eq!(read("integrator = \"path\"").unwrap().cases[0].integrator, Integrator::Path);
+        assert!(read("preset = \"grin\"").unwrap_err().to_string().contains("grin"));
+        assert!(read("integrator = \"magic\"").unwrap_err().to_string().contains("magic"));
     }
 }

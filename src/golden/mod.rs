@@ -2,10 +2,12 @@
 //! blessed image, write the artifacts a person reviews, and bless new goldens on request.
 
 pub mod cases;
+pub mod error;
 pub mod manifest;
 mod report;
 pub mod validate;
 
+pub use error::{CaseError, GoldenError};
 pub use manifest::{Case, CaseKind, Manifest, OutputKind};
 
 use std::path::{Path, PathBuf};
@@ -16,7 +18,7 @@ use crate::compare::{self, Comparison, Raster, Verdict};
 use crate::output::atomic;
 
 /// Renders a case's image into the given file (its extension says PNG or EXR).
-pub type Producer<'a> = dyn Fn(&Case, &Path) -> Result<(), String> + Sync + 'a;
+pub type Producer<'a> = dyn Fn(&Case, &Path) -> Result<(), GoldenError> + Sync + 'a;
 
 /// The result of checking one case.
 #[derive(Clone, Debug, Serialize)]
@@ -98,7 +100,7 @@ pub fn check_case(case: &Case, golden_dir: &Path, out_dir: &Path, produce: &Prod
     let tolerance = case.tolerance();
     let comparison = compare::compare(&expected, &actual, &tolerance);
     if let Err(e) = write_visuals(&artifacts, &expected, &actual, tolerance.max_channel_diff) {
-        return failed(e);
+        return failed(e.to_string());
     }
     CaseResult {
         name: case.name.clone(),
@@ -114,10 +116,10 @@ fn write_visuals(
     expected: &Raster,
     actual: &Raster,
     max_channel_diff: f32,
-) -> Result<(), String> {
-    let png = |name: &str, w: usize, h: usize, rgba: &[u8]| -> Result<(), String> {
+) -> Result<(), GoldenError> {
+    let png = |name: &str, w: usize, h: usize, rgba: &[u8]| -> Result<(), GoldenError> {
         let bytes = encode_png(w as u32, h as u32, rgba)?;
-        atomic::write(&dir.join(name), &bytes).map_err(|e| e.to_string())
+        Ok(atomic::write(&dir.join(name), &bytes)?)
     };
     png("expected.png", expected.width, expected.height, &expected.to_display_rgba8())?;
     png("actual_view.png", actual.width, actual.height, &actual.to_display_rgba8())?;
@@ -138,25 +140,25 @@ fn write_visuals(
 ///
 /// # Errors
 /// The pixel buffer does not match the size.
-pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, String> {
+pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, GoldenError> {
     let image = image::RgbaImage::from_raw(width, height, rgba.to_vec())
-        .ok_or("pixel buffer does not match the size")?;
+        .ok_or_else(|| GoldenError::Png("pixel buffer does not match the size".into()))?;
     let mut bytes = Vec::new();
     image
         .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| GoldenError::Png(e.to_string()))?;
     Ok(bytes)
 }
 
 /// The same pixels re-encoded with the strongest PNG compression: goldens compare by decoded
 /// pixels, so only their size changes (the repository keeps them small).
-fn recompress_png(bytes: &[u8]) -> Result<Vec<u8>, String> {
+fn recompress_png(bytes: &[u8]) -> Result<Vec<u8>, GoldenError> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let decoded =
-        image::load_from_memory_with_format(bytes, image::ImageFormat::Png).map_err(|e| e.to_string())?;
+    let png = |e: image::ImageError| GoldenError::Png(e.to_string());
+    let decoded = image::load_from_memory_with_format(bytes, image::ImageFormat::Png).map_err(png)?;
     let mut out = Vec::new();
     let encoder = PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive);
-    decoded.write_with_encoder(encoder).map_err(|e| e.to_string())?;
+    decoded.write_with_encoder(encoder).map_err(png)?;
     Ok(out)
 }
 
@@ -170,14 +172,14 @@ pub fn check(
     golden_dir: &Path,
     out_dir: &Path,
     produce: &Producer<'_>,
-) -> Result<CheckReport, String> {
-    std::fs::create_dir_all(out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
+) -> Result<CheckReport, GoldenError> {
+    std::fs::create_dir_all(out_dir).map_err(GoldenError::io(out_dir))?;
     let results = cases.iter().map(|case| check_case(case, golden_dir, out_dir, produce)).collect();
     let report = CheckReport { cases: results, unreferenced: manifest.unreferenced(golden_dir) };
-    let json = serde_json::to_vec_pretty(&report).map_err(|e| e.to_string())?;
-    atomic::write(&out_dir.join("results.json"), &json).map_err(|e| e.to_string())?;
+    let json = serde_json::to_vec_pretty(&report)?;
+    atomic::write(&out_dir.join("results.json"), &json)?;
     let html = report::html(&report);
-    atomic::write(&out_dir.join("report.html"), html.as_bytes()).map_err(|e| e.to_string())?;
+    atomic::write(&out_dir.join("report.html"), html.as_bytes())?;
     Ok(report)
 }
 
@@ -201,16 +203,17 @@ pub fn bless(
     golden_dir: &Path,
     scratch_dir: &Path,
     produce: &Producer<'_>,
-) -> Result<Vec<Blessed>, String> {
+) -> Result<Vec<Blessed>, GoldenError> {
     if std::env::var_os("CI").is_some() {
-        return Err("refusing to bless goldens when the CI environment variable is set".into());
+        return Err(GoldenError::BlessUnderCi);
     }
-    std::fs::create_dir_all(scratch_dir).map_err(|e| format!("{}: {e}", scratch_dir.display()))?;
+    std::fs::create_dir_all(scratch_dir).map_err(GoldenError::io(scratch_dir))?;
     let mut done = Vec::new();
     for case in cases {
         let ext = case.output.extension();
         let fresh = scratch_dir.join(format!("{}.bless.{ext}", case.name));
-        produce(case, &fresh).map_err(|e| format!("{}: rendering failed: {e}", case.name))?;
+        produce(case, &fresh)
+            .map_err(|e| GoldenError::Bless { case: case.name.clone(), source: Box::new(e) })?;
         let golden = case.golden_path(golden_dir);
         let outcome = match (Raster::read(&golden), Raster::read(&fresh)) {
             (Ok(old), Ok(new)) if compare::compare(&old, &new, &compare::Tolerance::default()).identical => {
@@ -220,9 +223,9 @@ pub fn bless(
             (Err(_), _) => Blessed::Created(golden),
         };
         if !matches!(outcome, Blessed::Unchanged(_)) {
-            let bytes = std::fs::read(&fresh).map_err(|e| format!("{}: {e}", fresh.display()))?;
+            let bytes = std::fs::read(&fresh).map_err(GoldenError::io(&fresh))?;
             let bytes = if case.output == OutputKind::Png { recompress_png(&bytes)? } else { bytes };
-            atomic::write(&case.golden_path(golden_dir), &bytes).map_err(|e| e.to_string())?;
+            atomic::write(&case.golden_path(golden_dir), &bytes)?;
         }
         let _ = std::fs::remove_file(&fresh);
         done.push(outcome);

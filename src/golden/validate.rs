@@ -3,10 +3,10 @@
 //! finite weights within [0, 1] and angles within ±180°, and images within the size caps.
 
 use crate::avatar::MorphWeights;
-use crate::blendshape::Blendshape;
+use crate::blendshape::{Blendshape, WeightsError};
 use crate::compare::Tolerance;
-use crate::face::Preset;
-use crate::input::number::parse_f32_in;
+
+use super::error::CaseError;
 
 use super::manifest::{Case, CaseKind, OutputKind};
 
@@ -22,44 +22,33 @@ pub const MAX_ROUNDTRIP_SAMPLES: u32 = 64;
 /// Longest case name.
 pub const MAX_NAME_CHARS: usize = 100;
 
-/// Parses a case's `weights`: `NAME=VALUE` or `INDEX=VALUE` items, every value a finite number
-/// in [0, 1], over the preset's weights (if any).
+/// A case's weights: the preset's (if any) with its `weights` list (`NAME=VALUE` or
+/// `INDEX=VALUE` items) set over them, every value a finite number in [0, 1].
 ///
 /// # Errors
-/// An item that is not `NAME=VALUE`, an unknown name, or a value out of range.
-pub fn weights(case: &Case) -> Result<MorphWeights, String> {
-    let mut weights = match &case.preset {
-        Some(name) => MorphWeights::from(name.parse::<Preset>().map_err(|e| e.to_string())?.weights()),
-        None => MorphWeights::default(),
+/// An item that is not `NAME=VALUE`, an unknown name, or a value that is not finite or out of
+/// range; the message quotes the list.
+pub fn weights(case: &Case) -> Result<MorphWeights, CaseError> {
+    let base = case.preset.map(|p| MorphWeights::from(p.weights())).unwrap_or_default();
+    let list = case.weights.as_deref().unwrap_or("");
+    let quoted = |e: WeightsError| CaseError::Field {
+        case: case.name.clone(),
+        problem: format!("weights = {list:?}: {e}"),
     };
-    if let Some(list) = &case.weights {
-        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (name, value) =
-                item.split_once('=').ok_or_else(|| format!("weights: `{item}` is not NAME=VALUE"))?;
-            let value = parse_f32_in(value, 0.0, 1.0).map_err(|e| format!("weights: `{item}`: {e}"))?;
-            match name.trim().parse::<usize>() {
-                Ok(index) => weights.by_index.push((index, value)),
-                Err(_) => {
-                    weights.blendshapes[name.trim().parse::<Blendshape>().map_err(|e| e.to_string())?] =
-                        value;
-                }
-            }
-        }
-    }
+    let weights = base.overlaid(list).map_err(quoted)?;
+    weights.check_unit_range().map_err(quoted)?;
     Ok(weights)
 }
 
-fn name(case: &Case) -> Result<(), String> {
+fn name(case: &Case) -> Result<(), CaseError> {
     let n = &case.name;
     if n.is_empty() {
-        return Err("a case has an empty name".into());
+        return Err(CaseError::EmptyName);
     }
     if n.chars().count() > MAX_NAME_CHARS
         || !n.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
     {
-        return Err(format!(
-            "case name `{n}` may only use letters, digits, `_` and `-` (at most {MAX_NAME_CHARS})"
-        ));
+        return Err(CaseError::BadName(n.clone()));
     }
     Ok(())
 }
@@ -90,7 +79,7 @@ fn tolerance(t: &Tolerance) -> Result<(), String> {
 fn pixels(case: &Case) -> u64 {
     let tile = u64::from(case.size[0]) * u64::from(case.size[1]);
     let tiles = match case.kind {
-        CaseKind::Render => 1,
+        CaseKind::Render | CaseKind::RenderCommand => 1,
         CaseKind::Sheet => Blendshape::COUNT as u64,
         CaseKind::RoundtripSheet => 3 * u64::from(case.count.unwrap_or(3)),
     };
@@ -101,9 +90,9 @@ fn pixels(case: &Case) -> u64 {
 ///
 /// # Errors
 /// The first problem found, naming the field.
-pub fn case(case: &Case) -> Result<(), String> {
+pub fn case(case: &Case) -> Result<(), CaseError> {
     name(case)?;
-    let at = |problem: String| format!("case `{}`: {problem}", case.name);
+    let at = |problem: String| CaseError::Field { case: case.name.clone(), problem };
     if let Some(t) = &case.tolerance {
         if t.reason.trim().is_empty() {
             return Err(at("a tolerance override needs a non-empty `reason`".into()));
@@ -118,7 +107,7 @@ pub fn case(case: &Case) -> Result<(), String> {
             return Err(at(format!("{field} = {angle}: must be a finite angle within ±180°")));
         }
     }
-    weights(case).map_err(at)?;
+    weights(case)?;
     let [w, h] = case.size;
     if !(1..=MAX_SIDE_PX).contains(&w) || !(1..=MAX_SIDE_PX).contains(&h) {
         return Err(at(format!("size = [{w}, {h}]: each side must be 1 to {MAX_SIDE_PX} pixels")));
@@ -140,11 +129,9 @@ pub fn case(case: &Case) -> Result<(), String> {
         }
         _ => {}
     }
-    if case.kind != CaseKind::Render && case.output != OutputKind::Png {
+    let frame = matches!(case.kind, CaseKind::Render | CaseKind::RenderCommand);
+    if !frame && case.output != OutputKind::Png {
         return Err(at("sheets are PNG cases".into()));
-    }
-    if !matches!(case.integrator.as_str(), "direct" | "path") {
-        return Err(at(format!("integrator `{}`: expected direct or path", case.integrator)));
     }
     Ok(())
 }
@@ -157,7 +144,7 @@ mod tests {
     fn refused(lines: &str) -> String {
         let text = format!("[[case]]\nname = \"a\"\n{lines}\n");
         let manifest: Manifest = toml::from_str(&text).unwrap();
-        super::case(&manifest.cases[0]).unwrap_err()
+        super::case(&manifest.cases[0]).unwrap_err().to_string()
     }
 
     #[test]
@@ -188,7 +175,6 @@ mod tests {
         assert!(refused("kind = \"sheet\"\nsize = [1024, 1024]").contains("cap"));
         assert!(refused("kind = \"sheet\"\ncount = 0").contains("columns"));
         assert!(refused("kind = \"roundtrip_sheet\"\nsize = [8, 8]\ncount = 1000").contains("samples"));
-        assert!(refused("integrator = \"magic\"").contains("integrator"));
     }
 
     #[test]
@@ -202,7 +188,7 @@ mod tests {
     fn names_must_be_plain_file_names() {
         let named = |n: &str| {
             let manifest: Manifest = toml::from_str(&format!("[[case]]\nname = {n:?}\n")).unwrap();
-            super::case(&manifest.cases[0])
+            super::case(&manifest.cases[0]).map_err(|e| e.to_string())
         };
         assert!(named("").unwrap_err().contains("empty"));
         assert!(named("../escape").is_err());

@@ -4,7 +4,7 @@
 use image::codecs::gif::{GifEncoder, Repeat};
 use image::{Delay, RgbaImage};
 
-use crate::output::png::{encode_pixel, Tonemap};
+use crate::output::png::{encode_pixel, Channels, Tonemap};
 use crate::render::Film;
 
 /// A sequence's frames as 8-bit sRGB RGBA, all one size.
@@ -47,18 +47,20 @@ impl Frames {
     }
 }
 
-/// An APNG of `frames`, looping forever; RGBA when `with_alpha`, else RGB (as the single-frame PNG
-/// writer does), so each frame's pixels equal that frame's PNG.
+/// An APNG of `frames`, looping forever, with `channels` (as the single-frame PNG writer has them), so each frame's pixels equal that frame's PNG.
 ///
 /// # Errors
 /// No frames, or the encoder failed.
-pub fn encode_apng(frames: &Frames, with_alpha: bool) -> Result<Vec<u8>, String> {
+pub fn encode_apng(frames: &Frames, channels: Channels) -> Result<Vec<u8>, String> {
     if frames.rgba.is_empty() {
         return Err("an animation needs at least one frame".into());
     }
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, frames.width_px, frames.height_px);
-    encoder.set_color(if with_alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
+    encoder.set_color(match channels {
+        Channels::Rgb => png::ColorType::Rgb,
+        Channels::Rgba => png::ColorType::Rgba,
+    });
     encoder.set_depth(png::BitDepth::Eight);
     let err = |e: png::EncodingError| e.to_string();
     encoder.set_animated(frames.rgba.len() as u32, 0).map_err(err)?;
@@ -66,7 +68,7 @@ pub fn encode_apng(frames: &Frames, with_alpha: bool) -> Result<Vec<u8>, String>
     encoder.set_frame_delay(num, den).map_err(err)?;
     let mut writer = encoder.write_header().map_err(err)?;
     for rgba in &frames.rgba {
-        let data: Vec<u8> = if with_alpha {
+        let data: Vec<u8> = if channels == Channels::Rgba {
             rgba.clone()
         } else {
             rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()

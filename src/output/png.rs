@@ -34,6 +34,37 @@ impl Tonemap {
     }
 }
 
+/// Which channels a PNG keeps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Channels {
+    /// Colour only: alpha is dropped (opaque renders).
+    #[default]
+    Rgb,
+    /// Colour and straight alpha (transparent backgrounds).
+    Rgba,
+}
+
+impl Channels {
+    /// Bytes per pixel.
+    #[must_use]
+    pub const fn count(self) -> usize {
+        match self {
+            Channels::Rgb => 3,
+            Channels::Rgba => 4,
+        }
+    }
+
+    /// [`Channels::Rgba`] for a render with a transparent background, else [`Channels::Rgb`].
+    #[must_use]
+    pub fn of(settings: &crate::render::Settings) -> Self {
+        if settings.transparent {
+            Channels::Rgba
+        } else {
+            Channels::Rgb
+        }
+    }
+}
+
 /// The sRGB transfer function (IEC 61966-2-1), display-linear [0, 1] → 8-bit code.
 #[must_use]
 pub fn srgb_encode(linear: f32) -> u8 {
@@ -52,17 +83,20 @@ pub fn encode_pixel(rgba: Vec4, tonemap: Tonemap) -> [u8; 4] {
     [c[0], c[1], c[2], (alpha * 255.0 + 0.5) as u8]
 }
 
-/// Encodes the beauty as PNG bytes; RGBA when `with_alpha`, else RGB.
+/// Encodes the beauty as PNG bytes with `channels`.
 ///
 /// # Errors
 /// The encoder failed.
-pub fn encode(film: &Film, tonemap: Tonemap, with_alpha: bool) -> Result<Vec<u8>, String> {
-    let channels = if with_alpha { 4 } else { 3 };
-    let mut data = Vec::with_capacity(film.beauty.len() * channels);
+pub fn encode(film: &Film, tonemap: Tonemap, channels: Channels) -> Result<Vec<u8>, String> {
+    let count = channels.count();
+    let mut data = Vec::with_capacity(film.beauty.len() * count);
     for &p in &film.beauty {
-        data.extend_from_slice(&encode_pixel(p, tonemap)[..channels]);
+        data.extend_from_slice(&encode_pixel(p, tonemap)[..count]);
     }
-    let color = if with_alpha { image::ExtendedColorType::Rgba8 } else { image::ExtendedColorType::Rgb8 };
+    let color = match channels {
+        Channels::Rgb => image::ExtendedColorType::Rgb8,
+        Channels::Rgba => image::ExtendedColorType::Rgba8,
+    };
     let mut bytes = Vec::new();
     image::codecs::png::PngEncoder::new(&mut bytes)
         .write_image(&data, film.width_px, film.height_px, color)
@@ -74,8 +108,8 @@ pub fn encode(film: &Film, tonemap: Tonemap, with_alpha: bool) -> Result<Vec<u8>
 ///
 /// # Errors
 /// Encoding failed, or the file could not be written.
-pub fn write(path: &Path, film: &Film, tonemap: Tonemap, with_alpha: bool) -> Result<(), ImageWriteError> {
-    let bytes = encode(film, tonemap, with_alpha)
+pub fn write(path: &Path, film: &Film, tonemap: Tonemap, channels: Channels) -> Result<(), ImageWriteError> {
+    let bytes = encode(film, tonemap, channels)
         .map_err(|message| ImageWriteError::Encode { path: path.to_path_buf(), message })?;
     atomic::write(path, &bytes)?;
     Ok(())

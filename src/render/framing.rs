@@ -1,9 +1,11 @@
 //! Default framing: a front camera (looking along −Z at the subject, who looks along +Z) that
-//! fits given world-space bounds into the image. Shared by the renderer and the face generator so
-//! generated landmarks and renders agree.
+//! fits given world-space bounds into the image: `yanimoji render`'s default camera (on the
+//! neutral mesh) and the sheets' tile camera (on the neutral landmark anchors). The face
+//! generator's default camera is its own (`face::camera_defaults`).
 
 use glam::Vec3;
 
+use crate::avatar::PosedMesh;
 use crate::camera::Camera;
 
 /// Vertical field of view of the default camera, degrees (a portrait lens: little perspective
@@ -44,6 +46,20 @@ pub fn front_camera_with(
     let distance = fit_v.max(fit_h) + half.z;
     let eye = Vec3::new(centre.x, centre.y, centre.z + distance);
     Camera::look_at(eye, centre, Vec3::Y, vertical_fov_deg, width_px, height_px)
+}
+
+/// `yanimoji render`'s default camera: [`front_camera_with`] on the bounds of the neutral mesh,
+/// [`DEFAULT_FILL`], `vertical_fov_deg` or [`DEFAULT_VERTICAL_FOV_DEG`]. `None` for an empty mesh.
+#[must_use]
+pub fn avatar_camera(
+    neutral: &PosedMesh,
+    width_px: u32,
+    height_px: u32,
+    vertical_fov_deg: Option<f32>,
+) -> Option<Camera> {
+    let (lo, hi) = neutral.bounds()?;
+    let fov = vertical_fov_deg.unwrap_or(DEFAULT_VERTICAL_FOV_DEG);
+    Some(front_camera_with(lo, hi, width_px, height_px, fov, DEFAULT_FILL))
 }
 
 /// The bounds of some points; `None` when there are none.

@@ -1,5 +1,6 @@
 //! The BVH ray tracer: a posed mesh becomes a [`Scene`] (obvhs BVH2, our traversal), which
 //! [`render`] turns into a [`Film`] of linear beauty and AOVs through a shared [`Camera`].
+//! [`Renderer`] is the frame renderer every caller uses: it poses an avatar and refits one scene.
 //!
 //! [`Camera`]: crate::camera::Camera
 
@@ -12,6 +13,7 @@ pub mod integrator_path;
 pub mod lights;
 pub mod packet;
 pub mod ray;
+pub mod renderer;
 pub mod sampling;
 pub mod scene;
 pub mod settings;
@@ -23,6 +25,7 @@ pub mod triangles;
 
 pub use film::Film;
 pub use lights::{DirectionalLight, Environment};
+pub use renderer::{Frame, FrontalPose, Renderer};
 pub use scene::{BuildPreset, Scene, ShadingModel};
 pub use settings::{Integrator, Settings};
 pub use trace::{render, RenderError};

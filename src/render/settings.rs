@@ -2,8 +2,12 @@
 
 use super::lights::{default_lights, DirectionalLight, Environment};
 
-/// Which light transport to compute.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Which light transport to compute (`--integrator` and the golden manifest's `integrator`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
 pub enum Integrator {
     /// Direct lighting: every directional light with a shadow ray, plus the environment through
     /// one ambient-occlusion ray per sample (no interreflection).

@@ -14,7 +14,7 @@ use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
 use crate::mapper::solve::DetectorProfile;
 use crate::output::png::{encode_pixel, Tonemap};
-use crate::render::{render, Scene, Settings};
+use crate::render::{Frame, FrontalPose, Renderer, Scene, Settings};
 
 /// Samples per pixel of the renders the detector sees (the detector reads an 8-bit picture; more
 /// samples change the points by far less than the detector's own error).
@@ -61,21 +61,17 @@ impl<'a> DetectorRig<'a> {
     /// Never for valid settings (the rig's are fixed).
     #[must_use]
     pub fn picture(&self, scene: &mut Option<Scene>, params: &FaceParams) -> image::RgbImage {
-        let mut mesh = self.avatar.morph(&MorphWeights::from(params.weights));
-        if !params.identity.is_neutral() {
-            self.generator.identity_warp(&params.identity).warp_mesh(&mut mesh);
-        }
-        let mesh = mesh.transformed(&self.generator.pose_transform(&params.pose));
-        match scene {
-            Some(s) => s.update(&mesh),
-            None => {
-                let a = self.avatar;
-                *scene = Some(Scene::build(a.topology(), &mesh, a.materials(), a.textures()));
-            }
-        }
         let camera = params.camera.unwrap_or(*self.generator.camera());
-        let film = render(scene.as_ref().expect("built above"), &camera, &self.settings, &|_, _| {})
-            .expect("the rig's settings are valid");
+        // Posed as the generator poses its anchors: about its pivot, frontal poses included.
+        let mut renderer = Renderer::new(self.avatar, camera, self.settings.clone())
+            .with_pivot(self.generator.model().head_pivot())
+            .with_frontal_pose(FrontalPose::Transformed)
+            .with_scene(scene.take());
+        let weights = MorphWeights::from(params.weights);
+        let warp = self.generator.identity_warp(&params.identity);
+        let frame = Frame::new(&weights).posed(params.pose).warped(Some(&warp));
+        let film = renderer.render(&frame, None).expect("the rig's settings are valid");
+        *scene = renderer.into_scene();
         let rgb: Vec<u8> =
             film.beauty.iter().flat_map(|&p| encode_pixel(p, Tonemap::None)[..3].to_vec()).collect();
         image::RgbImage::from_raw(camera.width_px, camera.height_px, rgb).expect("film size matches camera")

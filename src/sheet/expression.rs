@@ -49,6 +49,16 @@ pub struct Sheet {
     pub tiles: Vec<RenderedTile>,
 }
 
+/// Whether a sheet's tiles show the generator's landmarks over the picture.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LandmarkOverlay {
+    /// Pictures only.
+    #[default]
+    Hidden,
+    /// The 68 landmarks drawn on each tile (when the avatar has landmark anchors).
+    Drawn,
+}
+
 /// Renders `entries` with `renderer` and lays them out `columns` wide; `on_tile` is told as each
 /// tile finishes (for a progress bar).
 ///
@@ -58,7 +68,7 @@ pub fn render_sheet(
     renderer: &mut TileRenderer<'_>,
     entries: &[Entry],
     columns: u32,
-    landmarks: bool,
+    landmarks: LandmarkOverlay,
     on_tile: &dyn Fn(usize),
 ) -> Result<Sheet, RenderError> {
     let (w, h) = (renderer.camera().width_px, renderer.camera().height_px);
@@ -71,7 +81,7 @@ pub fn render_sheet(
             width: w,
             height: h,
             labels: entry.labels.clone(),
-            points: if landmarks {
+            points: if landmarks == LandmarkOverlay::Drawn {
                 tile.landmarks.map(|p| p.to_vec()).unwrap_or_default()
             } else {
                 Vec::new()

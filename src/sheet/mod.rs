@@ -5,6 +5,6 @@ pub mod grid;
 pub mod roundtrip;
 pub mod tiles;
 
-pub use expression::{blendshape_entries, preset_entries, render_sheet, Entry, Sheet};
+pub use expression::{blendshape_entries, preset_entries, render_sheet, Entry, LandmarkOverlay, Sheet};
 pub use roundtrip::render_roundtrip_sheet;
 pub use tiles::TileRenderer;

@@ -1,14 +1,14 @@
-//! Renders avatar tiles for sheets: one scene, refitted per tile (same topology), one camera
-//! framing the face from its neutral landmark anchors, so landmarks and pictures share it.
+//! Renders avatar tiles for sheets through the frame [`Renderer`], with one camera framing the
+//! face from its neutral landmark anchors, so landmarks and pictures share it.
 
 use glam::{Vec2, Vec3, Vec4};
 
-use crate::avatar::{Avatar, MorphWeights, PosedMesh};
+use crate::avatar::{Avatar, MorphWeights};
 use crate::camera::Camera;
 use crate::face::{FaceParams, Generator, Identity};
 use crate::output::png::{encode_pixel, Tonemap};
 use crate::pose::HeadPose;
-use crate::render::{framing, render, Film, RenderError, Scene, Settings};
+use crate::render::{framing, Film, Frame, RenderError, Renderer, Settings};
 
 /// How much of the tile the face's landmark box fills.
 const FACE_FILL: f32 = 0.62;
@@ -25,14 +25,35 @@ pub struct RenderedTile {
     pub landmarks: Option<[Vec2; 68]>,
 }
 
-/// Renders many expressions of one avatar at one tile size.
+/// Renders many expressions of one avatar at one tile size, through one [`Renderer`].
 pub struct TileRenderer<'a> {
-    avatar: &'a Avatar,
     generator: Option<&'a Generator>,
-    camera: Camera,
-    settings: Settings,
-    scene: Option<Scene>,
-    pivot: Vec3,
+    renderer: Renderer<'a>,
+}
+
+/// The tiles' camera: framed on the face's neutral landmark anchors when the avatar has them,
+/// else on its neutral bounds.
+fn tile_camera(avatar: &Avatar, width_px: u32, height_px: u32) -> Camera {
+    let anchors = avatar.morph_anchors(&MorphWeights::default());
+    match anchors.as_ref().and_then(|a| framing::bounds_of(a)) {
+        Some((lo, hi)) => {
+            // The anchors stop at the brows; leave room for the forehead and the chin.
+            let pad = Vec3::new(0.0, 0.35 * (hi.y - lo.y), 0.0);
+            framing::front_camera_with(
+                lo,
+                hi + pad,
+                width_px,
+                height_px,
+                framing::DEFAULT_VERTICAL_FOV_DEG,
+                FACE_FILL,
+            )
+        }
+        None => {
+            let neutral = avatar.morph(&MorphWeights::default());
+            let (lo, hi) = neutral.bounds().unwrap_or((Vec3::splat(-1.0), Vec3::ONE));
+            framing::front_camera(lo, hi, width_px, height_px)
+        }
+    }
 }
 
 impl<'a> TileRenderer<'a> {
@@ -46,58 +67,22 @@ impl<'a> TileRenderer<'a> {
         height_px: u32,
         settings: Settings,
     ) -> Self {
-        let neutral = avatar.morph(&MorphWeights::default());
-        let anchors = avatar.morph_anchors(&MorphWeights::default());
-        let camera = match anchors.as_ref().and_then(|a| framing::bounds_of(a)) {
-            Some((lo, hi)) => {
-                // The anchors stop at the brows; leave room for the forehead and the chin.
-                let pad = Vec3::new(0.0, 0.35 * (hi.y - lo.y), 0.0);
-                framing::front_camera_with(
-                    lo,
-                    hi + pad,
-                    width_px,
-                    height_px,
-                    framing::DEFAULT_VERTICAL_FOV_DEG,
-                    FACE_FILL,
-                )
-            }
-            None => {
-                let (lo, hi) = neutral.bounds().unwrap_or((Vec3::splat(-1.0), Vec3::ONE));
-                framing::front_camera(lo, hi, width_px, height_px)
-            }
-        };
-        let pivot = avatar.head_pivot().unwrap_or_else(|| {
-            let (lo, hi) = neutral.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
-            0.5 * (lo + hi)
-        });
-        Self { avatar, generator, camera, settings, scene: None, pivot }
+        let renderer = Renderer::new(avatar, tile_camera(avatar, width_px, height_px), settings);
+        Self { generator, renderer }
     }
 
     /// The same renderer through `camera` (for instance the generator's, scaled to the tile with
     /// [`Camera::with_size`], so tiles show what a detector saw).
     #[must_use]
     pub fn with_camera(mut self, camera: Camera) -> Self {
-        self.camera = camera;
+        self.renderer = self.renderer.with_camera(camera);
         self
     }
 
     /// The tiles' camera.
     #[must_use]
     pub fn camera(&self) -> &Camera {
-        &self.camera
-    }
-
-    /// The posed, identity-warped mesh for these parameters.
-    fn posed(&self, weights: &MorphWeights, pose: &HeadPose, identity: &Identity) -> PosedMesh {
-        let mut mesh = self.avatar.morph(weights);
-        if let (Some(generator), false) = (self.generator, identity.is_neutral()) {
-            generator.identity_warp(identity).warp_mesh(&mut mesh);
-        }
-        if *pose == HeadPose::FRONTAL {
-            mesh
-        } else {
-            mesh.transformed(&pose.transform_about(self.pivot))
-        }
+        self.renderer.camera()
     }
 
     /// Renders one frame with its AOVs.
@@ -110,16 +95,8 @@ impl<'a> TileRenderer<'a> {
         pose: &HeadPose,
         identity: &Identity,
     ) -> Result<Film, RenderError> {
-        let posed = self.posed(weights, pose, identity);
-        match &mut self.scene {
-            Some(scene) => scene.update(&posed),
-            None => {
-                let a = self.avatar;
-                self.scene = Some(Scene::build(a.topology(), &posed, a.materials(), a.textures()));
-            }
-        }
-        let scene = self.scene.as_ref().expect("built above");
-        render(scene, &self.camera, &self.settings, &|_, _| {})
+        let warp = self.generator.filter(|_| !identity.is_neutral()).map(|g| g.identity_warp(identity));
+        self.renderer.render(&Frame::new(weights).posed(*pose).warped(warp.as_ref()), None)
     }
 
     /// The generator's landmarks for these parameters through the tiles' camera.
@@ -135,7 +112,7 @@ impl<'a> TileRenderer<'a> {
                 weights: weights.blendshapes,
                 pose: *pose,
                 identity: *identity,
-                camera: Some(self.camera),
+                camera: Some(*self.renderer.camera()),
                 ..FaceParams::default()
             };
             g.generate(&params).ok().map(|s| *s.landmarks.points())

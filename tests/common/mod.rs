@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use yanimoji::golden::{self, Case};
+use yanimoji::golden::{self, Case, GoldenError};
 
 /// A fresh, empty scratch directory unique to this process and `tag`.
 pub fn temp_dir(tag: &str) -> PathBuf {
@@ -14,7 +14,7 @@ pub fn temp_dir(tag: &str) -> PathBuf {
 }
 
 /// Draws a disc whose brightness depends on the case name and on `gain`.
-pub fn disc_producer(gain: f32) -> impl Fn(&Case, &Path) -> Result<(), String> + Sync {
+pub fn disc_producer(gain: f32) -> impl Fn(&Case, &Path) -> Result<(), GoldenError> + Sync {
     move |case: &Case, out: &Path| {
         let base = if case.name.starts_with("bright") { 240.0 } else { 160.0 };
         let [w, h] = case.size;
@@ -26,6 +26,6 @@ pub fn disc_producer(gain: f32) -> impl Fn(&Case, &Path) -> Result<(), String> +
             })
             .collect();
         let bytes = golden::encode_png(w, h, &px)?;
-        std::fs::write(out, bytes).map_err(|e| e.to_string())
+        std::fs::write(out, bytes).map_err(|source| GoldenError::Io { path: out.to_path_buf(), source })
     }
 }
