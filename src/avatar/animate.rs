@@ -53,7 +53,7 @@ fn build(path: &Path, avatar: &Avatar, keys: &[Keyframe], name: &str) -> Result<
     let pivot_node = add_pivot_nodes(&mut root, pivot)?;
 
     let first_accessor = array_len(&root, "accessors");
-    let time_accessor = out.floats(&times, "SCALAR", times.len(), true);
+    let time_accessor = out.floats(&times, "SCALAR", times.len(), MinMax::Written);
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
     let mut sampler = |output: usize| {
@@ -62,9 +62,9 @@ fn build(path: &Path, avatar: &Avatar, keys: &[Keyframe], name: &str) -> Result<
     };
     let rotations: Vec<f32> = keys.iter().flat_map(|k| k.pose.rotation().to_array()).collect();
     let translations: Vec<f32> = keys.iter().flat_map(|k| (pivot + k.pose.translation).to_array()).collect();
-    let r = sampler(out.floats(&rotations, "VEC4", keys.len(), false));
+    let r = sampler(out.floats(&rotations, "VEC4", keys.len(), MinMax::Omitted));
     channels.push(json!({"sampler": r, "target": {"node": pivot_node, "path": "rotation"}}));
-    let t = sampler(out.floats(&translations, "VEC3", keys.len(), false));
+    let t = sampler(out.floats(&translations, "VEC3", keys.len(), MinMax::Omitted));
     channels.push(json!({"sampler": t, "target": {"node": pivot_node, "path": "translation"}}));
 
     let mut per_mesh: Vec<(usize, usize)> = Vec::new();
@@ -81,7 +81,7 @@ fn build(path: &Path, avatar: &Avatar, keys: &[Keyframe], name: &str) -> Result<
                     .iter()
                     .flat_map(|k| targets.iter().map(|t| t.blendshape.map_or(0.0, |b| k.weights[b])))
                     .collect();
-                let s = sampler(out.floats(&values, "SCALAR", values.len(), false));
+                let s = sampler(out.floats(&values, "SCALAR", values.len(), MinMax::Omitted));
                 per_mesh.push((instance.mesh, s));
                 s
             }
@@ -181,17 +181,26 @@ struct Output {
     accessors: Vec<Value>,
 }
 
+/// Whether an accessor states its `min`/`max`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum MinMax {
+    /// Bounds written.
+    Written,
+    /// No bounds.
+    Omitted,
+}
+
 impl Output {
-    /// An accessor of `values` (`count` elements of `kind`); `bounds` adds min/max (a sampler's
-    /// input needs them). Returns its index among the new accessors.
-    fn floats(&mut self, values: &[f32], kind: &str, count: usize, bounds: bool) -> usize {
+    /// An accessor of `values` (`count` elements of `kind`), with min/max when `bounds` says (a
+    /// sampler's input needs them). Returns its index among the new accessors.
+    fn floats(&mut self, values: &[f32], kind: &str, count: usize, bounds: MinMax) -> usize {
         self.bin.resize(self.bin.len().next_multiple_of(4), 0);
         let offset = self.bin.len();
         self.bin.extend(values.iter().flat_map(|v| v.to_le_bytes()));
         self.views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": values.len() * 4}));
         let mut accessor =
             json!({"bufferView": self.views.len() - 1, "componentType": FLOAT, "count": count, "type": kind});
-        if bounds {
+        if bounds == MinMax::Written {
             let (lo, hi) = values.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
             accessor["min"] = json!([lo]);
             accessor["max"] = json!([hi]);

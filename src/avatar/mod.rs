@@ -6,16 +6,16 @@
 
 pub mod animate;
 pub mod build;
-mod container;
 mod load;
 mod material;
 mod morph;
 pub mod observability;
+mod pack_glb;
 
 /// The weights [`Avatar::morph`] takes (parsed and checked in `blendshape`).
 pub use crate::blendshape::MorphWeights;
-pub use container::glb_bytes;
 pub use material::{Material, Texture};
+pub use pack_glb::glb_bytes;
 
 use std::path::{Path, PathBuf};
 

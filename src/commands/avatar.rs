@@ -38,7 +38,7 @@ pub fn run(command: AvatarCommand) -> anyhow::Result<Outcome> {
     match command {
         AvatarCommand::Build { out } => {
             yanimoji::output::distinct::check(&[], &[("--out", &out)])?;
-            yanimoji::avatar::build::write_glb(&out)?;
+            yanimoji::output::atomic::write(&out, &yanimoji::avatar::build::build())?;
             println!("wrote {}", out.display());
             Ok(Outcome::Ok)
         }

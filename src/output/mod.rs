@@ -1,5 +1,5 @@
-//! Writing results: atomic file replacement shared by every writer, weight curves for animation
-//! tools, images, and text labels for pictures.
+//! Writing results: EXR and PNG images of a film, animated previews and video, weight curves for
+//! animation tools, and text labels for pictures, all through one atomic file replacement.
 
 pub mod animation;
 pub mod atomic;

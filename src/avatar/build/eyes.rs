@@ -3,7 +3,7 @@
 
 use glam::{DQuat, DVec3};
 
-use super::mesh::{polar_lattice, reflect, Part};
+use super::mesh::{polar_lattice, reflect, FrontPole, Part};
 use super::sculpt::{EYEBALL_RADIUS_M, EYE_CENTRE};
 
 const SEGMENTS: usize = 28;
@@ -32,16 +32,21 @@ pub fn build() -> Eyes {
             EYE_CENTRE + DVec3::new(s * around.cos(), s * around.sin(), c) * radius
         }
     };
-    let sclera = polar_lattice(15, SEGMENTS, (0.12, 2.6), true, on_sphere(EYEBALL_RADIUS_M));
+    let sclera = polar_lattice(15, SEGMENTS, (0.12, 2.6), FrontPole::Closed, on_sphere(EYEBALL_RADIUS_M));
     let iris = polar_lattice(
         4,
         SEGMENTS,
         (PUPIL_POLAR_RAD - 0.02, IRIS_POLAR_RAD),
-        false,
+        FrontPole::Open,
         on_sphere(EYEBALL_RADIUS_M + 0.00008),
     );
-    let pupil =
-        polar_lattice(2, SEGMENTS, (0.1, PUPIL_POLAR_RAD), true, on_sphere(EYEBALL_RADIUS_M + 0.00016));
+    let pupil = polar_lattice(
+        2,
+        SEGMENTS,
+        (0.1, PUPIL_POLAR_RAD),
+        FrontPole::Closed,
+        on_sphere(EYEBALL_RADIUS_M + 0.00016),
+    );
     Eyes { sclera: pair(&sclera), iris: pair(&iris), pupil: pair(&pupil) }
 }
 

@@ -30,6 +30,15 @@ fn material(name: &str) -> ([f32; 4], f32) {
     }
 }
 
+/// Whether an accessor states its `min`/`max` (glTF requires them on positions).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum MinMax {
+    /// Bounds written.
+    Written,
+    /// No bounds.
+    Omitted,
+}
+
 #[derive(Default)]
 struct Writer {
     root: json::Root,
@@ -55,10 +64,10 @@ impl Writer {
         })
     }
 
-    fn vec3s(&mut self, values: &[glam::Vec3], with_bounds: bool) -> Index<json::Accessor> {
+    fn vec3s(&mut self, values: &[glam::Vec3], bounds_of: MinMax) -> Index<json::Accessor> {
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
         let view = self.view(&bytes, Some(buffer::Target::ArrayBuffer));
-        let (min, max) = if with_bounds { bounds(values) } else { (None, None) };
+        let (min, max) = if bounds_of == MinMax::Written { bounds(values) } else { (None, None) };
         self.root.push(accessor_of(Some(view), values.len(), accessor::Type::Vec3, min, max, None))
     }
 
@@ -67,7 +76,7 @@ impl Writer {
         count: usize,
         indices: &[u32],
         values: &[glam::Vec3],
-        with_bounds: bool,
+        bounds_of: MinMax,
     ) -> Index<json::Accessor> {
         let (index_bytes, index_type): (Vec<u8>, _) = if count <= usize::from(u16::MAX) {
             (indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect(), accessor::ComponentType::U16)
@@ -78,7 +87,7 @@ impl Writer {
         let value_bytes: Vec<u8> =
             values.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
         let value_view = self.view(&value_bytes, None);
-        let (min, max) = if with_bounds {
+        let (min, max) = if bounds_of == MinMax::Written {
             let mut all = values.to_vec();
             if indices.len() < count {
                 all.push(glam::Vec3::ZERO);
@@ -117,8 +126,8 @@ impl Writer {
             normals: vec![glam::Vec3::ZERO],
         };
         let delta = if delta.indices.is_empty() { &fallback } else { delta };
-        let positions = self.sparse_vec3s(count, &delta.indices, &delta.positions, true);
-        let normals = self.sparse_vec3s(count, &delta.indices, &delta.normals, false);
+        let positions = self.sparse_vec3s(count, &delta.indices, &delta.positions, MinMax::Written);
+        let normals = self.sparse_vec3s(count, &delta.indices, &delta.normals, MinMax::Omitted);
         mesh::MorphTarget { positions: Some(positions), normals: Some(normals), tangents: None }
     }
 }
@@ -173,10 +182,11 @@ pub fn to_glb(parts: &[BuiltPart], extras: &Extras<'_>) -> Vec<u8> {
         });
         let count = part.positions.len();
         let mut attributes = std::collections::BTreeMap::new();
-        attributes.insert(Checked::Valid(mesh::Semantic::Positions), w.vec3s(&part.positions, true));
-        attributes.insert(Checked::Valid(mesh::Semantic::Normals), w.vec3s(&part.normals, false));
+        attributes
+            .insert(Checked::Valid(mesh::Semantic::Positions), w.vec3s(&part.positions, MinMax::Written));
+        attributes.insert(Checked::Valid(mesh::Semantic::Normals), w.vec3s(&part.normals, MinMax::Omitted));
         if let Some(colors) = &part.colors {
-            attributes.insert(Checked::Valid(mesh::Semantic::Colors(0)), w.vec3s(colors, false));
+            attributes.insert(Checked::Valid(mesh::Semantic::Colors(0)), w.vec3s(colors, MinMax::Omitted));
         }
         let index_bytes: Vec<u8> =
             part.triangles.iter().flatten().flat_map(|&i| (i as u16).to_le_bytes()).collect();

@@ -66,6 +66,15 @@ pub fn symmetrize(values: &[DVec3], mirror: &[u32]) -> Vec<DVec3> {
     out
 }
 
+/// Whether a [`polar_lattice`] closes its front pole with a fan around one vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrontPole {
+    /// A vertex at the pole and a fan of triangles to the first ring (a cap).
+    Closed,
+    /// The first ring is left open (a ring-shaped part, like the iris).
+    Open,
+}
+
 /// A unit-sphere-like lattice around the +Z axis: `rings` rings from the front pole to the back
 /// pole and `segments` vertices per ring, placed by `place(polar_rad, around_rad)`. Returns the
 /// part without a mirror map (the caller pairs whole copies).
@@ -74,12 +83,12 @@ pub fn polar_lattice(
     rings: usize,
     segments: usize,
     polar_range_rad: (f64, f64),
-    close_front: bool,
+    front_pole: FrontPole,
     place: impl Fn(f64, f64) -> DVec3,
 ) -> Part {
     let mut part = Part::default();
     let (start, end) = polar_range_rad;
-    let front = if close_front {
+    let front = if front_pole == FrontPole::Closed {
         part.positions.push(place(0.0, 0.0));
         Some(0u32)
     } else {

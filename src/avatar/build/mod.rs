@@ -3,9 +3,12 @@
 //!
 //! Pipeline: `sculpt` (the skin's distance field and ray family) → `skin` (the grid with eye and
 //! mouth slits) → `brows`, `eyes`, `mouth` (the other parts) → `targets` (51 displacement fields)
-//! → `model` (normals, deltas, mirroring) → `anchors` (68 landmarks) → `glb` (the file).
+//! → `assemble` (normals, deltas, mirroring, into `model`'s parts) → `anchors` (68 landmarks) →
+//! `glb` (the bytes). Writing the file is the caller's (`yanimoji avatar build`): an early stage
+//! does not depend on the output module.
 
 mod anchors;
+mod assemble;
 mod brows;
 mod eyes;
 mod glb;
@@ -16,12 +19,9 @@ mod sculpt;
 mod skin;
 mod targets;
 
-use std::path::Path;
-
 use glam::Vec3;
 
 use crate::blendshape::{Blendshape, Weights};
-use crate::output::atomic::{self, WriteError};
 
 pub use anchors::{mirror_landmark, Anchor};
 pub use model::{BuiltPart, SparseDelta};
@@ -85,7 +85,7 @@ impl BuiltAvatar {
 #[must_use]
 pub fn build_avatar() -> BuiltAvatar {
     let model = model::model();
-    let parts = model::finish(&model);
+    let parts = assemble::finish(&model);
     BuiltAvatar { parts, anchors: anchors::anchors(&model), head_pivot: HEAD_PIVOT }
 }
 
@@ -104,12 +104,4 @@ pub fn to_glb(avatar: &BuiltAvatar) -> Vec<u8> {
         head_pivot: avatar.head_pivot.to_array(),
     };
     glb::to_glb(&avatar.parts, &extras)
-}
-
-/// Builds the avatar and writes it to `path` atomically.
-///
-/// # Errors
-/// The file cannot be written.
-pub fn write_glb(path: &Path) -> Result<(), WriteError> {
-    atomic::write(path, &build())
 }

@@ -4,8 +4,6 @@
 use glam::Vec3;
 use serde_json::Value;
 
-use super::primitive::PrimitiveData;
-
 /// Tolerance on a barycentric triple's sum: files store them as decimal JSON.
 const BARYCENTRIC_SUM_TOLERANCE: f32 = 1e-3;
 
@@ -86,19 +84,19 @@ fn parse_anchors(value: &Value) -> Result<Vec<(usize, usize, Vec3)>, String> {
 }
 
 impl FaceExtras {
-    /// Checks the anchors' primitive and triangle indices against the mesh just read.
-    pub(super) fn check(self, primitives: &[PrimitiveData]) -> Result<Self, String> {
+    /// Checks the anchors' primitive and triangle indices against the mesh just read, given as
+    /// the triangle count of each primitive.
+    pub(super) fn check(self, triangle_counts: &[usize]) -> Result<Self, String> {
         for (i, &(primitive, triangle, _)) in self.anchors.iter().flatten().enumerate() {
-            let Some(p) = primitives.get(primitive) else {
+            let Some(&triangles) = triangle_counts.get(primitive) else {
                 return Err(format!(
                     "landmarks[{i}].primitive {primitive} is out of range (the mesh has {} primitives)",
-                    primitives.len()
+                    triangle_counts.len()
                 ));
             };
-            if triangle >= p.triangles.len() {
+            if triangle >= triangles {
                 return Err(format!(
-                    "landmarks[{i}].triangle {triangle} is out of range (primitive {primitive} has {} triangles)",
-                    p.triangles.len()
+                    "landmarks[{i}].triangle {triangle} is out of range (primitive {primitive} has {triangles} triangles)"
                 ));
             }
         }

@@ -6,7 +6,7 @@ use std::path::Path;
 use glam::Vec4;
 
 use super::accessor::view_bytes;
-use super::container::read_uri;
+use super::document::read_uri;
 use crate::avatar::{Material, Texture};
 use crate::input::Cap;
 

@@ -2,7 +2,7 @@
 //! default scene into world space and precomputing what fast morphing needs.
 
 mod accessor;
-mod container;
+mod document;
 mod extras;
 mod flatten;
 mod materials;
@@ -11,7 +11,7 @@ mod scene;
 
 use std::path::Path;
 
-pub(crate) use container::read_glb;
+pub(crate) use document::read_glb;
 
 use glam::Vec3;
 
@@ -30,7 +30,7 @@ pub const MAX_TRIANGLES: usize = 16 << 20;
 /// Loads and validates `path` (see [`crate::avatar::load`]).
 ///
 /// Reading runs under `catch_unwind`: gltf-rs's views unwrap some JSON it does not validate
-/// (the known cases are prechecked in `container`), and bad input must never crash the program.
+/// (the known cases are prechecked in `document`), and bad input must never crash the program.
 /// The message says so, and the corruption test rejects it, so a caught panic is still a bug.
 pub(crate) fn load(path: &Path) -> Result<Avatar, LoadError> {
     let built = std::panic::catch_unwind(|| build(path)).unwrap_or_else(|_| {
@@ -40,7 +40,7 @@ pub(crate) fn load(path: &Path) -> Result<Avatar, LoadError> {
 }
 
 fn build(path: &Path) -> Result<Avatar, String> {
-    let source = container::open(path)?;
+    let source = document::open(path)?;
     let (document, buffers) = (&source.document, &source.buffers);
     let scene = scene::traverse(document)?;
     let (mut materials, textures) = materials::read(document, buffers, &source.base_dir)?;

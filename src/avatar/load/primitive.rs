@@ -86,7 +86,10 @@ pub(super) fn read_mesh(mesh: &gltf::Mesh<'_>, buffers: &[Vec<u8>]) -> Result<Me
         None => vec![0.0; target_count],
     };
     let face = match extras.face {
-        Some(face) => Some(face.check(&primitives).map_err(|e| format!("{label} extras: {e}"))?),
+        Some(face) => {
+            let triangle_counts: Vec<usize> = primitives.iter().map(|p| p.triangles.len()).collect();
+            Some(face.check(&triangle_counts).map_err(|e| format!("{label} extras: {e}"))?)
+        }
         None => None,
     };
     Ok(MeshData {
