@@ -193,3 +193,27 @@ impl<'a> Renderer<'a> {
         render(scene, camera, &self.settings, progress.unwrap_or(&|_, _| {}))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::blendshape::{Blendshape, Weights};
+    use crate::render::framing;
+
+    #[test]
+    fn a_refitted_scene_renders_what_a_fresh_one_does() {
+        let avatar = crate::avatar::load(std::path::Path::new(crate::avatar::BUNDLED_PATH)).unwrap();
+        let neutral = avatar.morph(&MorphWeights::default());
+        let camera = framing::avatar_camera(&neutral, 24, 24, None).unwrap();
+        let settings = Settings { samples_per_pixel: 1, threads: Some(1), ..Settings::default() };
+        let open = MorphWeights::from(Weights::NEUTRAL.with(Blendshape::JawOpen, 1.0));
+        let turned = Frame::new(&open).posed(HeadPose::from_degrees(25.0, -10.0, 5.0));
+        let mut refitted = Renderer::new(&avatar, camera, settings.clone());
+        refitted.render(&Frame::new(&MorphWeights::default()), None).unwrap();
+        let again = refitted.render(&turned, None).unwrap();
+        let fresh = Renderer::new(&avatar, camera, settings).render(&turned, None).unwrap();
+        assert_eq!(again.beauty, fresh.beauty);
+        assert!(refitted.into_scene().is_some());
+        assert_eq!(Renderer::new(&avatar, camera, Settings::default()).pivot(), default_pivot(&avatar));
+    }
+}
