@@ -5,12 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, ensure, Context};
 use clap::Args;
-use serde::Deserialize;
 
 use super::Outcome;
 use yanimoji::avatar::animate::{animate, Keyframe};
+use yanimoji::mapper::weights_input;
 use yanimoji::output::atomic;
-use yanimoji::{HeadPose, Weights};
 
 /// Flags of `yanimoji animate`.
 #[derive(Debug, Args)]
@@ -30,25 +29,14 @@ pub struct AnimateArgs {
     pub out: PathBuf,
 }
 
-#[derive(Deserialize)]
-struct Line {
-    t: Option<f64>,
-    #[serde(default)]
-    weights: Option<serde_json::Value>,
-    #[serde(default)]
-    truth: Option<serde_json::Value>,
-    #[serde(default)]
-    pose: Option<HeadPose>,
-}
-
-/// The input's keyframes, each problem located by `file:line`.
+/// The input's keyframes (see [`weights_input::read`]): each needs `t` (finite, >= 0, increasing)
+/// and `weights` or `truth`; problems are located by `file:line`.
 fn read_keys(path: &Path) -> anyhow::Result<Vec<Keyframe>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("--in {}", path.display()))?;
+    let frames = weights_input::read(path).context("--in")?;
     let mut keys: Vec<Keyframe> = Vec::new();
-    for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let at = || format!("{}:{}", path.display(), i + 1);
-        let line: Line = serde_json::from_str(line).with_context(at)?;
-        let t_s = line.t.with_context(|| format!("{}: missing `t`", at()))?;
+    for frame in frames {
+        let at = || format!("{}:{}", path.display(), frame.line);
+        let t_s = frame.t_s.with_context(|| format!("{}: missing `t`", at()))?;
         ensure!(t_s.is_finite() && t_s >= 0.0, "{}: t = {t_s}: keyframe times must be finite and >= 0", at());
         if let Some(last) = keys.last() {
             ensure!(
@@ -58,20 +46,11 @@ fn read_keys(path: &Path) -> anyhow::Result<Vec<Keyframe>> {
                 last.t_s
             );
         }
-        let weights = match line.weights.as_ref().or(line.truth.as_ref()) {
-            Some(value) => Weights::from_json_value(value).with_context(at)?,
-            None => bail!("{}: the line has neither `weights` nor `truth`", at()),
+        let Some(weights) = frame.weights else {
+            bail!("{}: the line has neither `weights` nor `truth`", at());
         };
-        let pose = line.pose.unwrap_or_default();
-        ensure!(
-            [pose.yaw, pose.pitch, pose.roll].iter().all(|a| a.is_finite() && a.abs() <= 360.0)
-                && pose.translation.is_finite(),
-            "{}: pose: angles must be finite degrees within ±360, the translation finite",
-            at()
-        );
-        keys.push(Keyframe { t_s, weights, pose });
+        keys.push(Keyframe { t_s, weights, pose: frame.pose });
     }
-    ensure!(!keys.is_empty(), "--in {}: no keyframes", path.display());
     Ok(keys)
 }
 

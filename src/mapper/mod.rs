@@ -21,6 +21,7 @@ pub mod rel;
 pub mod seed;
 pub mod smooth;
 pub mod solve;
+pub mod weights_input;
 
 pub use calibration::{Calibrated, Calibration, CalibrationError, CalibrationWarning};
 pub use kind::MapperKind;

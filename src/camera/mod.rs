@@ -4,6 +4,10 @@
 //! Image space is pixels with the origin at the top-left corner of the image, x right, y down;
 //! pixel (i, j) covers [i, i+1) × [j, j+1), so its centre is (i + 0.5, j + 0.5).
 
+mod record;
+
+pub use record::CameraRecord;
+
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 
 /// A pinhole camera: intrinsics in pixels and a rigid pose in world space.
