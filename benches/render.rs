@@ -10,7 +10,7 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use yanimoji::avatar::{Material, PosedMesh, Texture, Topology};
 use yanimoji::camera::Camera;
-use yanimoji::render::traverse::Ray;
+use yanimoji::render::Ray;
 use yanimoji::render::{framing, lights, render, shapes, BuildPreset, Scene, Settings};
 
 const SIZE: u32 = 512;
@@ -170,7 +170,7 @@ fn bench_rays(c: &mut Criterion, s: &Subject) {
         }
         // Shadow rays from every primary hit towards the key light (those facing it).
         let key = lights::default_lights()[0];
-        let epsilon = yanimoji::render::trace::ray_epsilon(&scene);
+        let epsilon = yanimoji::bench_api::ray_epsilon(&scene);
         let shadow: Vec<Ray> = rays
             .iter()
             .filter_map(|r| {

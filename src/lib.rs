@@ -24,6 +24,8 @@
 #![warn(missing_docs)]
 
 pub mod avatar;
+#[doc(hidden)]
+pub mod bench_api;
 pub mod blendshape;
 pub mod camera;
 pub mod compare;

@@ -194,7 +194,7 @@ fn silhouette_jaw_points_follow_the_outline_when_turned() {
 
 #[test]
 fn the_renderer_sees_each_inner_landmark_on_the_front_surface() {
-    use yanimoji::render::{traverse::Ray, Scene};
+    use yanimoji::render::{Ray, Scene};
     let g = generator();
     let params = FaceParams { pose: HeadPose::from_degrees(10.0, -5.0, 0.0), ..FaceParams::default() };
     let sample = g.generate(&params).unwrap();

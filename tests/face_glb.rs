@@ -118,7 +118,7 @@ fn synth_writes_jsonl_pts_and_plots_deterministically() {
 
 #[test]
 fn the_renderer_sees_each_landmark_where_the_generator_put_it() {
-    use yanimoji::render::{traverse::Ray, Scene};
+    use yanimoji::render::{Ray, Scene};
     let path = written("render");
     let avatar = yanimoji::avatar::load(&path).unwrap();
     let g = Generator::from_avatar(&avatar).unwrap();

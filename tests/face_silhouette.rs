@@ -8,10 +8,11 @@ mod bundled_support;
 
 use glam::{Vec2, Vec3};
 use yanimoji::avatar::MorphWeights;
+use yanimoji::bench_api::generator_unit;
 use yanimoji::camera::Camera;
 use yanimoji::face::sequence::HeadBounds;
-use yanimoji::face::{rng, Contour, FaceParams, Identity, Preset};
-use yanimoji::render::{traverse::Ray, Scene};
+use yanimoji::face::{Contour, FaceParams, Identity, Preset};
+use yanimoji::render::{Ray, Scene};
 use yanimoji::{HeadPose, Landmarks};
 
 use bundled_support::{avatar, generator};
@@ -165,7 +166,7 @@ fn check_poses(poses: impl IntoIterator<Item = FaceParams>, min_moved_when_turne
 
 /// `(yaw, pitch, roll)` degrees drawn uniformly within `±bounds` by the crate's counter hash.
 fn drawn_poses(stream: u64, count: u64, bounds: [f32; 3]) -> impl Iterator<Item = (f32, f32, f32)> {
-    let draw = move |k: u64, bound: f32| (2.0 * rng::unit(7, stream, k) as f32 - 1.0) * bound;
+    let draw = move |k: u64, bound: f32| (2.0 * generator_unit(7, stream, k) as f32 - 1.0) * bound;
     (0..count).map(move |i| (draw(3 * i, bounds[0]), draw(3 * i + 1, bounds[1]), draw(3 * i + 2, bounds[2])))
 }
 

@@ -11,7 +11,7 @@ use yanimoji::avatar::MorphWeights;
 use yanimoji::face::record::CameraRecord;
 use yanimoji::face::{FaceParams, Identity};
 use yanimoji::output::png::{self, Tonemap};
-use yanimoji::render::traverse::Ray;
+use yanimoji::render::Ray;
 use yanimoji::render::{Scene, Settings};
 use yanimoji::{HeadPose, Weights};
 

@@ -3,9 +3,9 @@
 
 use glam::{Vec3, Vec3A};
 use yanimoji::avatar::{Material, PosedMesh};
-use yanimoji::render::sampling::{hash, unit_f32};
-use yanimoji::render::traverse::{Hit, Ray};
+use yanimoji::bench_api::{hash, unit_f32};
 use yanimoji::render::{shapes, BuildPreset, Scene};
+use yanimoji::render::{Hit, Ray};
 
 fn random_unit(i: u64, salt: u64) -> Vec3A {
     let u = |d: u64| unit_f32(hash(&[i, salt, d])) * 2.0 - 1.0;

@@ -17,7 +17,7 @@ pub mod presets;
 pub mod random;
 mod random_identity;
 pub mod record;
-pub mod rng;
+pub(crate) mod rng;
 pub mod sequence;
 
 pub use crate::landmark_model::{FaceFrame, Identity, IdentityWarp, ModelError};

@@ -14,8 +14,8 @@ use crate::render::{framing, Film, Frame, Renderer, Settings};
 use crate::report::{self, MapperConfig, RoundTripSpec};
 use crate::sheet::{self, expression, LandmarkOverlay, TileRenderer};
 
+use super::case::{Case, CaseKind, OutputKind};
 use super::error::GoldenError;
-use super::manifest::{Case, CaseKind, OutputKind};
 
 /// The settings `yanimoji render --spp N --integrator I` uses for a case (the command's other
 /// defaults are `Settings::default()`'s).

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::validate::MAX_NAME_CHARS;
+use super::case::MAX_NAME_CHARS;
 
 /// A case the manifest must not hold (checked before anything renders).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]

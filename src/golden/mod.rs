@@ -1,6 +1,7 @@
 //! Golden-image regression tests: render every case of `golden/manifest.toml`, compare it with its
 //! blessed image, write the artifacts a person reviews, and bless new goldens on request.
 
+mod case;
 pub mod cases;
 pub mod error;
 pub mod manifest;

@@ -8,7 +8,7 @@ use crate::compare::Tolerance;
 
 use super::error::CaseError;
 
-use super::manifest::{Case, CaseKind, OutputKind};
+use super::case::{Case, CaseKind, OutputKind};
 
 /// Longest side of any image a case renders (a render, a sheet tile), in pixels.
 pub const MAX_SIDE_PX: u32 = 8192;
@@ -19,8 +19,7 @@ pub const MAX_PIXELS: u64 = 1 << 24;
 pub const MAX_SPP: u32 = 4096;
 /// Most round-trip samples in a round-trip sheet (three tiles each).
 pub const MAX_ROUNDTRIP_SAMPLES: u32 = 64;
-/// Longest case name.
-pub const MAX_NAME_CHARS: usize = 100;
+pub use super::case::MAX_NAME_CHARS;
 
 /// A case's weights: the preset's (if any) with its `weights` list (`NAME=VALUE` or
 /// `INDEX=VALUE` items) set over them, every value a finite number in [0, 1].

@@ -178,13 +178,13 @@ impl Frame {
 
     /// World → local.
     #[must_use]
-    pub fn to_local(&self, w: Vec3A) -> Vec3A {
+    pub fn to_local(self, w: Vec3A) -> Vec3A {
         Vec3A::new(w.dot(self.tangent), w.dot(self.bitangent), w.dot(self.normal))
     }
 
     /// Local → world.
     #[must_use]
-    pub fn to_world(&self, l: Vec3A) -> Vec3A {
+    pub fn to_world(self, l: Vec3A) -> Vec3A {
         self.tangent * l.x + self.bitangent * l.y + self.normal * l.z
     }
 }

@@ -5,26 +5,27 @@
 //! [`Camera`]: crate::camera::Camera
 
 mod beam;
-pub mod brdf;
+pub(crate) mod brdf;
 pub mod film;
 pub mod framing;
-pub mod integrator_direct;
-pub mod integrator_path;
+pub(crate) mod integrator_direct;
+pub(crate) mod integrator_path;
 pub mod lights;
-pub mod packet;
+pub(crate) mod packet;
 pub mod ray;
 pub mod renderer;
-pub mod sampling;
+pub(crate) mod sampling;
 pub mod scene;
 pub mod settings;
 pub mod shapes;
 mod stack;
-pub mod trace;
-pub mod traverse;
-pub mod triangles;
+pub(crate) mod trace;
+pub(crate) mod traverse;
+pub(crate) mod triangles;
 
 pub use film::Film;
 pub use lights::{DirectionalLight, Environment};
+pub use ray::{Hit, Ray};
 pub use renderer::{Frame, FrontalPose, Renderer};
 pub use scene::{BuildPreset, Scene, ShadingModel};
 pub use settings::{Integrator, Settings};

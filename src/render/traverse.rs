@@ -110,6 +110,7 @@ impl FlatNode {
     }
 
     /// Child `slot`'s box.
+    #[cfg(test)]
     #[must_use]
     pub fn child_box(&self, slot: usize) -> (Vec3A, Vec3A) {
         (

@@ -127,6 +127,7 @@ impl TriangleGroup {
     }
 
     /// The BVH slots of the four lanes (a short group repeats its first).
+    #[cfg(test)]
     #[must_use]
     pub fn slots(&self) -> [u32; 4] {
         self.slots
