@@ -53,3 +53,4 @@ pub use landmarks::Landmarks;
 pub use mapper::solve::{DetectorProfile, Solve, SolveCalibration, SolveSettings};
 pub use mapper::{Calibration, Mapper, MapperKind, MapperOutput, Profile, Seed, Smoothing};
 pub use pose::HeadPose;
+pub use render::{Film, Renderer};

@@ -42,6 +42,12 @@ pub struct LoadError {
 }
 
 /// A loaded, validated glTF avatar. Morphing and posing it cannot fail.
+/// # Example
+/// ```
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// assert!(avatar.landmark_anchors().is_some() && !avatar.topology().triangles.is_empty());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct Avatar {
     source: PathBuf,
@@ -79,6 +85,14 @@ pub struct MeshInstance {
 /// # Errors
 /// A file that cannot be read, is not valid glTF 2.0, or that yanimoji cannot morph (see
 /// [`LoadError`]'s message).
+/// # Example
+/// ```
+/// let err = yanimoji::load_avatar(std::path::Path::new("no/such/avatar.glb")).unwrap_err();
+/// assert!(err.to_string().contains("no/such/avatar.glb"));
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// # let _ = avatar;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn load(path: &Path) -> Result<Avatar, LoadError> {
     load::load(path)
 }
@@ -224,6 +238,16 @@ pub struct Topology {
 
 /// A morphed avatar in world space: one position and one unit normal per vertex of the
 /// [`Topology`].
+/// # Example
+/// ```
+/// use yanimoji::{Blendshape, MorphWeights, Weights};
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let rest = avatar.morph(&MorphWeights::default());
+/// let open = avatar.morph(&MorphWeights::from(Weights::NEUTRAL.with(Blendshape::JawOpen, 1.0)));
+/// assert_eq!(rest.positions.len(), open.positions.len());
+/// assert_ne!(rest.positions, open.positions);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PosedMesh {
     /// World-space positions.

@@ -16,6 +16,15 @@ use std::str::FromStr;
 macro_rules! blendshapes {
     ($($variant:ident = ($seed:literal, $arkit:literal, $mediapipe:literal),)*) => {
         /// One of the seed's 51 blendshapes, in the seed's order (§2.1).
+        ///
+        /// # Example
+        /// ```
+        /// use yanimoji::Blendshape;
+        /// let smile: Blendshape = "mouthSmileLeft".parse()?; // ARKit's name, or the seed's
+        /// assert_eq!((smile, smile.seed_name(), smile.mirror()), (Blendshape::MouthSmileL, "MouthSmile_L", Blendshape::MouthSmileR));
+        /// assert_eq!(Blendshape::ALL.len(), Blendshape::COUNT);
+        /// # Ok::<(), Box<dyn std::error::Error>>(())
+        /// ```
         #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
         pub enum Blendshape { $(#[doc = $seed] $variant,)* }
 

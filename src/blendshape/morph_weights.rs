@@ -9,6 +9,15 @@ use crate::input::number::{json_f32, parse_f32};
 /// A target whose index is in `by_index` takes that weight; otherwise a target mapped to a
 /// blendshape takes `blendshapes[b]`; otherwise it keeps the file's default weight (the node's
 /// `weights`, else the mesh's).
+/// # Example
+/// ```
+/// use yanimoji::{Blendshape, MorphWeights};
+/// let weights = MorphWeights::parse_list("JawOpen=0.5,mouthSmileLeft=1")?;
+/// assert!(weights.check_unit_range().is_ok());
+/// assert!(MorphWeights::parse_list("JawOpen=2")?.check_unit_range().is_err());
+/// # let _ = Blendshape::JawOpen;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MorphWeights {
     /// Weights by blendshape, for targets whose names map to one.

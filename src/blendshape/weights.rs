@@ -40,6 +40,14 @@ pub enum WeightsError {
 }
 
 /// One weight per blendshape, indexed by [`Blendshape`]; 0 is neutral, 1 the full shape.
+/// # Example
+/// ```
+/// use yanimoji::{Blendshape, Weights};
+/// let w = Weights::parse_list("JawOpen=0.5,mouthSmileLeft=1")?; // seed or ARKit names
+/// assert_eq!((w[Blendshape::JawOpen], w[Blendshape::MouthSmileL]), (0.5, 1.0));
+/// assert_eq!(w.nonzero().count(), 2);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Copy, PartialEq)]
 pub struct Weights([f32; Blendshape::COUNT]);
 

@@ -75,7 +75,11 @@ pub struct Comparison {
 
 /// The outcome of a comparison.
 /// # Example
-/// See [`Tolerance`].
+/// ```
+/// use yanimoji::{compare, Raster, Tolerance, Verdict};
+/// let image = Raster::from_rgba8(1, 1, &[1, 2, 3, 255]);
+/// assert_eq!(compare(&image, &image, &Tolerance::default()).verdict(), Verdict::Identical);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
@@ -103,7 +107,12 @@ impl Comparison {
 
 /// Compares `actual` with `expected`: exact equality first; only if that fails, the tolerance.
 /// # Example
-/// See [`Tolerance`].
+/// ```
+/// use yanimoji::{compare, Raster, Tolerance};
+/// let (a, b) = (Raster::from_rgba8(1, 1, &[0, 0, 0, 255]), Raster::from_rgba8(2, 1, &[0; 8]));
+/// let different_size = compare(&a, &b, &Tolerance::default());
+/// assert!(!different_size.failures.is_empty());
+/// ```
 #[must_use]
 pub fn compare(expected: &Raster, actual: &Raster, tolerance: &Tolerance) -> Comparison {
     let mut failures = Vec::new();

@@ -35,7 +35,10 @@ use crate::pose::HeadPose;
 
 /// What a mapper recovers from one frame.
 /// # Example
-/// See [`Mapper`].
+/// ```
+/// let out = yanimoji::MapperOutput { weights: yanimoji::Weights::NEUTRAL, pose: yanimoji::HeadPose::FRONTAL };
+/// assert_eq!(out.weights.nonzero().count(), 0);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MapperOutput {
     /// The 51 weights, each in [0, 1].

@@ -3,6 +3,8 @@
 use glam::{Vec3, Vec4};
 
 /// A rendered frame. Background pixels have depth `+∞`, normal and albedo zero, id 0.
+/// # Example
+/// See [`Renderer`](crate::render::Renderer), which makes one, and `output::{png, exr}::write`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
     /// Width in pixels.

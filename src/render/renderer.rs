@@ -72,6 +72,26 @@ impl<'f> Frame<'f> {
 
 /// Renders frames of one avatar: the scene's BVH is built for the first frame and refitted for
 /// the next ones (same topology), which gives the same image as a fresh build.
+/// # Example
+/// A small, quick frame of the bundled avatar smiling, written as PNG and as linear EXR:
+/// ```
+/// use yanimoji::output::{exr, png};
+/// use yanimoji::render::{framing, Frame, Renderer, Settings};
+/// use yanimoji::{Blendshape, MorphWeights, Weights};
+/// let avatar = yanimoji::load_avatar(std::path::Path::new(yanimoji::avatar::BUNDLED_PATH))?;
+/// let neutral = avatar.morph(&MorphWeights::default());
+/// let camera = framing::avatar_camera(&neutral, 48, 48, None).expect("a mesh");
+/// let mut renderer = Renderer::new(&avatar, camera, Settings { samples_per_pixel: 1, ..Settings::default() });
+/// let smile = MorphWeights::from(Weights::NEUTRAL.with(Blendshape::MouthSmileL, 1.0));
+/// let film = renderer.render(&Frame::new(&smile), None)?;
+/// assert_eq!((film.width_px, film.height_px), (48, 48));
+/// let dir = std::env::temp_dir().join(format!("renderer-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir)?;
+/// png::write(&dir.join("smile.png"), &film, png::Tonemap::None, png::Channels::Rgb)?;
+/// exr::write(&dir.join("smile.exr"), &film, exr::ExrPrecision::Half)?;
+/// std::fs::remove_dir_all(&dir)?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct Renderer<'a> {
     avatar: &'a Avatar,
     camera: Camera,

@@ -154,7 +154,7 @@ impl Scene {
         traverse::occluded(&self.nodes, &self.groups, ray)
     }
 
-    /// The closest hit of each ray, traced in packets (see [`packet`]): the same answers as
+    /// The closest hit of each ray, traced in packets (see `render/packet.rs`): the same answers as
     /// [`Scene::intersect`] ray by ray, faster when neighbouring rays are coherent.
     pub fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         packet::closest_hits(&self.nodes, &self.groups, rays, hits);

@@ -157,7 +157,7 @@ impl Scene {
     }
 
     /// Moves the vertices to a new pose of the same topology and refits the tree in place (see
-    /// [`Scene::fit_boxes`]): far cheaper than a rebuild, with no traversal loss for morphs
+    /// `Scene::fit_boxes`): far cheaper than a rebuild, with no traversal loss for morphs
     /// (benches/render.rs, `bvh_update`).
     ///
     /// # Panics
