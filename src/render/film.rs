@@ -4,7 +4,11 @@ use glam::{Vec3, Vec4};
 
 /// A rendered frame. Background pixels have depth `+∞`, normal and albedo zero, id 0.
 /// # Example
-/// See [`Renderer`](crate::render::Renderer), which makes one, and `output::{png, exr}::write`.
+/// [`Renderer`](crate::render::Renderer) makes one from an avatar; `output::{png, exr}::write` save it.
+/// ```
+/// let film = yanimoji::Film::new(4, 2);
+/// assert_eq!((film.beauty.len(), film.depth[film.index(3, 1)]), (8, f32::INFINITY));
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
     /// Width in pixels.
