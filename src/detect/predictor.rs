@@ -16,11 +16,23 @@ const MODEL_VERSION: i32 = 1;
 const SHAPE_LIMIT: f64 = 1e15;
 
 /// One split node: go left when `feature[first] - feature[second] > threshold`.
+///
+/// Features are pixel intensities, so the difference is an integer in −255..=255 and the
+/// test `difference > t` of dlib's `float` threshold `t` is exactly `difference > ⌊t⌋`, with
+/// `⌊t⌋` clamped to −256..=255. Six bytes a split instead of twelve: a prediction walks 7,500
+/// trees spread over 1.3 MB of splits that are rarely all in cache.
 #[derive(Clone, Copy, Debug)]
 struct Split {
-    first: u32,
-    second: u32,
-    threshold: f32,
+    first: u16,
+    second: u16,
+    threshold: i16,
+}
+
+impl Split {
+    /// The split with dlib's `float` threshold `threshold` (finite).
+    fn new(first: u16, second: u16, threshold: f32) -> Self {
+        Self { first, second, threshold: threshold.floor().clamp(-256.0, 255.0) as i16 }
+    }
 }
 
 /// A complete binary tree: its splits in breadth-first order in `ShapePredictor::splits`, its
@@ -97,7 +109,7 @@ impl ShapePredictor {
     pub fn predict(&self, image: &GreyImage, face: FaceBox) -> Vec<Vec2> {
         let to_image = BoxTransform::new(face);
         let mut shape = self.initial_shape.clone();
-        let mut features = vec![0.0f32; self.max_features];
+        let mut features = vec![0i16; self.max_features];
         let mut chosen_leaves = Vec::new();
         for cascade in &self.cascades {
             let features = &mut features[..cascade.features.len()];
@@ -117,7 +129,7 @@ impl ShapePredictor {
         to_image: &BoxTransform,
         shape: &[f32],
         cascade: &Cascade,
-        values: &mut [f32],
+        values: &mut [i16],
     ) {
         let m = self.similarity_to(shape);
         for (value, pixel) in values.iter_mut().zip(&self.features[cascade.features.clone()]) {
@@ -126,7 +138,7 @@ impl ShapePredictor {
             let x = m[0][0] * dx + m[0][1] * dy + shape[anchor];
             let y = m[1][0] * dx + m[1][1] * dy + shape[anchor + 1];
             let (px, py) = to_image.apply(f64::from(x), f64::from(y));
-            *value = f32::from(intensity_at(image, px, py));
+            *value = i16::from(intensity_at(image, px, py));
         }
     }
 
@@ -164,7 +176,7 @@ impl ShapePredictor {
 
     /// Where in `leaves` the values `tree` selects for these features start, as dlib's
     /// `regression_tree::operator()` walks it.
-    fn leaf_start(&self, tree: &Tree, features: &[f32]) -> usize {
+    fn leaf_start(&self, tree: &Tree, features: &[i16]) -> usize {
         let splits = &self.splits[tree.first_split..tree.first_split + tree.splits];
         let mut node = 0;
         while let Some(split) = splits.get(node) {
@@ -431,13 +443,15 @@ impl<'r, 'b> ModelParser<'r, 'b> {
         let first = self.feature_index()?;
         let second = self.feature_index()?;
         let threshold = self.reader.finite_f32("split threshold")?;
-        Ok(Split { first, second, threshold })
+        Ok(Split::new(first, second, threshold))
     }
 
-    fn feature_index(&mut self) -> Result<u32, FormatError> {
+    /// A split's feature index; dlib's models use a few hundred feature pixels per cascade,
+    /// and more than 65,536 are not supported.
+    fn feature_index(&mut self) -> Result<u16, FormatError> {
         let start = self.reader.position();
         let index = self.reader.u64()?;
-        u32::try_from(index).map_err(|_| self.reader.error(start, format!("feature index {index} too large")))
+        u16::try_from(index).map_err(|_| self.reader.error(start, format!("feature index {index} too large")))
     }
 
     /// One leaf's shape update, appended to `leaves`; returns its largest absolute value.
