@@ -95,11 +95,6 @@ pub(crate) struct Scratch {
     quads: Vec<f32>,
     /// Whether each row group of `quads` is all zeros (the padding, or a blank image part).
     zero_groups: Vec<bool>,
-    /// Per row group, the running count of its columns with a non-zero value (`nc + 1` each).
-    live_columns: Vec<u32>,
-    /// Per chunk of output columns, whether any row group's row pass had a non-zero input
-    /// there (the column pass skips the others).
-    live_chunks: Vec<bool>,
     /// One row group's row pass output, `[column][j]`.
     group_out: Vec<f32>,
     /// The row pass output for the whole plane, column by column (`nr` rows each).
@@ -152,7 +147,6 @@ fn interleave_rows(plane: &[f32], nr: usize, nc: usize, scratch: &mut Scratch) {
     scratch.quads.clear();
     scratch.quads.resize(groups * nc * 4, 0.0);
     scratch.zero_groups.clear();
-    scratch.live_columns.clear();
     for (group, dst) in scratch.quads.chunks_exact_mut(nc * 4).enumerate() {
         let mut zero = true;
         for j in 0..4.min(nr - group * 4) {
@@ -162,12 +156,6 @@ fn interleave_rows(plane: &[f32], nr: usize, nc: usize, scratch: &mut Scratch) {
             }
         }
         scratch.zero_groups.push(zero);
-        let mut live = 0;
-        scratch.live_columns.push(0);
-        scratch.live_columns.extend(dst.chunks_exact(4).map(|quad| {
-            live += u32::from(quad.iter().any(|&v| v != 0.0));
-            live
-        }));
     }
 }
 
@@ -259,42 +247,8 @@ fn correlate_with<const STRIDE: usize>(
     }
 }
 
-/// Outputs whose inputs are all zero are skipped in chunks of this many columns.
-const CHUNK: usize = 8;
-
-/// The chunks of `vc` output columns (`split` in dlib's SIMD loop, whole chunks of them, the
-/// rest one more chunk), grouped into maximal runs alike in `live(chunk columns)` and in
-/// being SIMD or not: `f(columns, simd, live)` for each run.
-fn for_runs(
-    vc: usize,
-    split: usize,
-    mut live: impl FnMut(std::ops::Range<usize>) -> bool,
-    mut f: impl FnMut(std::ops::Range<usize>, bool, bool),
-) {
-    let mut run: Option<(std::ops::Range<usize>, bool, bool)> = None;
-    let mut start = 0;
-    while start < vc {
-        let cols = start..if start < split { start + CHUNK } else { vc };
-        let (simd, alive) = (start < split, live(cols.clone()));
-        start = cols.end;
-        match &mut run {
-            Some((r, s, l)) if *s == simd && *l == alive => r.end = cols.end,
-            _ => {
-                if let Some((r, s, l)) = run.replace((cols, simd, alive)) {
-                    f(r, s, l);
-                }
-            }
-        }
-    }
-    if let Some((r, s, l)) = run {
-        f(r, s, l);
-    }
-}
-
 /// One separable term on the plane in `scratch.quads`: the row pass over every row group
 /// (4 rows at once), stored column by column, then the column pass over the valid area.
-/// Chunks of outputs whose inputs are all zero are not computed: their sums are zero in any
-/// order, and adding zero changes no score.
 fn separable(
     nr: usize,
     nc: usize,
@@ -305,13 +259,10 @@ fn separable(
     accumulate: bool,
 ) {
     let (vc, split) = (area.cols(), simd_cols(area));
-    let row_taps = term.row.len();
-    let Scratch { quads, zero_groups, live_columns, live_chunks, group_out, columns } = scratch;
+    let Scratch { quads, zero_groups, group_out, columns } = scratch;
     // Slack: the last column's scratch rows (and the last row group's) run a few values past.
     columns.resize(vc * nr + term.col.len().max(4), 0.0);
     group_out.resize(vc * 4, 0.0);
-    live_chunks.clear();
-    live_chunks.resize(vc.div_ceil(CHUNK), false);
     // Columns are `nr` rows apart, so the last row group's quads spill into the next column's
     // first rows; going down from the last group, the first group then overwrites them.
     for (group, &zero) in zero_groups.iter().enumerate().rev() {
@@ -321,41 +272,20 @@ fn separable(
             }
             continue;
         }
-        // Output column c reads input columns c.. (4 values per column).
+        // Output column first_col + c reads input columns c.. (4 values per column).
         let input = &quads[group * nc * 4..][..nc * 4];
-        let counts = &live_columns[group * (nc + 1)..][..nc + 1];
-        let is_live = |cols: std::ops::Range<usize>| {
-            let alive = counts[cols.end + row_taps - 1] != counts[cols.start];
-            live_chunks[cols.start / CHUNK] |= alive;
-            alive
-        };
-        for_runs(vc, split, is_live, |cols, simd, alive| {
-            let o = &mut group_out[cols.start * 4..cols.end * 4];
-            if alive {
-                correlate_with::<4>(&input[cols.start * 4..], &term.row, o, simd, false);
-            } else {
-                o.fill(0.0);
-            }
-        });
+        let (simd, tail) = group_out.split_at_mut(split * 4);
+        correlate_with::<4>(input, &term.row, simd, true, false);
+        correlate_with::<4>(&input[split * 4..], &term.row, tail, false, false);
         for (c, quad) in group_out.chunks_exact(4).enumerate() {
             columns[c * nr + group * 4..][..4].copy_from_slice(quad);
         }
     }
-    // Runs of columns in one sweep each, each column's scratch rows included (reading into the
-    // next column): long loops rather than one short one per column.
-    for_runs(
-        vc,
-        split,
-        |cols| live_chunks[cols.start / CHUNK],
-        |cols, simd, alive| {
-            let o = &mut out[cols.start * nr..cols.end * nr];
-            if alive {
-                correlate_with::<1>(&columns[cols.start * nr..], &term.col, o, simd, accumulate);
-            } else if !accumulate {
-                o.fill(0.0);
-            }
-        },
-    );
+    // All columns in one sweep, each column's scratch rows included (reading into the next
+    // column): two long loops rather than one short one per column.
+    let (simd, tail) = out[..vc * nr].split_at_mut(split * nr);
+    correlate_with::<1>(columns, &term.col, simd, true, accumulate);
+    correlate_with::<1>(&columns[split * nr..], &term.col, tail, false, accumulate);
 }
 
 /// One full filter (dlib's `float_spatially_filter_image`): the interleaved sums run across
@@ -408,5 +338,58 @@ fn full(
 }
 
 #[cfg(test)]
-#[path = "filters_tests.rs"]
-mod tests;
+mod tests {
+    use super::*;
+
+    fn feats(rows: usize, cols: usize) -> Fhog {
+        let planes = (0..PLANES * rows * cols).map(|i| ((i * 13) % 29) as f32 / 29.0).collect();
+        Fhog { rows, cols, planes }
+    }
+
+    fn bank_pair(taps: usize) -> (FilterBank, FilterBank) {
+        let row: Vec<f32> = (0..taps).map(|i| (i as f32 - 4.5) / 7.0).collect();
+        let col: Vec<f32> = (0..taps).map(|i| 1.0 / (1.0 + i as f32)).collect();
+        let sep = FilterBank::Separable {
+            terms: vec![Term::new(3, &SeparablePair { row: row.clone(), col: col.clone() })],
+        };
+        let mut filters = vec![vec![0.0f32; taps * taps]; PLANES];
+        for r in 0..taps {
+            for c in 0..taps {
+                filters[3][r * taps + c] = col[r] * row[c];
+            }
+        }
+        (sep, FilterBank::Full { rows: taps, cols: taps, filters })
+    }
+
+    #[test]
+    fn separable_and_full_filters_agree() {
+        for (taps, rows, cols) in [(10, 14, 23), (10, 27, 40), (7, 12, 30)] {
+            let f = feats(rows, cols);
+            let (sep, full) = bank_pair(taps);
+            let mut outs = vec![Saliency::default(), Saliency::default()];
+            saliencies(&[&sep, &full], &f, &mut outs, &mut Scratch::default());
+            let area = outs[0].area.unwrap();
+            assert_eq!(outs[1].area, Some(area));
+            assert_eq!(area.cols(), cols - taps + 1);
+            for r in area.top..=area.bottom {
+                for c in area.left..=area.right {
+                    let (a, b) = (outs[0].at(area, r, c), outs[1].at(area, r, c));
+                    assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn small_levels_have_no_area() {
+        let pair = SeparablePair { row: vec![1.0; 10], col: vec![1.0; 10] };
+        let bank = FilterBank::Separable { terms: vec![Term::new(0, &pair)] };
+        let (mut outs, mut s) = (vec![Saliency::default()], Scratch::default());
+        saliencies(&[&bank], &feats(9, 40), &mut outs, &mut s);
+        assert_eq!(outs[0].area, None);
+        saliencies(&[&bank], &Fhog::default(), &mut outs, &mut s);
+        assert_eq!(outs[0].area, None);
+        saliencies(&[&bank], &feats(10, 10), &mut outs, &mut s);
+        assert_eq!(outs[0].area, Some(Area { top: 5, left: 5, bottom: 5, right: 5 }));
+    }
+}
