@@ -22,6 +22,14 @@ const MAX_UPSAMPLED_PIXELS: usize = 1 << 27;
 type Candidate = (f32, FaceBox);
 
 /// A face detector: dlib's HOG filters plus the settings to run them.
+/// # Example
+/// ```
+/// let image = image::open(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/detect/render_01_smile.png"))?.to_rgb8();
+/// let faces = yanimoji::FaceDetector::frontal().detect(&image, 0);
+/// assert_eq!(faces.len(), 1);
+/// assert!(faces[0].face.width() > 50 && faces[0].score > 0.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct FaceDetector {
     model: Model,

@@ -141,6 +141,16 @@ pub struct Found {
 }
 
 /// The face detector and the shape predictor together: image in, 68 landmarks out.
+/// # Example
+/// ```
+/// // The 68-point model: `--model`, $YANIMOJI_DLIB_MODEL or Debian's libdlib-data.
+/// let path = yanimoji::detect::locate_model(None)?;
+/// let detector = yanimoji::LandmarkDetector::new(yanimoji::detect::load_predictor(&path)?, 0);
+/// let image = image::open(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/detect/render_01_smile.png"))?.to_rgb8();
+/// let found = detector.detect(&image).expect("a face");
+/// assert!(found.landmarks.interocular_distance() > 20.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct LandmarkDetector {
     faces: FaceDetector,
     predictor: ShapePredictor,

@@ -59,6 +59,17 @@ struct FeaturePixel {
 }
 
 /// A loaded dlib 68-point (or any-point) shape predictor.
+/// # Example
+/// ```
+/// // The 68-point model: `--model`, $YANIMOJI_DLIB_MODEL or Debian's libdlib-data.
+/// let path = yanimoji::detect::locate_model(None)?;
+/// let predictor = yanimoji::detect::load_predictor(&path)?;
+/// let image = image::open(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/detect/render_01_smile.png"))?.to_rgb8();
+/// let face = yanimoji::FaceDetector::frontal().detect(&image, 0)[0].face;
+/// let points = predictor.predict(&yanimoji::GreyImage::from_rgb(&image), face);
+/// assert_eq!(points.len(), 68);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct ShapePredictor {
     initial_shape: Vec<f32>,

@@ -5,6 +5,11 @@
 
 /// A face rectangle as dlib's `rectangle`: integer pixel bounds, **inclusive** (`right` and
 /// `bottom` are the last pixel inside), in dlib's pixel convention (pixel centres at integers).
+/// # Example
+/// ```
+/// let face = yanimoji::FaceBox { left: 10, top: 20, right: 109, bottom: 119 };
+/// assert_eq!((face.width(), face.height(), face.is_empty()), (100, 100, false));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct FaceBox {
     /// First column inside.
@@ -38,6 +43,12 @@ impl FaceBox {
 }
 
 /// An 8-bit grey image, row-major, as dlib's `array2d<unsigned char>`.
+/// # Example
+/// ```
+/// let rgb = image::RgbImage::from_pixel(3, 2, image::Rgb([255, 255, 255]));
+/// let grey = yanimoji::GreyImage::from_rgb(&rgb);
+/// assert_eq!((grey.width, grey.height, grey.pixels[0]), (3, 2, 255));
+/// ```
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GreyImage {
     /// Columns.
