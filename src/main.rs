@@ -10,6 +10,10 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
+    // A SIGINT or SIGTERM during a long render must not leave `.NAME.RANDOM.tmp` files behind.
+    if let Err(e) = yanimoji::output::atomic::remove_temporaries_on_signals() {
+        eprintln!("warning: cannot install the signal handlers that remove temporary files: {e}");
+    }
     match commands::run(cli) {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(error) => {

@@ -13,7 +13,11 @@
 //! - the data is fsynced before the rename, and the temporary file is removed on every error
 //!   (a [`Staged`] file that is dropped without [`Staged::commit`] deletes itself).
 //!
-//! A kill signal between staging and renaming can still leave a `.NAME.RANDOM.tmp` file behind.
+//! - every live temporary file is registered, and [`remove_temporaries_on_signals`] (the program
+//!   calls it at start-up) removes them on SIGINT, SIGTERM and SIGHUP before the process dies of
+//!   the signal.
+//!
+//! Only SIGKILL (which no process can catch) can still leave a `.NAME.RANDOM.tmp` file behind.
 
 use std::collections::hash_map::RandomState;
 use std::fs::{File, OpenOptions};
@@ -23,6 +27,53 @@ use std::path::{Path, PathBuf};
 
 /// How many fresh temporary names are tried before giving up.
 const ATTEMPTS: u32 = 16;
+
+/// The temporary files that exist now (created, neither renamed into place nor removed). Held
+/// while a temporary file is created, renamed or removed, so the signal handler, which holds it
+/// until the process dies, sees each file either registered or gone.
+static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // A panic elsewhere while holding the lock leaves the list itself intact.
+    LIVE.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn forget(temp: &Path, live: &mut Vec<PathBuf>) {
+    if let Some(at) = live.iter().position(|p| p == temp) {
+        live.swap_remove(at);
+    }
+}
+
+/// The temporary files of this process that exist now (for tests and diagnostics).
+#[must_use]
+pub fn live_temporaries() -> Vec<PathBuf> {
+    live().clone()
+}
+
+/// Installs handlers for SIGINT, SIGTERM and SIGHUP that remove every live temporary file and
+/// then let the signal take its default course (the process dies of it, so the shell sees
+/// 130, 143 or 129). The handlers run on a thread of their own (`signal-hook`'s iterator), not in
+/// signal context, so removing files is safe there.
+///
+/// # Errors
+/// The handlers could not be installed.
+pub fn remove_temporaries_on_signals() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
+    std::thread::Builder::new().name("signal cleanup".into()).spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            // Held until the process dies: no temporary file is created or renamed after this.
+            let live = live();
+            for temp in live.iter() {
+                let _ = std::fs::remove_file(temp);
+            }
+            let _ = signal_hook::low_level::emulate_default_handler(signal);
+            // Not reached for these signals; exit as a shell would report them, just in case.
+            std::process::exit(128 + signal);
+        }
+    })?;
+    Ok(())
+}
 
 /// Why a file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -137,8 +188,12 @@ impl Staged {
     /// The target became a special file since staging, or the rename failed.
     pub fn commit(mut self) -> Result<(), WriteError> {
         check_target(&self.target)?;
-        std::fs::rename(&self.temp, &self.target)
-            .map_err(|source| WriteError { path: self.target.clone(), source })?;
+        {
+            let mut live = live();
+            std::fs::rename(&self.temp, &self.target)
+                .map_err(|source| WriteError { path: self.target.clone(), source })?;
+            forget(&self.temp, &mut live);
+        }
         self.done = true;
         // Durability of the rename itself; a directory that cannot be opened or synced (some
         // file systems) does not undo a write that has already happened.
@@ -152,7 +207,9 @@ impl Staged {
 impl Drop for Staged {
     fn drop(&mut self) {
         if !self.done {
+            let mut live = live();
             let _ = std::fs::remove_file(&self.temp);
+            forget(&self.temp, &mut live);
         }
     }
 }
@@ -165,8 +222,12 @@ fn create_temp(path: &Path) -> Result<(File, PathBuf), WriteError> {
     let mut last = None;
     for attempt in 0..ATTEMPTS {
         let temp = dir.join(format!(".{name}.{:016x}.tmp", random_u64(attempt)));
+        let mut live = live();
         match OpenOptions::new().write(true).create_new(true).open(&temp) {
-            Ok(file) => return Ok((file, temp)),
+            Ok(file) => {
+                live.push(temp.clone());
+                return Ok((file, temp));
+            }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
             Err(source) => return Err(WriteError { path: path.to_path_buf(), source }),
         }
