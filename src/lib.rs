@@ -28,6 +28,8 @@ pub mod camera;
 pub mod compare;
 pub mod detect;
 pub mod face;
+#[doc(hidden)]
+pub mod fuzz_api;
 pub mod golden;
 pub mod input;
 pub mod landmarks;

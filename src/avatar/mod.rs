@@ -8,6 +8,8 @@ pub mod animate;
 pub mod build;
 mod container;
 mod load;
+
+pub(crate) use load::load_bytes;
 mod material;
 mod morph;
 pub mod observability;

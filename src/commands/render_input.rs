@@ -7,10 +7,8 @@ use anyhow::{bail, ensure, Context};
 use glam::Vec3;
 
 use yanimoji::avatar::{Avatar, MorphWeights};
-use yanimoji::face::record::CameraRecord;
-use yanimoji::face::Identity;
 use yanimoji::input::{read_text, Cap};
-use yanimoji::{Blendshape, HeadPose, Weights};
+use yanimoji::{Blendshape, Weights};
 
 /// Largest accepted image edge, pixels.
 const MAX_EDGE_PX: u32 = 16_384;
@@ -223,74 +221,15 @@ pub(super) fn check_directory(dir: &Path, what: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One line of a `--sequence` file as written.
-#[derive(serde::Deserialize)]
-struct SequenceLine {
-    #[serde(default)]
-    t: Option<f64>,
-    #[serde(default)]
-    weights: Option<serde_json::Value>,
-    #[serde(default)]
-    truth: Option<serde_json::Value>,
-    #[serde(default)]
-    pose: Option<HeadPose>,
-    #[serde(default)]
-    identity: Option<Identity>,
-    #[serde(default)]
-    camera: Option<CameraRecord>,
-}
-
-/// One frame of a `--sequence`: what to morph, how to pose and warp it, and (for `synth` output)
-/// the camera its landmarks were projected with.
-pub(super) struct SequenceFrame {
-    /// The line's `t` in seconds, when given and finite.
-    pub t_s: Option<f64>,
-    pub weights: MorphWeights,
-    pub pose: HeadPose,
-    pub identity: Identity,
-    pub camera: Option<CameraRecord>,
-}
-
-/// Largest identity parameter a sequence may give (the generator draws within ±2σ ≤ ±0.2).
-const MAX_IDENTITY: f32 = 0.5;
+pub(super) use yanimoji::input::sequence::SequenceFrame;
 
 pub(super) fn read_sequence(path: &Path) -> anyhow::Result<Vec<SequenceFrame>> {
     let text = read_text(path, Cap::Text).with_context(|| format!("--sequence {}", path.display()))?;
     let mut frames = Vec::new();
     for (line_no, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let at = || format!("{}:{}", path.display(), line_no + 1);
-        let line: SequenceLine = serde_json::from_str(line).with_context(at)?;
-        ensure!(
-            line.weights.is_some() || line.truth.is_some() || line.pose.is_some(),
-            "{}: the line has no `weights`, `truth` or `pose`",
-            at()
-        );
-        let weights = match line.weights.as_ref().or(line.truth.as_ref()) {
-            Some(value) => Weights::from_json_value(value).with_context(at)?,
-            None => Weights::NEUTRAL,
-        };
-        let weights = MorphWeights::from(weights);
-        check_weights_range(&weights, &at())?;
-        let pose = line.pose.unwrap_or_default();
-        ensure!(
-            [pose.yaw, pose.pitch, pose.roll].iter().all(|a| a.is_finite() && a.abs() <= 180.0)
-                && pose.translation.is_finite(),
-            "{}: pose: angles must be finite and within ±180°, the translation finite",
-            at()
-        );
-        let identity = line.identity.unwrap_or_default();
-        ensure!(
-            identity.to_array().iter().all(|v| v.is_finite() && v.abs() <= MAX_IDENTITY),
-            "{}: identity: every parameter must be a number within ±{MAX_IDENTITY}",
-            at()
-        );
-        if let Some(camera) = &line.camera {
-            camera
-                .to_camera(glam::Affine3A::IDENTITY)
-                .map_err(|problem| anyhow::anyhow!("{}: {problem}", at()))?;
-        }
-        let t_s = line.t.filter(|t| t.is_finite());
-        frames.push(SequenceFrame { t_s, weights, pose, identity, camera: line.camera });
+        let frame = yanimoji::input::sequence::parse_line(line)
+            .map_err(|problem| anyhow::anyhow!("{}:{}: {problem}", path.display(), line_no + 1))?;
+        frames.push(frame);
     }
     ensure!(!frames.is_empty(), "--sequence {}: no frames", path.display());
     Ok(frames)

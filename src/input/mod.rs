@@ -4,5 +4,6 @@
 pub mod bounded;
 pub mod number;
 pub mod picture;
+pub mod sequence;
 
 pub use bounded::{read_bytes, read_text, Cap};

@@ -25,7 +25,13 @@ pub(super) fn open(path: &Path) -> Result<Source, String> {
         }
         Err(e) => return Err(format!("cannot read the file: {e}")),
     };
-    let (json, bin) = if bytes.starts_with(b"glTF") { split_glb(&bytes)? } else { (&bytes[..], None) };
+    from_bytes(&bytes, path)
+}
+
+/// Validates the glTF or .glb `bytes` as if read from `path` (relative URIs resolve against its
+/// folder); buffers are loaded and checked against their `byteLength`.
+pub(super) fn from_bytes(bytes: &[u8], path: &Path) -> Result<Source, String> {
+    let (json, bin) = if bytes.starts_with(b"glTF") { split_glb(bytes)? } else { (bytes, None) };
     let document = parse(json)?;
     let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut buffers = Vec::new();

@@ -33,14 +33,21 @@ pub const MAX_TRIANGLES: usize = 16 << 20;
 /// (the known cases are prechecked in `container`), and bad input must never crash the program.
 /// The message says so, and the corruption test rejects it, so a caught panic is still a bug.
 pub(crate) fn load(path: &Path) -> Result<Avatar, LoadError> {
-    let built = std::panic::catch_unwind(|| build(path)).unwrap_or_else(|_| {
+    let built = std::panic::catch_unwind(|| build(container::open(path)?, path)).unwrap_or_else(|_| {
         Err("malformed glTF made the reader panic (a yanimoji bug: please report)".into())
     });
     built.map_err(|problem| LoadError { path: path.to_path_buf(), problem })
 }
 
-fn build(path: &Path) -> Result<Avatar, String> {
-    let source = container::open(path)?;
+/// [`load`] of `bytes` already in memory, as if read from `path` (which names the file in errors
+/// and whose folder relative URIs resolve against). The fuzz targets' entry point.
+pub(crate) fn load_bytes(bytes: &[u8], path: &Path) -> Result<Avatar, LoadError> {
+    let built = std::panic::catch_unwind(|| build(container::from_bytes(bytes, path)?, path))
+        .unwrap_or_else(|_| Err("malformed glTF made the reader panic (a yanimoji bug: please report)".into()));
+    built.map_err(|problem| LoadError { path: path.to_path_buf(), problem })
+}
+
+fn build(source: container::Source, path: &Path) -> Result<Avatar, String> {
     let (document, buffers) = (&source.document, &source.buffers);
     let scene = scene::traverse(document)?;
     let (mut materials, textures) = materials::read(document, buffers, &source.base_dir)?;
