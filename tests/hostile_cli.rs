@@ -160,7 +160,11 @@ fn a_command_writes_all_its_outputs_or_none() {
         &["--save-calibration", "no calibration was made"],
     );
     assert_eq!(files_in(&dir), vec![frames, one]);
-    fails(&["map", "--in", s(&dir.join("frames.jsonl")), "--out", "-"], &["standard output"]);
+    // `-` is standard output for text (tests/stdout_outputs.rs); a binary output refuses it.
+    fails(
+        &["synth", "--out", s(&dir.join("x.jsonl")), "--plot", "-"],
+        &["--plot -", "binary", "standard output"],
+    );
 }
 
 #[test]

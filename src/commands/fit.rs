@@ -81,13 +81,13 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     }
     let mut inputs = vec![("--avatar", args.avatar.as_path())];
     inputs.extend(args.detections.iter().map(|p| ("--detections", p.as_path())));
-    distinct::check(&inputs, &[("--out", &args.out)])?;
+    distinct::check_text(&inputs, &[], &[("--out", &args.out)])?;
     if !args.detections.is_empty() {
         return fit_on_detections(&args);
     }
     if args.unfitted {
         atomic::write(&args.out, Profile::default().to_json_string().as_bytes())?;
-        println!("fit: the unfitted default profile → {}", args.out.display());
+        say(&args.out, &format!("fit: the unfitted default profile → {}", args.out.display()));
         return Ok(Outcome::Ok);
     }
     let started = Instant::now();
@@ -105,7 +105,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     };
     let fitted = fit_set::fit_profile(&generator, &spec)?;
     atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
-    println!(
+    say(&args.out, &format!(
         "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}), 99 % < γ; yaw gain {}, pitch gain {}; {:.1} s → {}",
         fitted.samples,
         fitted.controls,
@@ -120,7 +120,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         fitted.profile.rotation.pitch_gain,
         started.elapsed().as_secs_f64(),
         args.out.display()
-    );
+    ));
     Ok(Outcome::Ok)
 }
 
@@ -147,7 +147,7 @@ fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
     }
     let (fitted, _) = fit_set::fit_on(&frames, &spec)?;
     atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
-    println!(
+    say(&args.out, &format!(
         "fit: {} detected samples ({} zero-control lead-ins), {} identities; mean slack {:.4} → {:.4} (C* = {}) → {}",
         fitted.samples,
         fitted.controls,
@@ -156,6 +156,15 @@ fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
         fitted.slack_fitted,
         fitted.profile.bias,
         args.out.display()
-    );
+    ));
     Ok(Outcome::Ok)
+}
+
+/// Prints the one-line summary, to standard error when the output itself goes to standard output.
+fn say(out: &std::path::Path, line: &str) {
+    if atomic::is_stdout(out) {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
 }

@@ -55,7 +55,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     }
     let mut inputs = vec![("--avatar", args.avatar.as_path())];
     inputs.extend(args.detections.iter().map(|p| ("--detections", p.as_path())));
-    distinct::check(&inputs, &[("--out", args.out.as_path())])?;
+    distinct::check_text(&inputs, &[], &[("--out", args.out.as_path())])?;
     ensure!(args.modes <= 136, "--modes {}: 68 points have 136 coordinates", args.modes);
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar)
@@ -97,13 +97,25 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     atomic::write(&args.out, profile.to_json_string().as_bytes())?;
     let mut sigma = profile.sigma_iod.to_vec();
     sigma.sort_by(f64::total_cmp);
-    println!(
-        "fit-detector: {} samples of {} faces; {} error modes; residual sd median {:.4} IOD → {}",
-        samples.len(),
-        lead_ins.len(),
-        profile.modes.len(),
-        sigma[34],
-        args.out.display()
+    say(
+        &args.out,
+        &format!(
+            "fit-detector: {} samples of {} faces; {} error modes; residual sd median {:.4} IOD → {}",
+            samples.len(),
+            lead_ins.len(),
+            profile.modes.len(),
+            sigma[34],
+            args.out.display()
+        ),
     );
     Ok(Outcome::Ok)
+}
+
+/// Prints the one-line summary, to standard error when the output itself goes to standard output.
+fn say(out: &std::path::Path, line: &str) {
+    if atomic::is_stdout(out) {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
 }

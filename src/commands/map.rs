@@ -152,7 +152,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<Outcome> {
     inputs.extend(args.calibration.as_deref().map(|p| ("--calibration", p)));
     let mut outputs = vec![("--out", args.out.as_path())];
     outputs.extend(args.save_calibration.as_deref().map(|p| ("--save-calibration", p)));
-    distinct::check(&inputs, &outputs)?;
+    distinct::check_text(&inputs, &[], &outputs)?;
     let profile = match &args.profile {
         Some(path) => Profile::load(path)?,
         None => Profile::fitted(),

@@ -163,16 +163,15 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     if let Some(p) = args.detector_profile.as_deref().filter(|p| *p != "none") {
         inputs.push(("--detector-profile", std::path::Path::new(p)));
     }
-    let outputs: Vec<(&str, &std::path::Path)> = [
-        ("--json", &args.json),
-        ("--csv", &args.csv),
-        ("--plot", &args.plot),
-        ("--save-detections", &args.save_detections),
-    ]
-    .into_iter()
-    .filter_map(|(flag, path)| path.as_deref().map(|p| (flag, p)))
-    .collect();
-    distinct::check(&inputs, &outputs)?;
+    let text: Vec<(&str, &std::path::Path)> =
+        [("--json", &args.json), ("--csv", &args.csv), ("--save-detections", &args.save_detections)]
+            .into_iter()
+            .filter_map(|(flag, path)| path.as_deref().map(|p| (flag, p)))
+            .collect();
+    let plot: Vec<(&str, &std::path::Path)> =
+        args.plot.as_deref().map(|p| ("--plot", p)).into_iter().collect();
+    distinct::check_text(&inputs, &plot, &text)?;
+    let table_to_stderr = text.iter().any(|(_, p)| atomic::is_stdout(p));
     let mapper = match args.mapper {
         MapperName::Seed => MapperChoice::Seed {
             profile: Box::new(match &args.profile {
@@ -255,7 +254,12 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             }
         })?;
     result.classes = if by_detector { "detector" } else { "anchors" }.to_owned();
-    print!("{}", report::table::text(&result));
+    // The table goes to standard error when a text output takes standard output.
+    if table_to_stderr {
+        eprint!("{}", report::table::text(&result));
+    } else {
+        print!("{}", report::table::text(&result));
+    }
     // Every output is made first, then all are written or none.
     let mut files: Vec<(&std::path::Path, Vec<u8>)> = Vec::new();
     if let Some(path) = &args.json {

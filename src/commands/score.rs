@@ -101,7 +101,7 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<Outcome> {
         ("--avatar", args.avatar.as_path()),
     ];
     let outputs: Vec<(&str, &Path)> = args.json.as_deref().map(|p| ("--json", p)).into_iter().collect();
-    distinct::check(&inputs, &outputs)?;
+    distinct::check_text(&inputs, &[], &outputs)?;
     let truth = read(&args.truth, "truth")?;
     let mapped = read(&args.weights, "weights")?;
     let start = truth.values().map(|f| f.t_s).fold(f64::INFINITY, f64::min);
@@ -134,7 +134,12 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<Outcome> {
         );
     }
     let result = report::roundtrip::summarise("scored map output", &classes, samples);
-    print!("{}", report::table::text(&result));
+    // The table goes to standard error when the JSON takes standard output.
+    if args.json.as_deref().is_some_and(atomic::is_stdout) {
+        eprint!("{}", report::table::text(&result));
+    } else {
+        print!("{}", report::table::text(&result));
+    }
     if unmapped > 0 || strays > 0 {
         eprintln!(
             "note: {unmapped} truth frame(s) have no mapped frame (skipped by map) and {strays} mapped frame(s) \

@@ -17,6 +17,10 @@
 //!   calls it at start-up) removes them on SIGINT, SIGTERM and SIGHUP before the process dies of
 //!   the signal.
 //!
+//! - the target `-` is standard output: the content is held in memory and printed by
+//!   [`Staged::commit`], so a command's all-or-nothing promise holds for it too (commands refuse
+//!   `-` for binary outputs, see [`super::distinct::check_text`]).
+//!
 //! Only SIGKILL (which no process can catch) can still leave a `.NAME.RANDOM.tmp` file behind.
 
 use std::collections::hash_map::RandomState;
@@ -98,6 +102,12 @@ pub fn directory_of(path: &Path) -> &Path {
     }
 }
 
+/// Whether `path` is `-`, standard output (`./-` is a file named `-`).
+#[must_use]
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
 /// What a path that is not a regular file is, for messages; `None` for a regular file.
 #[must_use]
 pub fn special_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
@@ -128,6 +138,9 @@ pub fn special_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
 /// # Errors
 /// The directory is missing, or the target is a directory, device, FIFO or socket.
 pub fn check_target(path: &Path) -> Result<(), WriteError> {
+    if is_stdout(path) {
+        return Ok(());
+    }
     let dir = directory_of(path);
     if path.as_os_str().is_empty() || path.file_name().is_none() {
         return Err(error(path, std::io::ErrorKind::InvalidInput, "not a file name".into()));
@@ -170,6 +183,8 @@ fn random_u64(attempt: u32) -> u64 {
 #[derive(Debug)]
 pub struct Staged {
     temp: PathBuf,
+    /// The content, when the target is `-` (standard output) rather than a file.
+    stdout: Option<Vec<u8>>,
     target: PathBuf,
     done: bool,
 }
@@ -187,6 +202,14 @@ impl Staged {
     /// # Errors
     /// The target became a special file since staging, or the rename failed.
     pub fn commit(mut self) -> Result<(), WriteError> {
+        if let Some(bytes) = self.stdout.take() {
+            self.done = true;
+            let mut out = std::io::stdout().lock();
+            return out
+                .write_all(&bytes)
+                .and_then(|()| out.flush())
+                .map_err(|source| WriteError { path: PathBuf::from("standard output"), source });
+        }
         check_target(&self.target)?;
         {
             let mut live = live();
@@ -206,7 +229,7 @@ impl Staged {
 
 impl Drop for Staged {
     fn drop(&mut self) {
-        if !self.done {
+        if !self.done && self.stdout.is_none() {
             let mut live = live();
             let _ = std::fs::remove_file(&self.temp);
             forget(&self.temp, &mut live);
@@ -248,9 +271,19 @@ pub fn stage(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<Staged, WriteError> {
+    if is_stdout(path) {
+        let mut bytes = Vec::new();
+        fill(&mut bytes).map_err(|source| WriteError { path: path.to_path_buf(), source })?;
+        return Ok(Staged {
+            temp: PathBuf::new(),
+            stdout: Some(bytes),
+            target: path.to_path_buf(),
+            done: false,
+        });
+    }
     check_target(path)?;
     let (file, temp) = create_temp(path)?;
-    let staged = Staged { temp, target: path.to_path_buf(), done: false };
+    let staged = Staged { temp, stdout: None, target: path.to_path_buf(), done: false };
     let result = (|| {
         let mut writer = std::io::BufWriter::new(file);
         fill(&mut writer)?;
@@ -395,6 +428,16 @@ mod tests {
         assert_eq!(std::fs::read(&a).unwrap(), b"a");
         assert_eq!(std::fs::read(&c).unwrap(), b"c");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn dash_is_standard_output_and_never_a_file() {
+        let existed = Path::new("-").exists();
+        let staged = stage(Path::new("-"), |w| w.write_all(b"")).unwrap();
+        assert!(staged.temp.as_os_str().is_empty() && staged.stdout.is_some(), "no temporary file");
+        staged.commit().unwrap();
+        write_all(&[(Path::new("-"), b"")]).unwrap();
+        assert_eq!(Path::new("-").exists(), existed, "no file named `-` made");
     }
 
     #[test]

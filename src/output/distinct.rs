@@ -24,10 +24,20 @@ pub enum OutputsError {
         second: PathBuf,
     },
     /// `-` given for an output that cannot go to standard output.
-    #[error("{flag} -: this output cannot go to standard output; write ./- for a file named `-`")]
+    #[error(
+        "{flag} -: this output is binary and cannot go to standard output; write ./- for a file named `-`"
+    )]
     Stdout {
         /// The flag.
         flag: String,
+    },
+    /// `-` given for two text outputs, which would interleave on standard output.
+    #[error("{first} - and {second} -: only one output can go to standard output")]
+    TwoStdout {
+        /// The first flag.
+        first: String,
+        /// The second flag.
+        second: String,
     },
     /// An output cannot be written.
     #[error("{flag}: {source}")]
@@ -61,13 +71,36 @@ impl Identity {
     }
 }
 
-/// Checks a command's `(flag, path)` inputs and outputs; see the module documentation.
+/// Checks a command's `(flag, path)` inputs and outputs; see the module documentation. An output
+/// given as `-` is refused (it cannot go to standard output); see [`check_text`] for outputs
+/// that can.
 ///
 /// # Errors
 /// An output that is `-`, cannot be written, or is the same file as an input or another output.
 pub fn check(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), OutputsError> {
+    check_text(inputs, outputs, &[])
+}
+
+/// As [`check`], with `text` outputs that may be `-` (standard output, which the atomic writer
+/// prints on commit), at most one of them; `binary` outputs may not.
+///
+/// # Errors
+/// A binary output that is `-`, two text outputs that are, an output that cannot be written, or
+/// one that is the same file as an input or another output.
+pub fn check_text(
+    inputs: &[(&str, &Path)],
+    binary: &[(&str, &Path)],
+    text: &[(&str, &Path)],
+) -> Result<(), OutputsError> {
+    let mut to_stdout = text.iter().filter(|(_, p)| atomic::is_stdout(p)).map(|(f, _)| *f);
+    if let (Some(first), Some(second)) = (to_stdout.next(), to_stdout.next()) {
+        return Err(OutputsError::TwoStdout { first: first.to_owned(), second: second.to_owned() });
+    }
+    let files: Vec<(&str, &Path)> =
+        binary.iter().chain(text.iter().filter(|(_, p)| !atomic::is_stdout(p))).copied().collect();
+    let outputs = files.as_slice();
     for (flag, path) in outputs {
-        if path.as_os_str() == "-" {
+        if atomic::is_stdout(path) {
             return Err(OutputsError::Stdout { flag: (*flag).to_owned() });
         }
         atomic::check_target(path)
@@ -116,6 +149,12 @@ mod tests {
         assert!(e.contains("--out") && e.contains("--plot"), "{e}");
         assert!(check(&[("--in", &input)], &[("--out", &dir.join("out.jsonl")), ("--plot", &a)]).is_ok());
         assert!(matches!(check(&[], &[("--out", Path::new("-"))]), Err(OutputsError::Stdout { .. })));
+        let dash = Path::new("-");
+        assert!(check_text(&[("--in", &input)], &[("--plot", &a)], &[("--out", dash)]).is_ok());
+        let e = check_text(&[], &[], &[("--json", dash), ("--csv", dash)]).unwrap_err().to_string();
+        assert!(e.contains("--json") && e.contains("--csv") && e.contains("only one"), "{e}");
+        let e = check_text(&[], &[("--plot", dash)], &[("--out", &a)]).unwrap_err().to_string();
+        assert!(e.contains("--plot") && e.contains("binary"), "{e}");
         let e = check(&[], &[("--csv", &dir.join("missing/x.csv"))]).unwrap_err().to_string();
         assert!(e.contains("--csv") && e.contains("does not exist"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
