@@ -29,6 +29,26 @@ pub enum WeightsError {
     /// The JSON is not an object of names to numbers.
     #[error("weights JSON: {0}")]
     Json(String),
+    /// Two items name one blendshape (`JawOpen=0.2,JawOpen=0.9`, or a seed and an ARKit name
+    /// for it): which one was meant is ambiguous, so neither wins silently.
+    #[error("{second} sets {shape} again (after {first}); give each blendshape once")]
+    Duplicate {
+        /// The blendshape.
+        shape: Blendshape,
+        /// The first name as written.
+        first: String,
+        /// The second name as written.
+        second: String,
+    },
+}
+
+/// Records that `name` sets `shape`, refusing a second name for one blendshape.
+fn once(seen: &mut Vec<(Blendshape, String)>, shape: Blendshape, name: &str) -> Result<(), WeightsError> {
+    if let Some((_, first)) = seen.iter().find(|(s, _)| *s == shape) {
+        return Err(WeightsError::Duplicate { shape, first: first.clone(), second: name.to_owned() });
+    }
+    seen.push((shape, name.to_owned()));
+    Ok(())
 }
 
 /// One weight per blendshape, indexed by [`Blendshape`]; 0 is neutral, 1 the full shape.
@@ -80,13 +100,16 @@ impl Weights {
     /// Parses `NAME=VALUE,NAME=VALUE` with seed or ARKit names; an empty string is neutral.
     ///
     /// # Errors
-    /// An unknown name, an item without `=`, or a value that is not a finite number.
+    /// An unknown name, an item without `=`, a value that is not a finite number, or a
+    /// blendshape named twice.
     pub fn parse_list(text: &str) -> Result<Self, WeightsError> {
         let mut weights = Self::NEUTRAL;
+        let mut seen = Vec::new();
         for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (name, value) =
                 item.split_once('=').ok_or_else(|| WeightsError::Malformed(item.to_string()))?;
             let shape: Blendshape = name.parse()?;
+            once(&mut seen, shape, name.trim())?;
             let weight = parse_finite(value).ok_or_else(|| WeightsError::BadValue {
                 name: name.trim().to_string(),
                 value: value.trim().to_string(),
@@ -99,14 +122,17 @@ impl Weights {
     /// Parses a JSON object `{"JawOpen": 0.5, "mouthSmileLeft": 1}` (seed or ARKit names).
     ///
     /// # Errors
-    /// Not an object, an unknown name, or a value that is not a number.
+    /// Not an object, an unknown name, a value that is not a number, or a blendshape named
+    /// twice (a seed and an ARKit name for it).
     pub fn from_json_value(value: &serde_json::Value) -> Result<Self, WeightsError> {
         let object = value
             .as_object()
             .ok_or_else(|| WeightsError::Json("expected an object of blendshape names to numbers".into()))?;
         let mut weights = Self::NEUTRAL;
+        let mut seen = Vec::new();
         for (name, v) in object {
             let shape: Blendshape = name.parse()?;
+            once(&mut seen, shape, name)?;
             let w = crate::input::number::json_f32(v)
                 .ok_or_else(|| WeightsError::BadValue { name: name.clone(), value: v.to_string() })?;
             weights[shape] = w;
@@ -190,6 +216,17 @@ mod tests {
         assert!(matches!(Weights::parse_list("JawOpen=x"), Err(WeightsError::BadValue { .. })));
         assert!(matches!(Weights::parse_list("JawOpen=NaN"), Err(WeightsError::BadValue { .. })));
         assert!(matches!(Weights::parse_list("JawOpen=1e39"), Err(WeightsError::BadValue { .. })));
+    }
+
+    #[test]
+    fn a_blendshape_named_twice_is_refused() {
+        let e = Weights::parse_list("JawOpen=0.2,JawOpen=0.9").unwrap_err();
+        assert!(matches!(e, WeightsError::Duplicate { shape: Blendshape::JawOpen, .. }), "{e}");
+        // A seed and an ARKit name for one shape.
+        let e = Weights::parse_list("MouthSmile_L=1, mouthSmileLeft=0").unwrap_err().to_string();
+        assert!(e.contains("mouthSmileLeft") && e.contains("MouthSmile_L") && e.contains("once"), "{e}");
+        let e = Weights::from_json_value(&serde_json::json!({"JawOpen": 0.2, "jawOpen": 0.9})).unwrap_err();
+        assert!(matches!(e, WeightsError::Duplicate { .. }), "{e}");
     }
 
     #[test]

@@ -361,6 +361,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         None if sequence_out => bail!("--sequence needs --out DIR, --animation FILE or --video FILE"),
         None => bail!("--out FILE is required (a .png or .exr)"),
     };
+    // Flags the chosen format ignores: said, not silently dropped.
+    if format == Format::Exr && matches!(args.tonemap, TonemapArg::Filmic) {
+        eprintln!("warning: --tonemap filmic is ignored for .exr output (EXR keeps linear values; the view transform is for PNG)");
+    }
+    if format == Format::Png && args.exr_float {
+        eprintln!("warning: --exr-float is ignored for PNG output (it sets the precision of .exr channels)");
+    }
     // The weights, and the flag they came from (for messages).
     let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
         (Some(list), _) => (parse_weights(list)?, "--weights"),

@@ -115,7 +115,12 @@ pub(super) fn parse_weights(text: &str) -> anyhow::Result<MorphWeights> {
             Some((key, value)) if key.trim().parse::<usize>().is_ok() => {
                 let weight = yanimoji::input::number::parse_f32(value)
                     .with_context(|| format!("--weights: `{item}`: the weight is not a finite number"))?;
-                by_index.push((key.trim().parse().unwrap_or(0), weight));
+                let index: usize = key.trim().parse().unwrap_or(0);
+                ensure!(
+                    !by_index.iter().any(|&(i, _)| i == index),
+                    "--weights: `{item}` sets target {index} again; give each target once"
+                );
+                by_index.push((index, weight));
             }
             _ => names.push(item),
         }
