@@ -10,6 +10,10 @@ use crate::commands;
 #[derive(Debug, Parser)]
 #[command(name = "yanimoji", version, about)]
 pub struct Cli {
+    /// Let a glTF avatar's buffer and image URIs leave its folder (`..`, absolute paths); by
+    /// default they are confined to it, so a downloaded avatar cannot read other files.
+    #[arg(long, global = true)]
+    pub allow_outside_uris: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,

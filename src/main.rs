@@ -10,6 +10,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
+    yanimoji::avatar::allow_outside_uris(cli.allow_outside_uris);
     // A SIGINT or SIGTERM during a long render must not leave `.NAME.RANDOM.tmp` files behind.
     if let Err(e) = yanimoji::output::atomic::remove_temporaries_on_signals() {
         eprintln!("warning: cannot install the signal handlers that remove temporary files: {e}");

@@ -10,6 +10,20 @@ mod container;
 mod load;
 
 pub(crate) use load::load_bytes;
+
+/// Whether glTF URIs may leave the avatar's folder; see [`allow_outside_uris`].
+static OUTSIDE_URIS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Lets (or stops) every later [`load`] read buffer and image URIs outside the glTF's folder:
+/// `..` components and absolute paths (`--allow-outside-uris`). Off by default: a downloaded
+/// avatar then cannot make the program read files beside or above it.
+pub fn allow_outside_uris(allow: bool) {
+    OUTSIDE_URIS.store(allow, std::sync::atomic::Ordering::Relaxed);
+}
+
+pub(crate) fn outside_uris_allowed() -> bool {
+    OUTSIDE_URIS.load(std::sync::atomic::Ordering::Relaxed)
+}
 mod material;
 mod morph;
 pub mod observability;

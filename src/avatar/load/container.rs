@@ -197,7 +197,14 @@ pub(super) fn read_uri(uri: &str, base_dir: &Path, cap: Cap) -> Result<Vec<u8>, 
         None if uri.contains(':') => return Err(format!("unsupported URI scheme in {uri:?}")),
         None => percent_decode(uri)?,
     };
-    let resolved = base_dir.join(confined(&relative)?);
+    let resolved = if crate::avatar::outside_uris_allowed() {
+        if relative.is_empty() {
+            return Err("empty URI".into());
+        }
+        base_dir.join(&relative)
+    } else {
+        base_dir.join(confined(&relative)?)
+    };
     read_bytes(&resolved, cap).map_err(|e| format!("cannot read external file {}: {e}", resolved.display()))
 }
 
@@ -209,12 +216,13 @@ fn confined(relative: &str) -> Result<&Path, String> {
     for component in path.components() {
         match component {
             Component::Normal(_) | Component::CurDir => {}
-            Component::ParentDir => {
-                return Err(format!("URI {relative:?} leaves the glTF's folder (`..`); refused"))
-            }
+            Component::ParentDir => return Err(format!(
+                "URI {relative:?} leaves the glTF's folder (`..`); refused (--allow-outside-uris reads it)"
+            )),
             Component::RootDir | Component::Prefix(_) => {
                 return Err(format!(
-                    "URI {relative:?} is an absolute path; only paths inside the glTF's folder are read"
+                    "URI {relative:?} is an absolute path; only paths inside the glTF's folder are read \
+                     (--allow-outside-uris reads it)"
                 ))
             }
         }
