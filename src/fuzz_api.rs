@@ -117,17 +117,21 @@ pub fn seed_calibration(data: &[u8]) -> bool {
 }
 
 /// The solver's calibration file, restored into a solver of the bundled avatar (640×480 camera).
+/// One solver serves every call (building one per input would dominate the run time); each load
+/// replaces what the previous one restored.
 pub fn solver_calibration(data: &[u8]) -> bool {
-    use std::sync::OnceLock;
-    static MODEL: OnceLock<Option<crate::face::FaceModel>> = OnceLock::new();
-    let model = MODEL.get_or_init(|| {
+    use std::sync::{Mutex, OnceLock, PoisonError};
+    use crate::mapper::solve::Solve;
+    static SOLVE: OnceLock<Option<Mutex<Solve>>> = OnceLock::new();
+    let solve = SOLVE.get_or_init(|| {
         let avatar = crate::avatar::load(Path::new(crate::avatar::BUNDLED_PATH)).ok()?;
-        crate::face::FaceModel::from_avatar(&avatar).ok()
+        let model = crate::face::FaceModel::from_avatar(&avatar).ok()?;
+        let camera = crate::mapper::solve::image_camera(640, 480, None);
+        Some(Mutex::new(Solve::new(model, &camera, Default::default())))
     });
-    let Some(model) = model else { return false };
-    let camera = crate::mapper::solve::image_camera(640, 480, None);
-    let mut solve = crate::mapper::solve::Solve::new(model.clone(), &camera, Default::default());
-    solve.load_calibration(&scratch_file("solve.json", data)).is_ok()
+    let Some(solve) = solve else { return false };
+    let path = scratch_file("solve.json", data);
+    solve.lock().unwrap_or_else(PoisonError::into_inner).load_calibration(&path).is_ok()
 }
 
 /// The detector profile JSON (`--detector-profile`).
@@ -237,13 +241,16 @@ pub fn predictor(data: &[u8]) -> bool {
         let v = pixels[y as usize * width + x as usize];
         image::Rgb([v, v, v])
     });
-    let _ = crate::detect::FaceDetector::frontal().detect(&rgb, 0);
+    static DETECTOR: OnceLock<FaceDetector> = OnceLock::new();
+    let _ = DETECTOR.get_or_init(FaceDetector::frontal).detect(&rgb, 0);
     points.iter().all(|p| p.is_finite())
 }
 
 /// The golden comparison on a fuzzed image: the first byte's low bit picks PNG or EXR for the
 /// rest; an image that decodes is compared with itself and with a brightened copy, as the golden
-/// gate and its report do.
+/// gate and its report do. FLIP runs on images up to [`FLIP_MAX_PIXELS`] only: its filters cost
+/// thousands of operations a pixel, which is a fuzzer's time, not a defect (golden cases are
+/// size-capped).
 pub fn compare_images(data: &[u8]) -> bool {
     let Some((&kind, image)) = data.split_first() else { return false };
     let name = if kind & 1 == 0 { "image.png" } else { "image.exr" };
@@ -252,12 +259,13 @@ pub fn compare_images(data: &[u8]) -> bool {
     for (_, values) in &mut other.channels {
         values.iter_mut().step_by(7).for_each(|v| *v += 0.25);
     }
-    let tolerance = Tolerance { flip_mean: Some(0.1), ..Tolerance::default() };
+    let small = raster.width.saturating_mul(raster.height) <= FLIP_MAX_PIXELS;
+    let tolerance = Tolerance { flip_mean: small.then_some(0.1), ..Tolerance::default() };
     let _ = crate::compare::compare(&raster, &raster, &tolerance).verdict();
     let _ = crate::compare::compare(&raster, &other, &tolerance).verdict();
     let _ = crate::compare::difference_heat_map(&raster, &other, 16.0);
-    if raster.channel("R").is_some() || raster.channels.len() == 4 {
-        let _ = crate::compare::flip_mean(&raster, &other);
-    }
     true
 }
+
+/// The largest image [`compare_images`] runs FLIP on.
+pub const FLIP_MAX_PIXELS: usize = 64 * 64;

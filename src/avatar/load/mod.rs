@@ -42,8 +42,10 @@ pub(crate) fn load(path: &Path) -> Result<Avatar, LoadError> {
 /// [`load`] of `bytes` already in memory, as if read from `path` (which names the file in errors
 /// and whose folder relative URIs resolve against). The fuzz targets' entry point.
 pub(crate) fn load_bytes(bytes: &[u8], path: &Path) -> Result<Avatar, LoadError> {
-    let built = std::panic::catch_unwind(|| build(container::from_bytes(bytes, path)?, path))
-        .unwrap_or_else(|_| Err("malformed glTF made the reader panic (a yanimoji bug: please report)".into()));
+    let built =
+        std::panic::catch_unwind(|| build(container::from_bytes(bytes, path)?, path)).unwrap_or_else(|_| {
+            Err("malformed glTF made the reader panic (a yanimoji bug: please report)".into())
+        });
     built.map_err(|problem| LoadError { path: path.to_path_buf(), problem })
 }
 

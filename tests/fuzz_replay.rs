@@ -1,0 +1,119 @@
+//! Replays every fuzz finding (`fuzz/regressions/<target>/`) and the minimised corpus
+//! (`fuzz/corpus/<target>/`) through the same `yanimoji::fuzz_api` calls the fuzz targets make,
+//! on the stable toolchain: none may panic, and each finding must now be refused or read cleanly.
+
+use std::path::{Path, PathBuf};
+
+use yanimoji::fuzz_api;
+
+/// A fuzz target's calls, as in `fuzz/fuzz_targets/<target>.rs`.
+fn target(name: &str) -> fn(&[u8]) {
+    match name {
+        "avatar" => |d| {
+            fuzz_api::avatar(d);
+        },
+        "landmarks" => |d| {
+            fuzz_api::pts(d);
+            fuzz_api::landmarks_json(d);
+            fuzz_api::landmark_file(d);
+            fuzz_api::landmark_jsonl(d);
+            fuzz_api::openface_csv(d);
+        },
+        "weights" => |d| {
+            fuzz_api::weights_text(d);
+            fuzz_api::weights_json(d);
+            fuzz_api::sequence_lines(d);
+        },
+        "golden_manifest" => |d| {
+            fuzz_api::golden_manifest(d);
+        },
+        "calibration" => |d| {
+            fuzz_api::seed_profile(d);
+            fuzz_api::seed_calibration(d);
+            fuzz_api::solver_calibration(d);
+            fuzz_api::detector_profile(d);
+        },
+        "dlib_model" => |d| {
+            fuzz_api::dlib_model(d);
+        },
+        "predictor" => |d| {
+            fuzz_api::predictor(d);
+        },
+        "compare_images" => |d| {
+            fuzz_api::compare_images(d);
+        },
+        other => panic!("fuzz/{other}: no such target in this test (add it to `target`)"),
+    }
+}
+
+const TARGETS: [&str; 8] = [
+    "avatar",
+    "landmarks",
+    "weights",
+    "golden_manifest",
+    "calibration",
+    "dlib_model",
+    "predictor",
+    "compare_images",
+];
+
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut files: Vec<PathBuf> =
+        entries.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.is_file()).collect();
+    files.sort();
+    files
+}
+
+fn replay(kind: &str) -> usize {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join(kind);
+    let mut count = 0;
+    for name in TARGETS {
+        let run = target(name);
+        for file in files(&root.join(name)) {
+            let bytes = std::fs::read(&file).unwrap();
+            let outcome = std::panic::catch_unwind(|| run(&bytes));
+            assert!(outcome.is_ok(), "{} made a reader panic", file.display());
+            count += 1;
+        }
+    }
+    count
+}
+
+#[test]
+fn every_regression_replays_without_a_panic() {
+    // The findings stay: an empty directory would mean they were lost.
+    assert!(replay("regressions") > 0, "fuzz/regressions is empty");
+}
+
+#[test]
+fn the_minimised_corpus_replays_without_a_panic() {
+    assert!(replay("corpus") > 0, "fuzz/corpus is empty");
+}
+
+#[test]
+fn every_target_directory_is_replayed() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
+    for kind in ["corpus", "regressions"] {
+        for entry in std::fs::read_dir(root.join(kind)).unwrap() {
+            let name = entry.unwrap().file_name().into_string().unwrap();
+            assert!(TARGETS.contains(&name.as_str()), "fuzz/{kind}/{name} is not replayed here");
+        }
+    }
+    let targets = std::fs::read_dir(root.join("fuzz_targets")).unwrap().count();
+    assert_eq!(targets, TARGETS.len(), "a fuzz target is missing from this test");
+}
+
+#[test]
+fn the_tiny_predictor_model_is_a_valid_model() {
+    let model = fuzz_api::tiny_predictor_model();
+    assert!(fuzz_api::dlib_model(&model));
+    assert!(!fuzz_api::dlib_model(&model[..model.len() - 1]));
+    // Width 16, height 16, a box inside, a gradient.
+    let mut input = vec![16, 16];
+    for bound in [2i64, 2, 13, 13] {
+        input.extend_from_slice(&bound.to_le_bytes());
+    }
+    input.extend((0..=255).map(|v: u8| v));
+    assert!(fuzz_api::predictor(&input));
+}
