@@ -120,8 +120,8 @@ pub fn seed_calibration(data: &[u8]) -> bool {
 /// One solver serves every call (building one per input would dominate the run time); each load
 /// replaces what the previous one restored.
 pub fn solver_calibration(data: &[u8]) -> bool {
-    use std::sync::{Mutex, OnceLock, PoisonError};
     use crate::mapper::solve::Solve;
+    use std::sync::{Mutex, OnceLock, PoisonError};
     static SOLVE: OnceLock<Option<Mutex<Solve>>> = OnceLock::new();
     let solve = SOLVE.get_or_init(|| {
         let avatar = crate::avatar::load(Path::new(crate::avatar::BUNDLED_PATH)).ok()?;

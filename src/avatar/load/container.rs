@@ -216,9 +216,11 @@ fn confined(relative: &str) -> Result<&Path, String> {
     for component in path.components() {
         match component {
             Component::Normal(_) | Component::CurDir => {}
-            Component::ParentDir => return Err(format!(
+            Component::ParentDir => {
+                return Err(format!(
                 "URI {relative:?} leaves the glTF's folder (`..`); refused (--allow-outside-uris reads it)"
-            )),
+            ))
+            }
             Component::RootDir | Component::Prefix(_) => {
                 return Err(format!(
                     "URI {relative:?} is an absolute path; only paths inside the glTF's folder are read \
