@@ -117,3 +117,19 @@ fn the_tiny_predictor_model_is_a_valid_model() {
     input.extend((0..=255).map(|v: u8| v));
     assert!(fuzz_api::predictor(&input));
 }
+
+#[test]
+fn an_exr_declaring_a_huge_image_is_refused_from_its_header() {
+    // Found by compare_images: 18 KB whose header declares a layer the decoder would have
+    // allocated in full before reading any data (out of memory under the fuzzer's 2 GB).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions/compare_images");
+    let bytes = std::fs::read(root.join("oom-exr-declared-size")).unwrap();
+    assert!(!fuzz_api::compare_images(&bytes));
+    let dir = std::env::temp_dir().join(format!("yanimoji-fuzz-replay-exr-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let exr = dir.join("huge.exr");
+    std::fs::write(&exr, &bytes[1..]).unwrap();
+    let e = yanimoji::compare::Raster::read(&exr).unwrap_err().to_string();
+    assert!(e.contains("huge.exr") && e.contains("cap"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

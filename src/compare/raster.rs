@@ -29,6 +29,12 @@ pub struct DecodeError {
     pub problem: String,
 }
 
+/// Longest layer side [`Raster::read`] accepts in an EXR, pixels.
+pub const MAX_EXR_SIDE_PX: usize = 16384;
+/// Most samples (pixels × channels, all layers) [`Raster::read`] accepts in an EXR: 128 Mi, at
+/// most 512 MiB once widened to `f32` (a 4096×4096 render with eight channels).
+pub const MAX_EXR_SAMPLES: u64 = 1 << 27;
+
 impl Raster {
     /// From 8-bit RGBA pixels.
     #[must_use]
@@ -107,14 +113,43 @@ impl Raster {
                 let (w, h) = image.dimensions();
                 Ok(Self::from_rgba8(w as usize, h as usize, image.as_raw()))
             }
-            Some("exr") => Self::read_exr(path).map_err(err),
+            Some("exr") => {
+                let bytes = crate::input::read_bytes(path, crate::input::Cap::Image)
+                    .map_err(|e| err(e.to_string()))?;
+                Self::read_exr(&bytes).map_err(err)
+            }
             _ => Err(err("not a .png or .exr file".into())),
         }
     }
 
-    fn read_exr(path: &Path) -> Result<Self, String> {
+    /// Decodes an EXR, refusing from its headers alone an image whose layers are over
+    /// [`MAX_EXR_SIDE_PX`] or hold more than [`MAX_EXR_SAMPLES`] samples: the decoder allocates
+    /// every sample before reading any data, so a few hundred bytes declaring 100000×100000
+    /// pixels would otherwise exhaust memory.
+    fn read_exr(bytes: &[u8]) -> Result<Self, String> {
         use exr::prelude::*;
-        let image = read_all_flat_layers_from_file(path).map_err(|e| e.to_string())?;
+        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+            .map_err(|e| e.to_string())?;
+        let mut samples = 0u64;
+        for header in meta.headers.iter() {
+            let (w, h) = (header.layer_size.width(), header.layer_size.height());
+            if w > MAX_EXR_SIDE_PX || h > MAX_EXR_SIDE_PX {
+                return Err(format!("a layer of {w}×{h} pixels, over the cap of {MAX_EXR_SIDE_PX} per side"));
+            }
+            let channels = header.channels.list.len() as u64;
+            samples = samples.saturating_add((w as u64 * h as u64).saturating_mul(channels));
+        }
+        if samples > MAX_EXR_SAMPLES {
+            return Err(format!("{samples} samples in all, over the cap of {MAX_EXR_SAMPLES}"));
+        }
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(bytes))
+            .map_err(|e| e.to_string())?;
         let mut channels = Vec::new();
         let mut size = None;
         for layer in &image.layer_data {
