@@ -42,7 +42,8 @@ impl MorphWeights {
     /// set any model's targets; an empty string is neutral.
     ///
     /// # Errors
-    /// An item without `=`, an unknown name, or a value that is not a finite number.
+    /// An item without `=`, an unknown name, a value that is not a finite number, or a blendshape
+    /// or target given twice.
     pub fn parse_list(text: &str) -> Result<Self, WeightsError> {
         Self::default().overlaid(text)
     }
@@ -53,6 +54,8 @@ impl MorphWeights {
     /// # Errors
     /// As [`MorphWeights::parse_list`].
     pub fn overlaid(mut self, text: &str) -> Result<Self, WeightsError> {
+        let mut seen_names = Vec::new();
+        let mut seen_indices = Vec::new();
         for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (key, value) =
                 item.split_once('=').ok_or_else(|| WeightsError::Malformed(item.to_string()))?;
@@ -61,10 +64,15 @@ impl MorphWeights {
             match key.parse::<usize>() {
                 Ok(index) => {
                     let weight = parse_f32(value).ok_or_else(|| bad(target_name(index)))?;
+                    if seen_indices.contains(&index) {
+                        return Err(WeightsError::DuplicateTarget { item: item.to_string(), index });
+                    }
+                    seen_indices.push(index);
                     self.by_index.push((index, weight));
                 }
                 Err(_) => {
                     let shape = key.parse()?;
+                    super::weights::once(&mut seen_names, shape, key)?;
                     self.blendshapes[shape] = parse_f32(value).ok_or_else(|| bad(key.to_string()))?;
                 }
             }

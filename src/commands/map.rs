@@ -44,7 +44,7 @@ fn check_flags(args: &MapArgs) -> anyhow::Result<()> {
     inputs.extend(args.calibration.as_deref().map(|p| ("--calibration", p)));
     let mut outputs = vec![("--out", args.out.as_path())];
     outputs.extend(args.save_calibration.as_deref().map(|p| ("--save-calibration", p)));
-    Ok(distinct::check(&inputs, &outputs)?)
+    Ok(distinct::check_text(&inputs, &[], &outputs)?)
 }
 
 fn map_frames(mapper: &mut dyn yanimoji::mapper::Mapper, sequence: &Sequence) -> Vec<CurveFrame> {

@@ -5,8 +5,6 @@
 use std::io::Read;
 use std::path::Path;
 
-use crate::output::atomic::special_kind;
-
 /// The largest file each kind of input may be, in bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Cap {
@@ -79,6 +77,30 @@ pub fn read_text(path: &Path, cap: Cap) -> std::io::Result<String> {
         Some(rest) => rest.to_owned(),
         None => text,
     })
+}
+
+/// What a path that is not a regular file is, for messages; `None` for a regular file.
+#[must_use]
+pub fn special_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    let kind = meta.file_type();
+    if kind.is_file() {
+        None
+    } else if kind.is_dir() {
+        Some("a directory")
+    } else if kind.is_char_device() {
+        Some("a character device")
+    } else if kind.is_block_device() {
+        Some("a block device")
+    } else if kind.is_fifo() {
+        Some("a FIFO")
+    } else if kind.is_socket() {
+        Some("a socket")
+    } else if kind.is_symlink() {
+        Some("a symbolic link")
+    } else {
+        Some("not a regular file")
+    }
 }
 
 #[cfg(test)]

@@ -5,4 +5,4 @@ pub mod bounded;
 pub mod number;
 pub mod picture;
 
-pub use bounded::{read_bytes, read_text, Cap};
+pub use bounded::{read_bytes, read_text, special_kind, Cap};

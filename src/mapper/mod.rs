@@ -15,7 +15,7 @@ pub mod frontal;
 pub mod input;
 mod kind;
 mod landmark_sequence;
-mod openface;
+pub(crate) mod openface;
 pub mod profile;
 pub mod rel;
 pub mod seed;

@@ -101,11 +101,8 @@ pub fn read(path: &Path) -> Result<Vec<WeightsFrame>, WeightsInputError> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, line)| {
-            parse_line(line, i + 1).map_err(|problem| WeightsInputError::Line {
-                path: path.to_owned(),
-                line: i + 1,
-                problem,
-            })
+            let located = |problem| WeightsInputError::Line { path: path.to_owned(), line: i + 1, problem };
+            parse_line(line).map(|frame| WeightsFrame { line: i + 1, ..frame }).map_err(located)
         })
         .collect::<Result<Vec<_>, _>>()?;
     if frames.is_empty() {
@@ -114,7 +111,9 @@ pub fn read(path: &Path) -> Result<Vec<WeightsFrame>, WeightsInputError> {
     Ok(frames)
 }
 
-fn parse_line(text: &str, line: usize) -> Result<WeightsFrame, String> {
+/// One line parsed and checked; the error says what is wrong, not where (`line` is 0: [`read`]
+/// sets it). The fuzz targets call it directly.
+pub(crate) fn parse_line(text: &str) -> Result<WeightsFrame, String> {
     let parsed: Line = serde_json::from_str(text).map_err(|e| e.to_string())?;
     if parsed.weights.is_none() && parsed.truth.is_none() && parsed.pose.is_none() {
         return Err("the line has no `weights`, `truth` or `pose`".into());
@@ -142,7 +141,7 @@ fn parse_line(text: &str, line: usize) -> Result<WeightsFrame, String> {
     if let Some(camera) = &parsed.camera {
         camera.to_camera(glam::Affine3A::IDENTITY)?;
     }
-    Ok(WeightsFrame { line, t_s: parsed.t, weights, pose, identity, camera: parsed.camera })
+    Ok(WeightsFrame { line: 0, t_s: parsed.t, weights, pose, identity, camera: parsed.camera })
 }
 
 #[cfg(test)]

@@ -13,8 +13,17 @@
 //! - the data is fsynced before the rename, and the temporary file is removed on every error
 //!   (a [`Staged`] file that is dropped without [`Staged::commit`] deletes itself).
 //!
-//! A kill signal between staging and renaming can still leave a `.NAME.RANDOM.tmp` file behind.
+//! - every live temporary file is registered, and [`remove_temporaries_on_signals`] (the program
+//!   calls it at start-up) removes them on SIGINT, SIGTERM and SIGHUP before the process dies of
+//!   the signal.
+//!
+//! - the target `-` is standard output: the content is held in memory and printed by
+//!   [`Staged::commit`], so a command's all-or-nothing promise holds for it too (commands refuse
+//!   `-` for binary outputs, see [`super::distinct::check_text`]).
+//!
+//! Only SIGKILL (which no process can catch) can still leave a `.NAME.RANDOM.tmp` file behind.
 
+pub use crate::input::special_kind;
 use std::collections::hash_map::RandomState;
 use std::fs::{File, OpenOptions};
 use std::hash::{BuildHasher, Hasher};
@@ -23,6 +32,53 @@ use std::path::{Path, PathBuf};
 
 /// How many fresh temporary names are tried before giving up.
 const ATTEMPTS: u32 = 16;
+
+/// The temporary files that exist now (created, neither renamed into place nor removed). Held
+/// while a temporary file is created, renamed or removed, so the signal handler, which holds it
+/// until the process dies, sees each file either registered or gone.
+static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // A panic elsewhere while holding the lock leaves the list itself intact.
+    LIVE.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn forget(temp: &Path, live: &mut Vec<PathBuf>) {
+    if let Some(at) = live.iter().position(|p| p == temp) {
+        live.swap_remove(at);
+    }
+}
+
+/// The temporary files of this process that exist now (for tests and diagnostics).
+#[must_use]
+pub fn live_temporaries() -> Vec<PathBuf> {
+    live().clone()
+}
+
+/// Installs handlers for SIGINT, SIGTERM and SIGHUP that remove every live temporary file and
+/// then let the signal take its default course (the process dies of it, so the shell sees
+/// 130, 143 or 129). The handlers run on a thread of their own (`signal-hook`'s iterator), not in
+/// signal context, so removing files is safe there.
+///
+/// # Errors
+/// The handlers could not be installed.
+pub fn remove_temporaries_on_signals() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
+    std::thread::Builder::new().name("signal cleanup".into()).spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            // Held until the process dies: no temporary file is created or renamed after this.
+            let live = live();
+            for temp in live.iter() {
+                let _ = std::fs::remove_file(temp);
+            }
+            let _ = signal_hook::low_level::emulate_default_handler(signal);
+            // Not reached for these signals; exit as a shell would report them, just in case.
+            std::process::exit(128 + signal);
+        }
+    })?;
+    Ok(())
+}
 
 /// Why a file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -47,28 +103,10 @@ pub fn directory_of(path: &Path) -> &Path {
     }
 }
 
-/// What a path that is not a regular file is, for messages; `None` for a regular file.
+/// Whether `path` is `-`, standard output (`./-` is a file named `-`).
 #[must_use]
-pub fn special_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
-    use std::os::unix::fs::FileTypeExt;
-    let kind = meta.file_type();
-    if kind.is_file() {
-        None
-    } else if kind.is_dir() {
-        Some("a directory")
-    } else if kind.is_char_device() {
-        Some("a character device")
-    } else if kind.is_block_device() {
-        Some("a block device")
-    } else if kind.is_fifo() {
-        Some("a FIFO")
-    } else if kind.is_socket() {
-        Some("a socket")
-    } else if kind.is_symlink() {
-        Some("a symbolic link")
-    } else {
-        Some("not a regular file")
-    }
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
 }
 
 /// Checks that `path` may be written: its directory exists, and the path is absent, a regular
@@ -77,6 +115,9 @@ pub fn special_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
 /// # Errors
 /// The directory is missing, or the target is a directory, device, FIFO or socket.
 pub fn check_target(path: &Path) -> Result<(), WriteError> {
+    if is_stdout(path) {
+        return Ok(());
+    }
     let dir = directory_of(path);
     if path.as_os_str().is_empty() || path.file_name().is_none() {
         return Err(error(path, std::io::ErrorKind::InvalidInput, "not a file name".into()));
@@ -119,6 +160,8 @@ fn random_u64(attempt: u32) -> u64 {
 #[derive(Debug)]
 pub struct Staged {
     temp: PathBuf,
+    /// The content, when the target is `-` (standard output) rather than a file.
+    stdout: Option<Vec<u8>>,
     target: PathBuf,
     done: bool,
 }
@@ -136,9 +179,21 @@ impl Staged {
     /// # Errors
     /// The target became a special file since staging, or the rename failed.
     pub fn commit(mut self) -> Result<(), WriteError> {
+        if let Some(bytes) = self.stdout.take() {
+            self.done = true;
+            let mut out = std::io::stdout().lock();
+            return out
+                .write_all(&bytes)
+                .and_then(|()| out.flush())
+                .map_err(|source| WriteError { path: PathBuf::from("standard output"), source });
+        }
         check_target(&self.target)?;
-        std::fs::rename(&self.temp, &self.target)
-            .map_err(|source| WriteError { path: self.target.clone(), source })?;
+        {
+            let mut live = live();
+            std::fs::rename(&self.temp, &self.target)
+                .map_err(|source| WriteError { path: self.target.clone(), source })?;
+            forget(&self.temp, &mut live);
+        }
         self.done = true;
         // Durability of the rename itself; a directory that cannot be opened or synced (some
         // file systems) does not undo a write that has already happened.
@@ -151,8 +206,10 @@ impl Staged {
 
 impl Drop for Staged {
     fn drop(&mut self) {
-        if !self.done {
+        if !self.done && self.stdout.is_none() {
+            let mut live = live();
             let _ = std::fs::remove_file(&self.temp);
+            forget(&self.temp, &mut live);
         }
     }
 }
@@ -165,8 +222,12 @@ fn create_temp(path: &Path) -> Result<(File, PathBuf), WriteError> {
     let mut last = None;
     for attempt in 0..ATTEMPTS {
         let temp = dir.join(format!(".{name}.{:016x}.tmp", random_u64(attempt)));
+        let mut live = live();
         match OpenOptions::new().write(true).create_new(true).open(&temp) {
-            Ok(file) => return Ok((file, temp)),
+            Ok(file) => {
+                live.push(temp.clone());
+                return Ok((file, temp));
+            }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
             Err(source) => return Err(WriteError { path: path.to_path_buf(), source }),
         }
@@ -187,9 +248,19 @@ pub fn stage(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<Staged, WriteError> {
+    if is_stdout(path) {
+        let mut bytes = Vec::new();
+        fill(&mut bytes).map_err(|source| WriteError { path: path.to_path_buf(), source })?;
+        return Ok(Staged {
+            temp: PathBuf::new(),
+            stdout: Some(bytes),
+            target: path.to_path_buf(),
+            done: false,
+        });
+    }
     check_target(path)?;
     let (file, temp) = create_temp(path)?;
-    let staged = Staged { temp, target: path.to_path_buf(), done: false };
+    let staged = Staged { temp, stdout: None, target: path.to_path_buf(), done: false };
     let result = (|| {
         let mut writer = std::io::BufWriter::new(file);
         fill(&mut writer)?;
@@ -334,6 +405,16 @@ mod tests {
         assert_eq!(std::fs::read(&a).unwrap(), b"a");
         assert_eq!(std::fs::read(&c).unwrap(), b"c");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn dash_is_standard_output_and_never_a_file() {
+        let existed = Path::new("-").exists();
+        let staged = stage(Path::new("-"), |w| w.write_all(b"")).unwrap();
+        assert!(staged.temp.as_os_str().is_empty() && staged.stdout.is_some(), "no temporary file");
+        staged.commit().unwrap();
+        write_all(&[(Path::new("-"), b"")]).unwrap();
+        assert_eq!(Path::new("-").exists(), existed, "no file named `-` made");
     }
 
     #[test]

@@ -12,7 +12,7 @@ use super::settings::Settings;
 use super::trace::{render, RenderError};
 use crate::avatar::{Avatar, MorphWeights, PosedMesh};
 use crate::camera::Camera;
-use crate::face::IdentityWarp;
+use crate::landmark_model::IdentityWarp;
 use crate::pose::HeadPose;
 
 /// Called as tiles finish with `(done, total)`.

@@ -25,7 +25,13 @@ pub(super) fn open(path: &Path) -> Result<Source, String> {
         }
         Err(e) => return Err(format!("cannot read the file: {e}")),
     };
-    let (json, bin) = if bytes.starts_with(b"glTF") { split_glb(&bytes)? } else { (&bytes[..], None) };
+    from_bytes(&bytes, path)
+}
+
+/// Validates the glTF or .glb `bytes` as if read from `path` (relative URIs resolve against its
+/// folder); buffers are loaded and checked against their `byteLength`.
+pub(super) fn from_bytes(bytes: &[u8], path: &Path) -> Result<Source, String> {
+    let (json, bin) = if bytes.starts_with(b"glTF") { split_glb(bytes)? } else { (bytes, None) };
     let document = parse(json)?;
     let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut buffers = Vec::new();
@@ -191,7 +197,14 @@ pub(super) fn read_uri(uri: &str, base_dir: &Path, cap: Cap) -> Result<Vec<u8>, 
         None if uri.contains(':') => return Err(format!("unsupported URI scheme in {uri:?}")),
         None => percent_decode(uri)?,
     };
-    let resolved = base_dir.join(confined(&relative)?);
+    let resolved = if crate::avatar::outside_uris_allowed() {
+        if relative.is_empty() {
+            return Err("empty URI".into());
+        }
+        base_dir.join(&relative)
+    } else {
+        base_dir.join(confined(&relative)?)
+    };
     read_bytes(&resolved, cap).map_err(|e| format!("cannot read external file {}: {e}", resolved.display()))
 }
 
@@ -204,11 +217,14 @@ fn confined(relative: &str) -> Result<&Path, String> {
         match component {
             Component::Normal(_) | Component::CurDir => {}
             Component::ParentDir => {
-                return Err(format!("URI {relative:?} leaves the glTF's folder (`..`); refused"))
+                return Err(format!(
+                "URI {relative:?} leaves the glTF's folder (`..`); refused (--allow-outside-uris reads it)"
+            ))
             }
             Component::RootDir | Component::Prefix(_) => {
                 return Err(format!(
-                    "URI {relative:?} is an absolute path; only paths inside the glTF's folder are read"
+                    "URI {relative:?} is an absolute path; only paths inside the glTF's folder are read \
+                     (--allow-outside-uris reads it)"
                 ))
             }
         }
