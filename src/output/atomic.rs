@@ -49,6 +49,30 @@ fn forget(temp: &Path, live: &mut Vec<PathBuf>) {
     }
 }
 
+/// Registers `temp`, a temporary file another program writes for us (ffmpeg's video), so a
+/// signal removes it as it removes ours. [`finish_tracked`] renames or removes it.
+pub(crate) fn track(temp: &Path) {
+    live().push(temp.to_path_buf());
+}
+
+/// Renames a [`track`]ed temporary file to `target` (or removes it, for `None`) and forgets it,
+/// under the lock the signal handler takes, so the two never race.
+///
+/// # Errors
+/// The rename or removal failed (the file is forgotten either way; on a failed rename the caller
+/// removes it with `None`).
+pub(crate) fn finish_tracked(temp: &Path, target: Option<&Path>) -> std::io::Result<()> {
+    let mut live = live();
+    let result = match target {
+        Some(target) => std::fs::rename(temp, target),
+        None => std::fs::remove_file(temp),
+    };
+    if result.is_ok() || target.is_none() {
+        forget(temp, &mut live);
+    }
+    result
+}
+
 /// The temporary files of this process that exist now (for tests and diagnostics).
 #[must_use]
 pub fn live_temporaries() -> Vec<PathBuf> {
@@ -420,5 +444,22 @@ mod tests {
     #[test]
     fn temporary_names_differ() {
         assert_ne!(random_u64(0), random_u64(0));
+    }
+
+    #[test]
+    fn a_tracked_temporary_is_live_until_finished() {
+        let dir = std::env::temp_dir().join(format!("yanimoji-track-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (temp, target) = (dir.join(".v.mp4.tmp"), dir.join("v.mp4"));
+        std::fs::write(&temp, b"frames").unwrap();
+        track(&temp);
+        assert!(live_temporaries().contains(&temp));
+        finish_tracked(&temp, Some(&target)).unwrap();
+        assert!(!live_temporaries().contains(&temp) && !temp.exists() && target.exists());
+        std::fs::write(&temp, b"partial").unwrap();
+        track(&temp);
+        finish_tracked(&temp, None).unwrap();
+        assert!(!live_temporaries().contains(&temp) && !temp.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

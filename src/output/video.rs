@@ -34,10 +34,13 @@ pub fn write(path: &Path, frames: &Frames, fps: f64) -> Result<(), String> {
     let extension =
         path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| "mp4".into());
     let temp = dir.join(format!(".{name}.{}.tmp.{extension}", std::process::id()));
-    let result = encode(&ffmpeg, &temp, frames, fps)
-        .and_then(|()| std::fs::rename(&temp, path).map_err(|e| format!("{}: {e}", path.display())));
+    // Registered before ffmpeg creates it, so SIGINT/SIGTERM during the encode remove it too.
+    super::atomic::track(&temp);
+    let result = encode(&ffmpeg, &temp, frames, fps).and_then(|()| {
+        super::atomic::finish_tracked(&temp, Some(path)).map_err(|e| format!("{}: {e}", path.display()))
+    });
     if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
+        let _ = super::atomic::finish_tracked(&temp, None);
     }
     result
 }
