@@ -103,6 +103,20 @@ pub struct RoundtripArgs {
     /// for the anchors as they are [default: the shipped profile, for the bundled avatar].
     #[arg(long)]
     pub detector_profile: Option<String>,
+    /// Instead of generated samples, map this `synth` sequence (JSON Lines with `landmarks`,
+    /// `truth`, `pose`, `identity`, `camera`) as `map` would, calibrated on its first second.
+    #[arg(long, requires = "animation")]
+    pub sequence: Option<PathBuf>,
+    /// With `--sequence`: write an animation (.png/.apng or .gif) of the truth render, the
+    /// landmarks over it, and the render of what the mapper recovered, frame by frame.
+    #[arg(long, requires = "sequence")]
+    pub animation: Option<PathBuf>,
+    /// With `--sequence`: each panel's edge, pixels.
+    #[arg(long, default_value_t = 192)]
+    pub size: u32,
+    /// With `--sequence`: samples per pixel of each panel.
+    #[arg(long, default_value_t = 4)]
+    pub spp: u32,
 }
 
 /// `--landmarks`.
@@ -116,6 +130,9 @@ pub enum LandmarkChoice {
 
 /// Runs `roundtrip`.
 pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
+    if let (Some(sequence), Some(animation)) = (&args.sequence, &args.animation) {
+        return super::roundtrip_animation::run(&args, sequence, animation);
+    }
     if !(1..=MAX_COUNT).contains(&args.count) {
         bail!(
             "--count {}: must be 1 to {MAX_COUNT} (each sample's record is kept for the report)",
