@@ -4,8 +4,8 @@
 use clap::{CommandFactory, Parser, Subcommand};
 
 use crate::commands::{
-    self, animate, avatar, detect, fit, fit_detector, golden, install, map, render, roundtrip, score, sheet,
-    synth, Outcome,
+    self, animate, avatar, detect, fit, fit_detector, golden, install, map, render, roundtrip,
+    roundtrip_animation, score, sheet, synth, Outcome,
 };
 
 /// Facial landmarks to avatar expressions, with a synthetic face generator, a BVH ray tracer and
@@ -75,7 +75,10 @@ impl Cli {
             Command::Detect(args) => detect::run(args),
             Command::Map(args) => map::run(args),
             Command::Synth(args) => synth::run(args),
-            Command::Roundtrip(args) => roundtrip::run(args),
+            Command::Roundtrip(args) => match (&args.sequence, &args.animation) {
+                (Some(sequence), Some(animation)) => roundtrip_animation::run(&args, sequence, animation),
+                _ => roundtrip::run(args),
+            },
             Command::Fit(args) => fit::run(args),
             Command::FitDetector(args) => fit_detector::run(args),
             Command::Score(args) => score::run(&args),

@@ -16,7 +16,7 @@ pub mod render;
 mod render_input;
 mod render_preview;
 pub mod roundtrip;
-mod roundtrip_animation;
+pub mod roundtrip_animation;
 pub mod score;
 pub mod sheet;
 pub mod synth;

@@ -128,11 +128,8 @@ pub enum LandmarkChoice {
     Detector,
 }
 
-/// Runs `roundtrip`.
+/// Runs `roundtrip` on generated samples (`--sequence` runs in `roundtrip_animation`).
 pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
-    if let (Some(sequence), Some(animation)) = (&args.sequence, &args.animation) {
-        return super::roundtrip_animation::run(&args, sequence, animation);
-    }
     if !(1..=MAX_COUNT).contains(&args.count) {
         bail!(
             "--count {}: must be 1 to {MAX_COUNT} (each sample's record is kept for the report)",
