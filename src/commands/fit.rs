@@ -87,7 +87,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     }
     if args.unfitted {
         atomic::write(&args.out, Profile::default().to_json_string().as_bytes())?;
-        say(&args.out, &format!("fit: the unfitted default profile → {}", args.out.display()));
+        super::say(&args.out, &format!("fit: the unfitted default profile → {}", args.out.display()));
         return Ok(Outcome::Ok);
     }
     let started = Instant::now();
@@ -105,7 +105,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     };
     let fitted = fit_set::fit_profile(&generator, &spec)?;
     atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
-    say(&args.out, &format!(
+    super::say(&args.out, &format!(
         "fit: {} samples ({} zero-control), {} identities; mean slack {:.4} (start) → {:.4} (θ*) → {:.4} (θ*, C* = {}); zero-control max {:.3} ({}), 99 % < γ; yaw gain {}, pitch gain {}; {:.1} s → {}",
         fitted.samples,
         fitted.controls,
@@ -147,7 +147,7 @@ fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
     }
     let (fitted, _) = fit_set::fit_on(&frames, &spec)?;
     atomic::write(&args.out, fitted.profile.to_json_string().as_bytes())?;
-    say(&args.out, &format!(
+    super::say(&args.out, &format!(
         "fit: {} detected samples ({} zero-control lead-ins), {} identities; mean slack {:.4} → {:.4} (C* = {}) → {}",
         fitted.samples,
         fitted.controls,
@@ -158,13 +158,4 @@ fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
         args.out.display()
     ));
     Ok(Outcome::Ok)
-}
-
-/// Prints the one-line summary, to standard error when the output itself goes to standard output.
-fn say(out: &std::path::Path, line: &str) {
-    if atomic::is_stdout(out) {
-        eprintln!("{line}");
-    } else {
-        println!("{line}");
-    }
 }

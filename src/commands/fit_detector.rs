@@ -96,7 +96,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     atomic::write(&args.out, profile.to_json_string().as_bytes())?;
     let mut sigma = profile.sigma_iod.to_vec();
     sigma.sort_by(f64::total_cmp);
-    say(
+    super::say(
         &args.out,
         &format!(
             "fit-detector: {} samples of {} faces; {} error modes; residual sd median {:.4} IOD → {}",
@@ -108,13 +108,4 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
         ),
     );
     Ok(Outcome::Ok)
-}
-
-/// Prints the one-line summary, to standard error when the output itself goes to standard output.
-fn say(out: &std::path::Path, line: &str) {
-    if atomic::is_stdout(out) {
-        eprintln!("{line}");
-    } else {
-        println!("{line}");
-    }
 }

@@ -29,3 +29,13 @@ pub enum Outcome {
     /// The command ran, but found differences (exit 1), as `golden check` does.
     Differences = 1,
 }
+
+/// Prints a command's one-line summary: to standard error when its output itself goes to
+/// standard output (`--out -`), else to standard output.
+pub(crate) fn say(out: &std::path::Path, line: &str) {
+    if yanimoji::output::atomic::is_stdout(out) {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
+}

@@ -2,7 +2,9 @@
 //! and numbers checked once, after narrowing.
 
 pub mod bounded;
+mod file_error;
 pub mod number;
 pub mod picture;
 
 pub use bounded::{read_bytes, read_text, special_kind, Cap};
+pub use file_error::FileError;

@@ -4,7 +4,7 @@
 //! every blendshape's displacement (what the detector sees move, per unit weight), and the spread of
 //! what is left (the solver's per-landmark weights). Versioned JSON, shipped like the seed's profile.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
@@ -60,25 +60,7 @@ pub struct ErrorMode {
 }
 
 /// Why a profile could not be read.
-#[derive(Debug, thiserror::Error)]
-pub enum DetectorProfileError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The text is not a usable profile.
-    #[error("{path}: {problem}")]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        problem: String,
-    },
-}
+pub type DetectorProfileError = crate::input::FileError;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

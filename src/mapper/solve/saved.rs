@@ -2,7 +2,7 @@
 //! (identity, lead-in pose, neutral offsets) and what it was made for (the avatar's fingerprint,
 //! the camera), so a later run maps single frames exactly as the calibrating run did.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{Affine3A, DMat3, DQuat, DVec3, Vec2};
 use serde::{Deserialize, Serialize};
@@ -18,26 +18,9 @@ pub const FORMAT: &str = "yanimoji solve calibration";
 /// The file layout this build writes and reads.
 pub const VERSION: u32 = 1;
 
-/// Why a calibration file could not be used.
-#[derive(Debug, thiserror::Error)]
-pub enum SolveFileError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The file is not a usable solver calibration for this avatar and camera.
-    #[error("{path}: {problem}")]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        problem: String,
-    },
-}
+/// Why a calibration file could not be used (not read, or not a solver calibration for this
+/// avatar and camera).
+pub type SolveFileError = crate::input::FileError;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -278,7 +261,7 @@ mod tests {
     }
 
     /// A solver calibrated on a lead-in whose points sit off the anchors, its file, and a scratch path.
-    fn calibrated(generator: &Generator, tag: &str) -> (Solve, String, PathBuf) {
+    fn calibrated(generator: &Generator, tag: &str) -> (Solve, String, std::path::PathBuf) {
         let lead_in: Vec<_> = (0..30)
             .map(|k| {
                 let l = face(generator, Weights::NEUTRAL, HeadPose::default(), k);
