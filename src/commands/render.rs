@@ -1,5 +1,5 @@
 //! `yanimoji render`: avatar + weights + pose + camera + lights → PNG or EXR, one frame or a
-//! sharded sequence. Glue only: flags become library values, then `render::render` and a writer.
+//! sharded sequence. Glue only: flags become library values, then `render::Renderer` and a writer.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};

@@ -7,5 +7,6 @@ pub mod curves;
 pub mod distinct;
 pub mod exr;
 pub mod png;
+mod temporaries;
 pub mod text;
 pub mod video;

@@ -35,12 +35,12 @@ pub fn write(path: &Path, frames: &Frames, fps: f64) -> Result<(), String> {
         path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| "mp4".into());
     let temp = dir.join(format!(".{name}.{}.tmp.{extension}", std::process::id()));
     // Registered before ffmpeg creates it, so SIGINT/SIGTERM during the encode remove it too.
-    super::atomic::track(&temp);
+    super::temporaries::track(&temp);
     let result = encode(&ffmpeg, &temp, frames, fps).and_then(|()| {
-        super::atomic::finish_tracked(&temp, Some(path)).map_err(|e| format!("{}: {e}", path.display()))
+        super::temporaries::finish_tracked(&temp, Some(path)).map_err(|e| format!("{}: {e}", path.display()))
     });
     if result.is_err() {
-        let _ = super::atomic::finish_tracked(&temp, None);
+        let _ = super::temporaries::finish_tracked(&temp, None);
     }
     result
 }
