@@ -16,6 +16,7 @@ mod grey;
 mod leaves;
 mod model;
 mod predictor;
+mod predictor_model;
 mod pyramid;
 mod serialize;
 mod svd;
