@@ -8,8 +8,11 @@ use std::sync::OnceLock;
 use yanimoji::avatar::observability::ObservabilityClass;
 use yanimoji::blendshape::Blendshape;
 use yanimoji::detect::{self, LandmarkDetector};
+use yanimoji::face::Contour;
 use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
-use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
+use yanimoji::report::detected::{
+    detected_classes, detected_observability, neutral_sweep, DetectorRig, GROUPS,
+};
 use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::{self, LandmarkSource, MapperConfig, RoundTripSpec};
 
@@ -90,4 +93,27 @@ fn the_detector_observability_table_classes_each_shape_by_detected_motion() {
     // The detector sees less than the anchors move: no shape is stronger than JawOpen's anchors.
     let jaw = rows.iter().find(|r| r.blendshape == Blendshape::JawOpen).unwrap().max_iod.unwrap();
     assert!(rows.iter().all(|r| r.max_iod.unwrap() <= jaw));
+}
+
+#[test]
+fn the_neutral_pose_sweep_measures_where_the_detector_puts_each_point() {
+    let (avatar, generator) = (bundled_support::avatar(), bundled_support::generator());
+    let rig = DetectorRig::new(avatar, generator, detector());
+    let anchored = neutral_sweep(&rig, Contour::Anchored).expect("faces found");
+    let outline = neutral_sweep(&rig, Contour::Silhouette).expect("faces found");
+    for sweep in [&anchored, &outline] {
+        assert_eq!((sweep.poses, sweep.missed), (15, 0), "every pose of the sweep is found");
+        assert_eq!(sweep.point_iod.len(), 68);
+        assert!(sweep.point_iod.iter().all(|v| (0.001..0.5).contains(v)), "{sweep:?}");
+        // The summaries are the per-point means, grouped.
+        let mean =
+            |r: std::ops::Range<usize>| sweep.point_iod[r.clone()].iter().sum::<f32>() / r.len() as f32;
+        assert!((sweep.jaw_iod - mean(0..17)).abs() < 1e-6 && (sweep.inner_iod - mean(17..68)).abs() < 1e-6);
+        for ((_, range), &iod) in GROUPS.iter().zip(&sweep.groups.mean_iod) {
+            assert!((iod - mean(range.clone())).abs() < 1e-4, "{iod} against {}", mean(range.clone()));
+        }
+    }
+    // The contour moves only the jaw line, and the outline is nearer where the detector puts it.
+    assert_eq!(anchored.point_iod[17..], outline.point_iod[17..]);
+    assert!(outline.jaw_iod < anchored.jaw_iod, "{} against {}", outline.jaw_iod, anchored.jaw_iod);
 }

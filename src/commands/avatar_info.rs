@@ -12,7 +12,10 @@ use yanimoji::avatar::observability::{observability, Observability, Observabilit
 use yanimoji::avatar::{self, Avatar, MorphWeights};
 use yanimoji::detect::{self, LandmarkDetector};
 use yanimoji::face::Generator;
-use yanimoji::report::detected::{detected_observability, DetectedRow, DetectorRig};
+use yanimoji::report::detected::{
+    detected_observability, neutral_sweep, DetectedRow, DetectorRig, NeutralSweep, GROUPS, SWEEP_PITCHES,
+    SWEEP_YAWS,
+};
 
 /// How `avatar info` prints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -34,14 +37,16 @@ pub fn run(path: &Path, format: InfoFormat, detector: Option<Option<&Path>>) -> 
     };
     let text = if format == InfoFormat::Json {
         let mut value = to_json(&avatar, table.as_ref());
-        if let Some(rows) = &detected {
+        if let Some((rows, sweep)) = &detected {
             value["detector_observability"] = json!({"legend": legend(), "rows": rows});
+            value["detector_neutral_sweep"] = json!(sweep);
         }
         serde_json::to_string_pretty(&value)? + "\n"
     } else {
         let mut text = to_text(&avatar, table.as_ref());
-        if let Some(rows) = &detected {
+        if let Some((rows, sweep)) = &detected {
             text += &detected_text(rows, table.as_ref());
+            text += &sweep_text(sweep);
         }
         text
     };
@@ -49,14 +54,35 @@ pub fn run(path: &Path, format: InfoFormat, detector: Option<Option<&Path>>) -> 
     Ok(Outcome::Ok)
 }
 
-fn detected_table(avatar: &Avatar, model: Option<&Path>) -> anyhow::Result<Vec<DetectedRow>> {
+fn detected_table(avatar: &Avatar, model: Option<&Path>) -> anyhow::Result<(Vec<DetectedRow>, NeutralSweep)> {
     let generator = Generator::from_avatar(avatar)
         .with_context(|| format!("--detector: {} has no landmark anchors", avatar.source().display()))?;
     let detector = LandmarkDetector::new(detect::load_predictor(&detect::locate_model(model)?)?, 1);
     let rig = DetectorRig::new(avatar, &generator, &detector);
-    detected_observability(&rig).with_context(|| {
-        format!("--detector: no face found on the neutral render of {}", avatar.source().display())
-    })
+    let no_face =
+        || format!("--detector: no face found on the neutral render of {}", avatar.source().display());
+    let rows = detected_observability(&rig).with_context(no_face)?;
+    let sweep = neutral_sweep(&rig, yanimoji::face::Contour::Silhouette).with_context(no_face)?;
+    Ok((rows, sweep))
+}
+
+fn sweep_text(sweep: &NeutralSweep) -> String {
+    let mut out = format!(
+        "detector on the neutral face: detected points against the anchors, mean distance in IOD over \
+         {} poses (yaw {:?}°, pitch {:?}°; {} without a face)\n",
+        sweep.poses, SWEEP_YAWS, SWEEP_PITCHES, sweep.missed
+    );
+    let _ = writeln!(out, "  jaw line 0-16  {:.4}", sweep.jaw_iod);
+    let _ = writeln!(out, "  points 17-67   {:.4}", sweep.inner_iod);
+    for ((name, range), iod) in GROUPS.iter().zip(&sweep.groups.mean_iod) {
+        let _ = writeln!(out, "  {name:<6} {:>2}-{:<2}  {iod:.4}", range.start, range.end - 1);
+    }
+    let points: Vec<String> =
+        sweep.point_iod.iter().enumerate().map(|(i, v)| format!("{i}:{v:.3}")).collect();
+    for chunk in points.chunks(12) {
+        let _ = writeln!(out, "  {}", chunk.join(" "));
+    }
+    out
 }
 
 fn detected_text(rows: &[DetectedRow], anchors: Option<&Observability>) -> String {

@@ -227,3 +227,73 @@ pub fn detected_classes(rows: &[DetectedRow]) -> [ObservabilityClass; Blendshape
     }
     classes
 }
+
+/// Yaws of the neutral pose sweep, degrees (issue 11's "yaw ±30°").
+pub const SWEEP_YAWS: [f32; 5] = [-30.0, -15.0, 0.0, 15.0, 30.0];
+/// Pitches of the neutral pose sweep, degrees ("pitch ±15°").
+pub const SWEEP_PITCHES: [f32; 3] = [-15.0, 0.0, 15.0];
+
+/// Where the detector puts the neutral face's points against the anchors, over a pose sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NeutralSweep {
+    /// Poses rendered ([`SWEEP_YAWS`] × [`SWEEP_PITCHES`]).
+    pub poses: usize,
+    /// Poses on which no face was found (left out of the means).
+    pub missed: usize,
+    /// Mean distance of each detected point from its generated one, in the generated IOD.
+    pub point_iod: Vec<f32>,
+    /// Mean over the jaw line, points 0–16, IOD.
+    pub jaw_iod: f32,
+    /// Mean over points 17–67, IOD.
+    pub inner_iod: f32,
+    /// The same per group.
+    pub groups: Disagreement,
+}
+
+/// The neutral face, neutral identity, at every pose of the sweep: rendered, detected and compared
+/// with the generator's points. `None` when no pose's face is found.
+#[must_use]
+pub fn neutral_sweep(rig: &DetectorRig<'_>, contour: crate::face::Contour) -> Option<NeutralSweep> {
+    let poses: Vec<(f32, f32)> =
+        SWEEP_YAWS.iter().flat_map(|&yaw| SWEEP_PITCHES.iter().map(move |&pitch| (yaw, pitch))).collect();
+    let pairs: Vec<Option<(Landmarks, Landmarks)>> = poses
+        .par_iter()
+        .map_init(
+            || None,
+            |scene, &(yaw, pitch)| {
+                let params = FaceParams {
+                    pose: crate::pose::HeadPose { yaw, pitch, ..Default::default() },
+                    contour,
+                    ..FaceParams::default()
+                };
+                let generated = rig.generator.generate(&params).ok()?.landmarks;
+                rig.detect(scene, &params).map(|detected| (detected, generated))
+            },
+        )
+        .collect();
+    let found: Vec<(Landmarks, Landmarks)> = pairs.iter().flatten().cloned().collect();
+    if found.is_empty() {
+        return None;
+    }
+    let mut sum = DisagreementSum::default();
+    let mut point_iod = vec![0.0_f64; 68];
+    for (detected, generated) in &found {
+        sum.add(detected, generated);
+        let iod = f64::from(generated.interocular_distance()).max(1e-6);
+        for (i, total) in point_iod.iter_mut().enumerate() {
+            *total += f64::from((detected.point(i) - generated.point(i)).length()) / iod;
+        }
+    }
+    let n = found.len() as f64;
+    let point_iod: Vec<f32> = point_iod.iter().map(|v| (v / n) as f32).collect();
+    let mean =
+        |range: std::ops::Range<usize>| point_iod[range.clone()].iter().sum::<f32>() / range.len() as f32;
+    Some(NeutralSweep {
+        poses: poses.len(),
+        missed: poses.len() - found.len(),
+        jaw_iod: mean(0..17),
+        inner_iod: mean(17..68),
+        point_iod,
+        groups: sum.finish(),
+    })
+}
