@@ -79,6 +79,10 @@ pub struct RoundTrip {
     /// Through the detector: its misses and where its points sit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub detector: Option<DetectorReport>,
+    /// The shapes the mapper holds at 0 whatever the landmarks (seed names): for solve, those that
+    /// move no anchor and, through a detector profile, those the detector does not see move.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<String>,
     /// The samples (not serialised; for plots and sheets).
     #[serde(skip)]
     pub samples: Vec<SampleResult>,
@@ -157,6 +161,36 @@ impl Calibrated {
     }
 }
 
+/// The solver as the round trip builds it, uncalibrated.
+fn solver(
+    generator: &Generator,
+    spec: &RoundTripSpec,
+    settings: &SolveSettings,
+    source: LandmarkSource<'_>,
+) -> Result<Solve, RoundTripError> {
+    let camera = spec.camera.unwrap_or(*generator.camera());
+    let model = generator.model().landmarks().clone();
+    Ok(match source.profile() {
+        Some(profile) => Solve::with_detector_profile(model, &camera, *settings, profile.clone())
+            .map_err(RoundTripError::Solve)?,
+        None => Solve::new(model, &camera, *settings),
+    })
+}
+
+/// The shapes `mapper` holds at 0 whatever the landmarks (none listed for the seed mapper, whose
+/// held shapes are its write-up's rules).
+fn held_by(
+    generator: &Generator,
+    spec: &RoundTripSpec,
+    mapper: &MapperConfig,
+    source: LandmarkSource<'_>,
+) -> Result<Vec<Blendshape>, RoundTripError> {
+    Ok(match mapper {
+        MapperConfig::Seed { .. } => Vec::new(),
+        MapperConfig::Solve(settings) => solver(generator, spec, settings, source)?.held_shapes(),
+    })
+}
+
 fn calibrate(
     generator: &Generator,
     spec: &RoundTripSpec,
@@ -169,13 +203,7 @@ fn calibrate(
             Calibrated::Seed(Box::new(calibrate_seed(profile, *variant, lead_in)?))
         }
         MapperConfig::Solve(settings) => {
-            let camera = spec.camera.unwrap_or(*generator.camera());
-            let model = generator.model().landmarks().clone();
-            let mut solve = match source.profile() {
-                Some(profile) => Solve::with_detector_profile(model, &camera, *settings, profile.clone())
-                    .map_err(RoundTripError::Solve)?,
-                None => Solve::new(model, &camera, *settings),
-            };
+            let mut solve = solver(generator, spec, settings, source)?;
             let frames: Vec<Landmarks> = lead_in.iter().map(|(_, l)| *l).collect();
             solve.calibrate(&frames);
             Calibrated::Solve(Box::new(solve))
@@ -310,6 +338,8 @@ pub fn run_from(
     });
     let samples: Vec<SampleResult> = results.into_iter().flat_map(|r| r.samples).collect();
     let mut report = summarise(mapper.name(), classes, samples);
+    report.held =
+        held_by(generator, spec, mapper, source)?.iter().map(|b| b.seed_name().to_owned()).collect();
     report.detector = detector;
     report.detections = detections;
     Ok(report)
@@ -370,6 +400,7 @@ pub fn summarise(
         blendshapes,
         summary,
         detector: None,
+        held: Vec::new(),
         samples,
     }
 }

@@ -70,6 +70,9 @@ pub fn text(report: &RoundTrip) -> String {
         "S+M: mae_zero {:.4}, skill {:.3}, mae_active {:.3}, false_positive_rate {:.3}, activation {:.3}",
         s.mae_zero, s.skill, s.mae_active, s.false_positive_rate, s.activation
     );
+    if !report.held.is_empty() {
+        let _ = writeln!(out, "held at 0 by the mapper (no motion it can see): {}", report.held.join(", "));
+    }
     if let Some(d) = &report.detector {
         let _ = writeln!(
             out,

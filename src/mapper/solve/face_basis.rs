@@ -7,6 +7,7 @@ use glam::{DVec3, Vec3};
 use super::basis::{Column, LinearBasis};
 use super::detector::DetectorProfile;
 use super::settings::SolveSettings;
+use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::Blendshape;
 use crate::landmark_model::{Identity, LandmarkModel, SIGMA};
 
@@ -79,16 +80,21 @@ pub(super) fn expression_basis(
     let neutral = neutral_model.map(|p| dvec(warp.apply(p)));
     let mut columns = Vec::new();
     let mut shapes = Vec::new();
+    let iod_m = neutral_model[45].distance(neutral_model[36]);
     for shape in Blendshape::ALL {
         let raw = model.anchor_deltas(shape);
         if raw.iter().all(|d| d.length() < 1e-6) {
             continue;
         }
         let correction = profile.and_then(|p| p.shape(shape));
+        let seen: [Vec3; 68] =
+            std::array::from_fn(|i| raw[i] + correction.map_or(Vec3::ZERO, |c| c[i].as_vec3()));
+        if profile.is_some() && unobservable(&seen, iod_m) {
+            continue;
+        }
         let mut deltas = [DVec3::ZERO; 68];
         for (i, d) in deltas.iter_mut().enumerate() {
-            let seen = raw[i] + correction.map_or(Vec3::ZERO, |c| c[i].as_vec3());
-            *d = dvec(jacobians[i] * seen);
+            *d = dvec(jacobians[i] * seen[i]);
         }
         let extra = if CONFUSABLE_WEAKER.contains(&shape) { settings.confusable_ridge_px2 } else { 0.0 };
         columns.push(Column {
@@ -105,6 +111,14 @@ pub(super) fn expression_basis(
         columns.extend(error_mode_columns(&neutral, profile, settings));
     }
     (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
+}
+
+/// Whether displacements `seen` (per unit weight, metres) are below the observability table's
+/// weakest class (`U`: under 0.005 IOD at every landmark): a shape the detector does not see move
+/// is held at 0, as the anchors' U shapes are, rather than fitted to the detector's noise.
+fn unobservable(seen: &[Vec3; 68], iod_m: f32) -> bool {
+    let weakest = ObservabilityClass::THRESHOLDS[ObservabilityClass::THRESHOLDS.len() - 1].1;
+    seen.iter().all(|d| d.length() < weakest * iod_m)
 }
 
 pub(super) fn rigid_face(basis: &LinearBasis) -> LinearBasis {

@@ -135,6 +135,13 @@ impl Solve {
         }
     }
 
+    /// The blendshapes the solver holds at 0 whatever the landmarks: those that move no anchor,
+    /// and with a detector profile those the detector does not see move (its `U` class).
+    #[must_use]
+    pub fn held_shapes(&self) -> Vec<Blendshape> {
+        Blendshape::ALL.into_iter().filter(|b| !self.shapes.contains(b)).collect()
+    }
+
     /// The detector profile, if the solver has one.
     #[must_use]
     pub fn detector_profile(&self) -> Option<&DetectorProfile> {

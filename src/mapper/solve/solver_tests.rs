@@ -193,3 +193,45 @@ fn a_smooth_sequence_rarely_restarts() {
     let (restarted, _) = solve.restarts();
     assert!(restarted <= 3, "{restarted} of 150 frames re-solved cold");
 }
+
+#[test]
+fn a_shape_the_detector_does_not_see_move_is_held_at_zero_and_listed() {
+    let generator = bundled();
+    let model = generator.model().landmarks().clone();
+    let profile = super::DetectorProfile::shipped();
+    let build = |profile: super::DetectorProfile| {
+        Solve::with_detector_profile(
+            model.clone(),
+            generator.camera(),
+            SolveSettings::detected(),
+            std::sync::Arc::new(profile),
+        )
+        .expect("the bundled avatar's profile")
+    };
+    // The shipped profile sees every shape the anchors show move: only the gaze shapes, which
+    // move no anchor, are held.
+    let gaze = [Blendshape::EyeInL, Blendshape::EyeInR, Blendshape::EyeOutL, Blendshape::EyeOutR];
+    assert_eq!(build(profile.clone()).held_shapes(), gaze);
+    // A detector whose points do not follow JawFwd (its correction cancels the anchors' motion
+    // down to 0.001 IOD): the solver holds it too, and reads 0 where the anchors move with it.
+    let mut blind = profile;
+    let raw = model.anchor_deltas(Blendshape::JawFwd);
+    for (shape, correction) in &mut blind.shapes {
+        if *shape == Blendshape::JawFwd {
+            *correction = std::array::from_fn(|i| -raw[i].as_dvec3() * 0.99);
+        }
+    }
+    let mut solve = build(blind);
+    let held = solve.held_shapes();
+    assert!(held.contains(&Blendshape::JawFwd) && held.len() == 5, "{held:?}");
+    let lead_in: Vec<_> =
+        (0..10).map(|_| face(&generator, Identity::NEUTRAL, Weights::NEUTRAL, HeadPose::default())).collect();
+    solve.calibrate(&lead_in);
+    let pushed = face(
+        &generator,
+        Identity::NEUTRAL,
+        Weights::NEUTRAL.with(Blendshape::JawFwd, 1.0),
+        HeadPose::default(),
+    );
+    assert_eq!(solve.solve_single(&pushed).weights[Blendshape::JawFwd], 0.0);
+}
