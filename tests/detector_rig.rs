@@ -55,7 +55,9 @@ fn a_round_trip_through_the_detector_maps_detected_points_and_reports_them() {
     }
     let text = report::table::text(&result);
     assert!(text.contains("detected vs generated points over 8 frames"), "{text}");
-    assert!(text.contains("held at 0 by the mapper (no motion it can see): EyeIn_L, EyeIn_R, EyeOut_L, EyeOut_R"));
+    assert!(
+        text.contains("held at 0 by the mapper (no motion it can see): EyeIn_L, EyeIn_R, EyeOut_L, EyeOut_R")
+    );
 
     // Saved and replayed, the same pictures give the same report without rendering, for either
     // mapper; another spec's run refuses them.

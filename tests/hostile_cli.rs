@@ -105,6 +105,33 @@ fn numbers_beyond_f32_are_errors_not_panics() {
 }
 
 #[test]
+fn a_json_object_that_names_a_key_twice_is_an_error_not_its_last_value() {
+    let dir = temp_dir("hostile-duplicate-keys");
+    let weights = dir.join("w.json");
+    std::fs::write(&weights, r#"{"JawOpen": 0.2, "JawOpen": 0.9}"#).unwrap();
+    fails(
+        &["render", "--weights-file", s(&weights), "--out", s(&dir.join("r.png"))],
+        &["w.json", "`JawOpen` appears twice"],
+    );
+    let sequence = dir.join("seq.jsonl");
+    std::fs::write(&sequence, "{\"t\": 0, \"weights\": {\"JawOpen\": 0.2, \"JawOpen\": 0.9}}\n").unwrap();
+    fails(
+        &["animate", "--in", s(&sequence), "--out", s(&dir.join("take.glb"))],
+        &["seq.jsonl:1", "appears twice"],
+    );
+    let points: Vec<[f64; 2]> = (0..68).map(|i| [100.0 + f64::from(i), 200.0]).collect();
+    let line =
+        format!("{{\"t\": 0, \"t\": 1, \"landmarks\": {}}}\n", serde_json::to_string(&points).unwrap());
+    let frames = dir.join("frames.jsonl");
+    std::fs::write(&frames, line).unwrap();
+    fails(
+        &["map", "--in", s(&frames), "--out", s(&dir.join("o.jsonl"))],
+        &["frames.jsonl", "`t` appears twice"],
+    );
+    assert_eq!(files_in(&dir), vec![dir.join("frames.jsonl"), sequence, weights]);
+}
+
+#[test]
 fn an_output_on_an_input_or_on_another_output_is_refused() {
     let dir = temp_dir("hostile-overlap");
     let input = dir.join("x.jsonl");

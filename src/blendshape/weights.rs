@@ -218,7 +218,7 @@ impl Serialize for Weights {
 
 impl<'de> Deserialize<'de> for Weights {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let value = serde_json::Value::deserialize(deserializer)?;
+        let value = crate::input::json::UniqueValue::deserialize(deserializer)?.0;
         Self::from_json_value(&value).map_err(serde::de::Error::custom)
     }
 }

@@ -348,8 +348,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         (None, Some(file)) => {
             let text = yanimoji::input::read_text(file, yanimoji::input::Cap::Text)
                 .with_context(|| format!("--weights-file {}", file.display()))?;
-            let value: serde_json::Value =
-                serde_json::from_str(&text).with_context(|| format!("--weights-file {}", file.display()))?;
+            let value = yanimoji::input::json::parse(&text)
+                .with_context(|| format!("--weights-file {}", file.display()))?;
             (
                 MorphWeights::from_json_value(&value)
                     .with_context(|| format!("--weights-file {}", file.display()))?,

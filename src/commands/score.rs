@@ -80,7 +80,8 @@ fn read(path: &Path, weights_key: &str) -> anyhow::Result<BTreeMap<u64, Frame>> 
     let mut frames = BTreeMap::new();
     for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let at = || format!("{}:{}", path.display(), n + 1);
-        let value: Value = serde_json::from_str(line).with_context(|| format!("{}: not JSON", at()))?;
+        let value: Value =
+            yanimoji::input::json::parse(line).with_context(|| format!("{}: not JSON", at()))?;
         let (frame, parsed) =
             parse_frame(&value, weights_key).map_err(|e| anyhow::anyhow!("{}: {e}", at()))?;
         if frames.insert(frame, parsed).is_some() {

@@ -1,8 +1,9 @@
 //! Reading what a user hands us, assuming it may be hostile: bounded reads of regular files only,
-//! and numbers checked once, after narrowing.
+//! numbers checked once, after narrowing, and JSON objects that name each key once.
 
 pub mod bounded;
 mod file_error;
+pub mod json;
 pub mod number;
 pub mod picture;
 

@@ -71,7 +71,7 @@ pub fn read_file(path: &Path) -> Result<Landmarks, LandmarksError> {
         .map_err(|source| LandmarksError::Io { path: path.to_path_buf(), source })?;
     let trimmed = text.trim_start();
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
-        let value: Value = serde_json::from_str(&text).map_err(|e| LandmarksError::File {
+        let value: Value = crate::input::json::parse(&text).map_err(|e| LandmarksError::File {
             path: path.to_path_buf(),
             problem: format!("invalid JSON: {e}"),
         })?;

@@ -262,7 +262,7 @@ impl Calibration {
         let text = crate::input::read_text(path, crate::input::Cap::Text)
             .map_err(|source| CalibrationError::Io { path: path.to_path_buf(), source })?;
         let invalid = |problem: String| CalibrationError::Invalid { path: path.to_path_buf(), problem };
-        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        let value = crate::input::json::parse(&text).map_err(|e| invalid(e.to_string()))?;
         if value.get("format").and_then(serde_json::Value::as_str) == Some(super::solve::FORMAT) {
             return Err(invalid(
                 "a solver calibration (saved by --mapper solve); --mapper seed needs one saved by \

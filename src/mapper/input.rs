@@ -145,7 +145,7 @@ fn parse_image(value: &Value) -> Result<Option<FrameImage>, String> {
 }
 
 fn parse_line(line: &str, position: u64, path: &Path) -> Result<(Frame, Option<FrameImage>), String> {
-    let value: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
+    let value: Value = crate::input::json::parse(line).map_err(|e| format!("invalid JSON: {e}"))?;
     let t_s = value
         .get("t")
         .ok_or("missing `t`")?

@@ -114,7 +114,8 @@ pub fn read(path: &Path) -> Result<Vec<WeightsFrame>, WeightsInputError> {
 /// One line parsed and checked; the error says what is wrong, not where (`line` is 0: [`read`]
 /// sets it). The fuzz targets call it directly.
 pub(crate) fn parse_line(text: &str) -> Result<WeightsFrame, String> {
-    let parsed: Line = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let value = crate::input::json::parse(text).map_err(|e| e.to_string())?;
+    let parsed: Line = serde_json::from_value(value).map_err(|e| e.to_string())?;
     if parsed.weights.is_none() && parsed.truth.is_none() && parsed.pose.is_none() {
         return Err("the line has no `weights`, `truth` or `pose`".into());
     }

@@ -23,7 +23,7 @@ pub(super) struct FaceExtras {
 /// Parses the raw extras JSON (absent extras are fine).
 pub(super) fn parse(raw: &gltf::json::Extras) -> Result<MeshExtras, String> {
     let Some(raw) = raw else { return Ok(MeshExtras { target_names: None, face: None }) };
-    let value: Value = serde_json::from_str(raw.get()).map_err(|e| format!("not JSON: {e}"))?;
+    let value: Value = crate::input::json::parse(raw.get()).map_err(|e| format!("not JSON: {e}"))?;
     let target_names = match value.get("targetNames") {
         None => None,
         Some(Value::Array(names)) => Some(

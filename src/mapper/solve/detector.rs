@@ -120,7 +120,7 @@ impl DetectorProfile {
     /// # Errors
     /// A message when the text is not a profile of this version.
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
+        let value = crate::input::json::parse(text).map_err(|e| format!("not JSON: {e}"))?;
         if value.get("format").and_then(serde_json::Value::as_str) != Some(FORMAT) {
             return Err(format!("not a detector profile (no \"format\": \"{FORMAT}\")"));
         }

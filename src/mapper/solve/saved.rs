@@ -116,8 +116,7 @@ impl Solve {
         let text = crate::input::read_text(path, crate::input::Cap::Text)
             .map_err(|source| SolveFileError::Io { path: path.to_path_buf(), source })?;
         let invalid = |problem: String| SolveFileError::Invalid { path: path.to_path_buf(), problem };
-        let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| invalid(format!("not JSON: {e}")))?;
+        let value = crate::input::json::parse(&text).map_err(|e| invalid(format!("not JSON: {e}")))?;
         match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
             None if value.get("neutral").is_some() => {
