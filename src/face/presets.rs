@@ -1,9 +1,12 @@
 //! Named expressions as `Weights`, and single-blendshape sweeps.
 //!
-//! The emotion presets follow the prototypes of Ekman & Friesen's EMFACS (happiness AU6+12,
+//! The emotion presets start from the prototypes of Ekman & Friesen's EMFACS (happiness AU6+12,
 //! surprise AU1+2+5+26, anger AU4+5+7+23, sadness AU1+4+15, disgust AU9+15+16, fear
-//! AU1+2+4+5+7+20+26), translated to the seed's blendshapes through `docs/head-anatomy.md`'s AU table;
-//! the intensities are ours (moderate, so that presets stay inside the avatar's plausible range).
+//! AU1+2+4+5+7+20+26), translated to the seed's blendshapes through `docs/head-anatomy.md`'s AU table.
+//! Each variant's doc lists the AUs its weights set. Four depart from the prototype, as
+//! `docs/head-anatomy.md`'s preset table shows: anger without AU5, disgust with AU10 (LipsUpperUp)
+//! in place of AU16, fear without AU7, sadness with AU17 (ChinLowerRaise). The intensities are ours
+//! (moderate, so that presets stay inside the avatar's plausible range).
 
 use std::fmt;
 use std::str::FromStr;
