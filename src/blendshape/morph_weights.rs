@@ -56,11 +56,9 @@ impl MorphWeights {
     pub fn overlaid(mut self, text: &str) -> Result<Self, WeightsError> {
         let mut seen_names = Vec::new();
         let mut seen_indices = Vec::new();
-        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (key, value) =
-                item.split_once('=').ok_or_else(|| WeightsError::Malformed(item.to_string()))?;
-            let key = key.trim();
-            let bad = |name: String| WeightsError::BadValue { name, value: value.trim().to_string() };
+        for parsed in super::weights::list_items(text) {
+            let (item, key, value) = parsed?;
+            let bad = |name: String| WeightsError::BadValue { name, value: value.to_string() };
             match key.parse::<usize>() {
                 Ok(index) => {
                     let weight = parse_f32(value).ok_or_else(|| bad(target_name(index)))?;
@@ -84,7 +82,8 @@ impl MorphWeights {
     /// (`{"JawOpen": 0.5, "0": 1}`) to numbers.
     ///
     /// # Errors
-    /// Not an object, an unknown name, or a value that is not a finite number.
+    /// Not an object, an unknown name, a value that is not a finite number, or a blendshape or
+    /// target given twice (`"0"` and `" 0"` name one target).
     pub fn from_json_value(value: &serde_json::Value) -> Result<Self, WeightsError> {
         // Anything but an object gets the blendshape parser's own message.
         let Some(object) = value.as_object() else { return Ok(Weights::from_json_value(value)?.into()) };
@@ -97,6 +96,9 @@ impl MorphWeights {
                         name: target_name(index),
                         value: weight.to_string(),
                     })?;
+                    if by_index.iter().any(|&(i, _)| i == index) {
+                        return Err(WeightsError::DuplicateTarget { item: key.clone(), index });
+                    }
                     by_index.push((index, w));
                 }
                 Err(_) => {
@@ -144,6 +146,8 @@ mod tests {
 
     #[test]
     fn json_takes_names_and_indices() {
+        let twice = MorphWeights::from_json_value(&serde_json::json!({"0": 0.5, " 0": 1})).unwrap_err();
+        assert!(matches!(twice, WeightsError::DuplicateTarget { index: 0, .. }), "{twice}");
         let w = MorphWeights::from_json_value(&serde_json::json!({"jawOpen": 0.5, "2": 1})).unwrap();
         assert_eq!((w.blendshapes[Blendshape::JawOpen], w.by_index.as_slice()), (0.5, &[(2, 1.0)][..]));
         let e = MorphWeights::from_json_value(&serde_json::json!({"0": 1e39})).unwrap_err();

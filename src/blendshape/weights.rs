@@ -71,6 +71,14 @@ pub(super) fn once(
     Ok(())
 }
 
+/// The items of a `KEY=VALUE,...` list, each as (item, key, value), trimmed; empty items skipped.
+pub(super) fn list_items(text: &str) -> impl Iterator<Item = Result<(&str, &str, &str), WeightsError>> {
+    text.split(',').map(str::trim).filter(|s| !s.is_empty()).map(|item| {
+        let (key, value) = item.split_once('=').ok_or_else(|| WeightsError::Malformed(item.to_string()))?;
+        Ok((item, key.trim(), value.trim()))
+    })
+}
+
 /// One weight per blendshape, indexed by [`Blendshape`]; 0 is neutral, 1 the full shape.
 /// # Example
 /// ```
@@ -133,15 +141,12 @@ impl Weights {
     pub fn parse_list(text: &str) -> Result<Self, WeightsError> {
         let mut weights = Self::NEUTRAL;
         let mut seen = Vec::new();
-        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (name, value) =
-                item.split_once('=').ok_or_else(|| WeightsError::Malformed(item.to_string()))?;
+        for item in list_items(text) {
+            let (_, name, value) = item?;
             let shape: Blendshape = name.parse()?;
-            once(&mut seen, shape, name.trim())?;
-            let weight = parse_finite(value).ok_or_else(|| WeightsError::BadValue {
-                name: name.trim().to_string(),
-                value: value.trim().to_string(),
-            })?;
+            once(&mut seen, shape, name)?;
+            let weight = parse_finite(value)
+                .ok_or_else(|| WeightsError::BadValue { name: name.to_string(), value: value.to_string() })?;
             weights[shape] = weight;
         }
         Ok(weights)
