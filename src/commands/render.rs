@@ -297,6 +297,20 @@ fn render_with_progress(renderer: &mut Renderer<'_>, frame: &Frame<'_>, label: &
     Ok(film)
 }
 
+/// The one frame's weights, and the flag they came from (for messages).
+fn weights_of(args: &RenderArgs) -> anyhow::Result<(MorphWeights, &'static str)> {
+    Ok(match (&args.weights, &args.weights_file) {
+        (Some(list), _) => (MorphWeights::parse_list(list).context("--weights")?, "--weights"),
+        (None, Some(file)) => {
+            let at = || format!("--weights-file {}", file.display());
+            let text = yanimoji::input::read_text(file, yanimoji::input::Cap::Text).with_context(at)?;
+            let value = yanimoji::input::json::parse(&text).with_context(at)?;
+            (MorphWeights::from_json_value(&value).with_context(at)?, "--weights-file")
+        }
+        (None, None) => (args.preset.map(|p| p.weights().into()).unwrap_or_default(), "--preset"),
+    })
+}
+
 /// Runs `yanimoji render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     let size_flag = args.size.as_deref().map(|text| parse_size("--size", text)).transpose()?;
@@ -342,22 +356,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
     if format == Format::Png && args.exr_float {
         eprintln!("warning: --exr-float is ignored for PNG output (it sets the precision of .exr channels)");
     }
-    // The weights, and the flag they came from (for messages).
-    let (weights, weights_flag) = match (&args.weights, &args.weights_file) {
-        (Some(list), _) => (MorphWeights::parse_list(list).context("--weights")?, "--weights"),
-        (None, Some(file)) => {
-            let text = yanimoji::input::read_text(file, yanimoji::input::Cap::Text)
-                .with_context(|| format!("--weights-file {}", file.display()))?;
-            let value = yanimoji::input::json::parse(&text)
-                .with_context(|| format!("--weights-file {}", file.display()))?;
-            (
-                MorphWeights::from_json_value(&value)
-                    .with_context(|| format!("--weights-file {}", file.display()))?,
-                "--weights-file",
-            )
-        }
-        (None, None) => (args.preset.map(|p| p.weights().into()).unwrap_or_default(), "--preset"),
-    };
+    let (weights, weights_flag) = weights_of(&args)?;
     check_weights_range(&weights, weights_flag)?;
     check_angles(&[("--yaw", args.yaw), ("--pitch", args.pitch), ("--roll", args.roll)])?;
     let frames = args.sequence.as_deref().map(read_sequence).transpose()?;
@@ -409,7 +408,37 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         writer.write(&film, out, format)?;
         return Ok(Outcome::Ok);
     };
-    let (k, n) = shard.unwrap_or((0, 1));
+    let job =
+        SequenceJob { generator: generator.as_ref(), size_flag, shard: shard.unwrap_or((0, 1)), format };
+    render_sequence(&args, &frames, &mut renderer, &writer, &mut preview, &job)?;
+    preview.finish()?;
+    Ok(Outcome::Ok)
+}
+
+/// What a sequence render needs beside the renderer and its outputs.
+struct SequenceJob<'a> {
+    /// The face model, when a frame carries an identity or a camera.
+    generator: Option<&'a Generator>,
+    /// `--size`, which overrides a frame camera's own.
+    size_flag: Option<(u32, u32)>,
+    /// This shard `k` of `n`.
+    shard: (usize, usize),
+    /// The frame files' format.
+    format: Format,
+}
+
+/// Renders this shard's frames of `frames` into `--out` (unless `--skip-existing` finds them
+/// there) and the previews. One BVH build, then a refit per frame (same topology; see
+/// benches/render.rs).
+fn render_sequence(
+    args: &RenderArgs,
+    frames: &[SequenceFrame],
+    renderer: &mut Renderer<'_>,
+    writer: &Writer,
+    preview: &mut Preview,
+    job: &SequenceJob<'_>,
+) -> anyhow::Result<()> {
+    let (k, n) = job.shard;
     let camera_flags = args.camera_pos.is_some() || args.gltf_camera.is_some();
     let mut skipped = 0;
     if args.skip_existing {
@@ -427,35 +456,31 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
                 continue;
             }
         }
-        let camera = match (&frame.camera, &generator, camera_flags) {
+        let camera = match (&frame.camera, job.generator, camera_flags) {
             (Some(record), Some(generator), false) => {
                 let camera = record
                     .to_camera(generator.camera().world_from_camera)
                     .map_err(|problem| anyhow::anyhow!("--sequence: frame {index}: {problem}"))?;
-                match size_flag {
+                match job.size_flag {
                     Some((w, h)) => camera.with_size(w, h),
                     None => camera,
                 }
             }
             _ => *renderer.camera(),
         };
-        let warp = generator
-            .as_ref()
-            .filter(|_| !frame.identity.is_neutral())
-            .map(|g| g.identity_warp(&frame.identity));
-        // One BVH build, then a refit per frame (same topology; see benches/render.rs).
+        let warp =
+            job.generator.filter(|_| !frame.identity.is_neutral()).map(|g| g.identity_warp(&frame.identity));
         let frame = Frame::new(&frame.weights).posed(frame.pose).warped(warp.as_ref()).through(camera);
-        let film = render_with_progress(&mut renderer, &frame, &format!("frame {index}"))?;
+        let film = render_with_progress(renderer, &frame, &format!("frame {index}"))?;
         if let Some(dir) = &args.out {
-            writer.write(&film, &dir.join(frame_name(index)), format)?;
+            writer.write(&film, &dir.join(frame_name(index)), job.format)?;
         }
         preview.push(&film)?;
     }
     if skipped > 0 {
         eprintln!("skipped {skipped} existing frame(s) (--skip-existing)");
     }
-    preview.finish()?;
-    Ok(Outcome::Ok)
+    Ok(())
 }
 
 /// A sequence frame's file name.
