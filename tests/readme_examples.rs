@@ -61,25 +61,32 @@ fn sh_blocks(readme: &str) -> Vec<Block> {
     blocks
 }
 
-/// What the test does with a block: its script, or why it is skipped.
-fn script_of(block: &Block) -> Result<String, &'static str> {
+/// What the test does with a block.
+#[derive(Debug, PartialEq)]
+enum Plan {
+    /// Run this script (the block, `cargo run --release --` lines as `yanimoji`).
+    Run(String),
+    /// A listed cargo block, with the reason it cannot run here.
+    Skip(&'static str),
+    /// A cargo call this test does not know: the test fails rather than guess.
+    Unknown(String),
+}
+
+fn plan(block: &Block) -> Plan {
     if let Some((_, why)) = SKIPPED.iter().find(|(text, _)| block.text.trim() == *text) {
-        return Err(why);
+        return Plan::Skip(why);
     }
-    let lines = block.text.lines().map(|line| match line.strip_prefix(CARGO_RUN) {
-        Some(args) => format!("yanimoji {args}"),
-        None => {
-            assert!(
-                !line.split_whitespace().any(|word| word == "cargo"),
-                "README.md line {}: block `{}` calls cargo in a way this test does not know: \
-                 add it to SKIPPED or write it as `{CARGO_RUN}...`",
-                block.line,
-                block.first_line()
-            );
-            line.to_owned()
+    let mut script = Vec::new();
+    for line in block.text.lines() {
+        match line.strip_prefix(CARGO_RUN) {
+            Some(args) => script.push(format!("yanimoji {args}")),
+            None if line.split_whitespace().any(|word| word == "cargo") => {
+                return Plan::Unknown(line.to_owned())
+            }
+            None => script.push(line.to_owned()),
         }
-    });
-    Ok(lines.collect::<Vec<_>>().join("\n"))
+    }
+    Plan::Run(script.join("\n"))
 }
 
 fn copy(from: &Path, to: &Path) {
@@ -95,12 +102,14 @@ fn copy(from: &Path, to: &Path) {
     }
 }
 
-/// A scratch directory with `clone/` (the files the examples read) and `bin/yanimoji`.
-fn scratch_clone() -> (PathBuf, PathBuf, PathBuf) {
-    let root = common::temp_dir("readme");
+/// A scratch directory with `clone/` (holding copies of `files` from the repository) and
+/// `bin/yanimoji`.
+fn scratch_clone_of(files: &[&str]) -> (PathBuf, PathBuf, PathBuf) {
+    let root = common::temp_dir(&format!("readme-{}", files.len()));
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let clone = root.join("clone");
-    for path in FROM_THE_CLONE {
+    std::fs::create_dir_all(&clone).unwrap();
+    for path in files {
         copy(&repo.join(path), &clone.join(path));
     }
     let bin = root.join("bin");
@@ -117,54 +126,67 @@ fn outputs(script: &str) -> Vec<&str> {
     words.windows(2).filter(|w| w[0] == "--out" && literal(w[1])).map(|w| w[1]).collect()
 }
 
+/// Runs one block's script in `clone` with `path` as PATH; a failure names the block (its README
+/// line and first line) and carries its stderr and stdout.
+fn run_block(block: &Block, script: &str, clone: &Path, path: &str) -> Result<(), String> {
+    let out = Command::new("bash")
+        .args(["-euo", "pipefail", "-c", script])
+        .current_dir(clone)
+        .env("PATH", path)
+        // `golden bless` is refused under CI by design; the examples run as on a clone.
+        .env_remove("CI")
+        .stdin(Stdio::null())
+        .output()
+        .expect("bash runs");
+    let name = format!("README.md line {}: block `{}`", block.line, block.first_line());
+    if !out.status.success() {
+        return Err(format!(
+            "{name} failed ({})\n--- stderr ---\n{}\n--- stdout ---\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr),
+            String::from_utf8_lossy(&out.stdout),
+        ));
+    }
+    match outputs(script).into_iter().find(|file| !clone.join(file).exists()) {
+        Some(file) => Err(format!("{name} succeeded but did not write {file}")),
+        None => Ok(()),
+    }
+}
+
 #[test]
 fn every_readme_shell_example_runs_in_order_on_a_fresh_clone() {
     let started = Instant::now();
     let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
     let blocks = sh_blocks(&readme);
     assert!(blocks.len() >= 10, "README.md has {} ```sh blocks; the examples are gone", blocks.len());
-    let (root, clone, bin) = scratch_clone();
+    let (root, clone, bin) = scratch_clone_of(FROM_THE_CLONE);
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
     let (mut ran, mut skipped) = (0, Vec::new());
     for block in &blocks {
-        let script = match script_of(block) {
-            Ok(script) => script,
-            Err(why) => {
+        let script = match plan(block) {
+            Plan::Run(script) => script,
+            Plan::Skip(why) => {
                 eprintln!("README.md line {}: skipped `{}`: {why}", block.line, block.first_line());
                 skipped.push(block.first_line().to_owned());
                 continue;
             }
-        };
-        let start = Instant::now();
-        let out = Command::new("bash")
-            .args(["-euo", "pipefail", "-c", &script])
-            .current_dir(&clone)
-            .env("PATH", &path)
-            // `golden bless` is refused under CI by design; the examples run as on a clone.
-            .env_remove("CI")
-            .stdin(Stdio::null())
-            .output()
-            .expect("bash runs");
-        assert!(
-            out.status.success(),
-            "README.md line {}: block `{}` failed ({}); scratch clone left in {}\n--- stderr ---\n{}\n\
-             --- stdout ---\n{}",
-            block.line,
-            block.first_line(),
-            out.status,
-            clone.display(),
-            String::from_utf8_lossy(&out.stderr),
-            String::from_utf8_lossy(&out.stdout),
-        );
-        for file in outputs(&script) {
-            assert!(
-                clone.join(file).exists(),
-                "README.md line {}: block `{}` succeeded but did not write {file}",
+            Plan::Unknown(line) => panic!(
+                "README.md line {}: block `{}` calls cargo as `{line}`, which this test does not \
+                 know: add the block to SKIPPED, or write it as `{CARGO_RUN}...`",
                 block.line,
                 block.first_line()
-            );
+            ),
+        };
+        let start = Instant::now();
+        if let Err(failure) = run_block(block, &script, &clone, &path) {
+            panic!("{failure}; scratch clone left in {}", clone.display());
         }
-        eprintln!("README.md line {}: {:.1} s `{}`", block.line, start.elapsed().as_secs_f64(), block.first_line());
+        eprintln!(
+            "README.md line {}: {:.1} s `{}`",
+            block.line,
+            start.elapsed().as_secs_f64(),
+            block.first_line()
+        );
         ran += 1;
     }
     let expected: Vec<&str> = SKIPPED.iter().map(|(text, _)| *text).collect();
@@ -181,9 +203,38 @@ fn blocks_are_found_named_and_rewritten() {
     let blocks = sh_blocks(readme);
     assert_eq!(blocks.len(), 2);
     assert_eq!((blocks[0].line, blocks[0].first_line()), (3, "cargo run --release -- sheet --out a.png"));
-    assert_eq!(script_of(&blocks[0]).unwrap(), "yanimoji sheet --out a.png");
-    assert!(script_of(&blocks[1]).is_err());
+    assert_eq!(plan(&blocks[0]), Plan::Run("yanimoji sheet --out a.png".into()));
+    assert_eq!(plan(&blocks[1]), Plan::Skip(SKIPPED[0].1));
     assert_eq!(outputs("yanimoji map --out w.jsonl\nyanimoji fit --out -\nx --out \"d/$i\""), ["w.jsonl"]);
-    let odd = Block { line: 9, text: "cargo build\n".into() };
-    assert!(std::panic::catch_unwind(|| script_of(&odd)).is_err(), "an unknown cargo call is refused");
+    let odd = Block { line: 9, text: "yanimoji synth --out s.jsonl\ncargo build\n".into() };
+    assert_eq!(plan(&odd), Plan::Unknown("cargo build".into()));
+}
+
+#[test]
+fn a_failing_block_is_named_with_its_stderr() {
+    let (root, clone, bin) = scratch_clone_of(&[]);
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let cases = [
+        ("yanimoji map --in missing.jsonl --out w.jsonl\n", "missing.jsonl"),
+        ("false\necho after\n", "--- stderr ---"),
+        ("false | cat\n", "--- stderr ---"),
+        ("yanimoji synth --out -\n", ""),
+        (
+            "echo hi > a\nyanimoji synth --out s.jsonl --frames 1 2>/dev/null || true\ntrue --out b.txt\n",
+            "did not write b.txt",
+        ),
+    ];
+    for (text, expected) in cases {
+        let block = Block { line: 7, text: text.into() };
+        let result = run_block(&block, &block.text, &clone, &path);
+        if expected.is_empty() {
+            assert_eq!(result, Ok(()), "{text}");
+            continue;
+        }
+        let failure = result.expect_err(text);
+        let first = text.lines().next().unwrap();
+        assert!(failure.starts_with(&format!("README.md line 7: block `{first}`")), "{failure}");
+        assert!(failure.contains(expected), "{failure}");
+    }
+    std::fs::remove_dir_all(&root).unwrap();
 }
