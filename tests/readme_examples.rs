@@ -215,14 +215,12 @@ fn a_failing_block_is_named_with_its_stderr() {
     let (root, clone, bin) = scratch_clone_of(&[]);
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
     let cases = [
-        ("yanimoji map --in missing.jsonl --out w.jsonl\n", "missing.jsonl"),
-        ("false\necho after\n", "--- stderr ---"),
-        ("false | cat\n", "--- stderr ---"),
-        ("yanimoji synth --out -\n", ""),
-        (
-            "echo hi > a\nyanimoji synth --out s.jsonl --frames 1 2>/dev/null || true\ntrue --out b.txt\n",
-            "did not write b.txt",
-        ),
+        ("yanimoji map --in missing.jsonl --out w.jsonl\n", "missing.jsonl"), // its stderr
+        ("false\necho after\n", "exit status: 1"),                            // -e
+        ("false | cat\n", "exit status: 1"),                                  // -o pipefail
+        ("echo $UNSET_README_VARIABLE\n", "unbound variable"),                // -u
+        ("true --out b.txt\n", "did not write b.txt"),                        // its --out
+        ("yanimoji synth --out -\n", ""),                                     // fine
     ];
     for (text, expected) in cases {
         let block = Block { line: 7, text: text.into() };
