@@ -120,3 +120,27 @@ fn the_neutral_pose_sweep_measures_where_the_detector_puts_each_point() {
     assert_eq!(anchored.point_iod[17..], outline.point_iod[17..]);
     assert!(outline.jaw_iod < anchored.jaw_iod, "{} against {}", outline.jaw_iod, anchored.jaw_iod);
 }
+
+#[test]
+fn saved_detections_carry_the_detectors_classes_whatever_groups_the_table() {
+    let dir = std::env::temp_dir().join(format!("yanimoji-saved-classes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let saved = dir.join("saved.jsonl");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_yanimoji"))
+        .args(["roundtrip", "--landmarks", "detector", "--classes", "anchors", "--count", "1", "--seed", "3"])
+        .arg("--save-detections")
+        .arg(&saved)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("classes from the avatar's observability table"), "{table}");
+    let text = std::fs::read_to_string(&saved).unwrap();
+    let header: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let classes: Vec<char> = header["classes"].as_str().unwrap().chars().collect();
+    // The anchors class the gaze shapes U (they move no anchor); dlib sees the irises move.
+    let gaze = Blendshape::EyeInL.index();
+    assert_ne!(classes[gaze], 'U', "the header holds the anchors' classes: {}", header["classes"]);
+    assert_eq!(classes[Blendshape::JawOpen.index()], 'S');
+    std::fs::remove_dir_all(&dir).unwrap();
+}

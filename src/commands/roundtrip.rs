@@ -223,12 +223,19 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         None
     };
     let rig = detector.as_ref().map(|d| DetectorRig::new(&avatar, &generator, d));
-    if let (true, Some(saved)) = (by_detector, &saved) {
-        classes = saved.classes;
-    } else if let (true, Some(rig)) = (by_detector, &rig) {
-        let rows = detected_observability(rig)
-            .with_context(|| format!("{}: no face found on the neutral render", args.avatar.display()))?;
-        classes = detected_classes(&rows);
+    // The detector's classes: for the table when it is grouped by them, and for the header of
+    // saved detections whatever groups the table (a replay may group by them).
+    let detector_classes = match (&saved, &rig) {
+        (Some(saved), _) => Some(saved.classes),
+        (None, Some(rig)) if by_detector || args.save_detections.is_some() => {
+            let rows = detected_observability(rig)
+                .with_context(|| format!("{}: no face found on the neutral render", args.avatar.display()))?;
+            Some(detected_classes(&rows))
+        }
+        _ => None,
+    };
+    if let (true, Some(detected)) = (by_detector, detector_classes) {
+        classes = detected;
     }
     let profile = match (args.mapper, landmarks) {
         (MapperKind::Solve, LandmarkChoice::Detector) => detector_profile(args.detector_profile.as_deref())?,
@@ -259,6 +266,9 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             }
         })?;
     result.classes = if by_detector { "detector" } else { "anchors" }.to_owned();
+    if let (Some(saving), Some(detected)) = (&mut result.detections, detector_classes) {
+        saving.classes = detected;
+    }
     // The table goes to standard error when a text output takes standard output.
     if table_to_stderr {
         eprint!("{}", report::table::text(&result));
