@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use super::features::{measure, Feature, Features, FEATURE_COUNT};
+use super::features::{measure, Feature, Features, EXTENSION_FEATURES, FEATURE_COUNT};
 use super::frontal::TEMPLATE;
 use super::profile::RotationParams;
 use crate::landmarks::{Landmarks, COUNT};
@@ -270,13 +270,26 @@ impl Calibration {
                     .into(),
             ));
         }
-        let calibration: Self = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
+        let mut calibration: Self = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
         if !(calibration.fps > 0.0 && calibration.fps.is_finite() && calibration.interocular_px > 0.0) {
             return Err(invalid("fps and interocular_px must be positive".into()));
         }
         if let Some(points) = &calibration.points {
             if points.len() != COUNT || points.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(invalid(format!("points must be {COUNT} finite [x, y] pairs")));
+            }
+        }
+        if let Some(k) = Feature::ALL.iter().find(|&&k| calibration.neutral[k].is_nan()) {
+            // Saved before our extension measures: read them off the mean neutral points.
+            let points = calibration.points.as_ref().ok_or_else(|| {
+                invalid(format!("measure `{}` is missing (and there are no points to measure it on)", k.name()))
+            })?;
+            let points: [Vec2; COUNT] = std::array::from_fn(|i| Vec2::new(points[i][0], points[i][1]));
+            let measured = measure(&Landmarks::new(points).map_err(|e| invalid(e.to_string()))?);
+            for k in EXTENSION_FEATURES {
+                if calibration.neutral[k].is_nan() {
+                    calibration.neutral[k] = measured[k];
+                }
             }
         }
         Ok(calibration)
@@ -317,8 +330,13 @@ mod named_features {
             }
             out[k] = *value;
         }
-        if let Some(missing) = Feature::ALL.iter().find(|k| !map.contains_key(k.name())) {
-            return Err(D::Error::custom(format!("measure `{}` is missing", missing.name())));
+        // Our extensions' measures may be missing from older files: NaN here, filled from the
+        // neutral points by `Calibration::load`.
+        for k in Feature::ALL.iter().filter(|k| !map.contains_key(k.name())) {
+            if !EXTENSION_FEATURES.contains(k) {
+                return Err(D::Error::custom(format!("measure `{}` is missing", k.name())));
+            }
+            out[*k] = f32::NAN;
         }
         Ok(out)
     }

@@ -29,7 +29,7 @@ macro_rules! features {
 }
 
 /// Number of measures per frame.
-pub const FEATURE_COUNT: usize = 27;
+pub const FEATURE_COUNT: usize = 40;
 
 features! {
     VerticalRotation = "vertical_rotation",
@@ -59,7 +59,38 @@ features! {
     LowerLipThickness = "lower_lip_thickness",
     NostrilEyeImageLeft = "nostril_eye_image_left",
     NostrilEyeImageRight = "nostril_eye_image_right",
+    CornerAcrossImageLeft = "corner_across_image_left",
+    CornerAcrossImageRight = "corner_across_image_right",
+    LipSideAcrossImageLeft = "lip_side_across_image_left",
+    LipSideAcrossImageRight = "lip_side_across_image_right",
+    CornerRiseImageLeft = "corner_rise_image_left",
+    CornerRiseImageRight = "corner_rise_image_right",
+    ChinDown = "chin_down",
+    LowerLipDownImageLeft = "lower_lip_down_image_left",
+    LowerLipDownImageRight = "lower_lip_down_image_right",
+    InnerLipGapSigned = "inner_lip_gap_signed",
+    JawWidth = "jaw_width",
+    UpperLipRiseImageLeft = "upper_lip_rise_image_left",
+    UpperLipRiseImageRight = "upper_lip_rise_image_right",
 }
+
+/// The measures our extension rules added (`Seed::rule_inputs`); a calibration file saved before
+/// them lacks them and gets them from its neutral points.
+pub const EXTENSION_FEATURES: [Feature; 13] = [
+    Feature::CornerAcrossImageLeft,
+    Feature::CornerAcrossImageRight,
+    Feature::LipSideAcrossImageLeft,
+    Feature::LipSideAcrossImageRight,
+    Feature::CornerRiseImageLeft,
+    Feature::CornerRiseImageRight,
+    Feature::ChinDown,
+    Feature::LowerLipDownImageLeft,
+    Feature::LowerLipDownImageRight,
+    Feature::InnerLipGapSigned,
+    Feature::JawWidth,
+    Feature::UpperLipRiseImageLeft,
+    Feature::UpperLipRiseImageRight,
+];
 
 impl Feature {
     /// The snake_case name used in calibration files.
@@ -275,6 +306,26 @@ pub fn measure(lm: &Landmarks) -> Features {
     f[Feature::LowerLipThickness] = p(57).distance(n.downlip) * per_canthus;
     f[Feature::NostrilEyeImageLeft] = p(31).distance(p(39)) * per_canthus;
     f[Feature::NostrilEyeImageRight] = p(35).distance(p(42)) * per_canthus;
+
+    // Our extensions' measures (not the seed's), in canthus distances along the face's axes:
+    // positions across from the nasion 27 (image-right +), heights down from the nose base 33.
+    let across_of = |q: Vec2| (q - n.forehead).dot(across) * per_canthus;
+    let down_of = |q: Vec2| (q - n.nose_tip_center).dot(down) * per_canthus;
+    f[Feature::CornerAcrossImageLeft] = across_of(p(48));
+    f[Feature::CornerAcrossImageRight] = across_of(p(54));
+    f[Feature::LipSideAcrossImageLeft] = across_of((p(49) + p(59)) * 0.5);
+    f[Feature::LipSideAcrossImageRight] = across_of((p(53) + p(55)) * 0.5);
+    // The corner's height above the middle of the inner-lip centres (which an opening jaw moves
+    // with it), so a jaw opening is no rise.
+    f[Feature::CornerRiseImageLeft] = (mouth_middle - p(48)).dot(down) * per_canthus;
+    f[Feature::CornerRiseImageRight] = (mouth_middle - p(54)).dot(down) * per_canthus;
+    f[Feature::ChinDown] = down_of(n.jaw);
+    f[Feature::LowerLipDownImageLeft] = down_of(p(58));
+    f[Feature::LowerLipDownImageRight] = down_of(p(56));
+    f[Feature::InnerLipGapSigned] = (n.downlip - n.uplip).dot(down) * per_canthus;
+    f[Feature::JawWidth] = ((p(12) - p(4)) + (p(11) - p(5))).dot(across) * per_canthus;
+    f[Feature::UpperLipRiseImageLeft] = -down_of(p(50));
+    f[Feature::UpperLipRiseImageRight] = -down_of(p(52));
     f
 }
 

@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 
 use super::features::{Feature, Features};
-use super::profile::{role, Profile, ProfileError, Role, RotationParams, RULE_OUTPUTS};
+use super::profile::{has_params, role, Profile, ProfileError, Role, RotationParams, ALL_RULES, RULE_OUTPUTS};
 use super::rel::{Ramp, RelParams};
 use super::seed::{finish, ramped, RuleInputs};
 use crate::blendshape::{Blendshape, Weights};
@@ -141,13 +141,15 @@ pub struct FitSettings {
     /// on all but the worst few): a few posed controls the pose compensation leaves a residue on
     /// would otherwise set every rule's dead zone.
     pub control_share: f32,
+    /// The seed as written (`--seed-strict`): our extension rules are held at 0 and not fitted.
+    pub strict: bool,
 }
 
 impl Default for FitSettings {
     fn default() -> Self {
         // 3 passes so coupled outputs (smile → frown, BrowsU_L/R → BrowsU_C) settle; 24 + 16 points
         // per coordinate. The bundled fit then takes ≈ 2 s in release on 2 cores.
-        Self { passes: 3, grid: 24, refine: 16, gamma: GAMMA, control_share: CONTROL_SHARE }
+        Self { passes: 3, grid: 24, refine: 16, gamma: GAMMA, control_share: CONTROL_SHARE, strict: false }
     }
 }
 
@@ -197,9 +199,22 @@ pub enum FitError {
     Profile(#[from] ProfileError),
 }
 
-/// The outputs θ and C drive: rules and bindings, seed order.
-fn scored() -> Vec<Blendshape> {
-    Blendshape::ALL.iter().copied().filter(|&b| role(b) != Role::Held).collect()
+/// The outputs θ and C drive: rules and bindings, seed order; strict, our extensions are held
+/// (LipsPucker is bound).
+fn scored(strict: bool) -> Vec<Blendshape> {
+    let held = |b: Blendshape| {
+        role(b) == Role::Held || (strict && role(b) == Role::Extension && b != Blendshape::LipsPucker)
+    };
+    Blendshape::ALL.iter().copied().filter(|&b| !held(b)).collect()
+}
+
+/// The outputs whose θ is fitted: the seed's rules, and unless strict our extensions.
+fn fitted_rules(strict: bool) -> &'static [Blendshape] {
+    if strict {
+        &RULE_OUTPUTS
+    } else {
+        &ALL_RULES
+    }
 }
 
 fn residual(w: &Weights, truth: &Weights, scored: &[Blendshape]) -> f64 {
@@ -220,11 +235,19 @@ fn ramps_of(profile: &Profile) -> Result<[Ramp; Blendshape::COUNT], ProfileError
 /// # Errors
 /// Degenerate profile parameters.
 pub fn slack(profile: &Profile, samples: &[FitSample]) -> Result<f64, ProfileError> {
+    slack_of(profile, samples, false)
+}
+
+/// [`slack`], of the seed as written when `strict`.
+///
+/// # Errors
+/// Degenerate profile parameters.
+pub fn slack_of(profile: &Profile, samples: &[FitSample], strict: bool) -> Result<f64, ProfileError> {
     let ramps = ramps_of(profile)?;
-    let scored = scored();
+    let scored = scored(strict);
     let total: f64 = samples
         .iter()
-        .map(|s| residual(&finish(ramped(&ramps, &s.inputs), profile.bias), &s.truth, &scored))
+        .map(|s| residual(&finish(ramped(&ramps, &s.inputs), profile.bias, strict), &s.truth, &scored))
         .sum();
     Ok(total / (samples.len().max(1) * scored.len()) as f64)
 }
@@ -248,6 +271,7 @@ struct Search<'a> {
     raw: Vec<Weights>,
     gamma: f32,
     control_share: f32,
+    strict: bool,
 }
 
 /// The value that all but `share` of `values` stay at or below (the largest when `share` is 0).
@@ -295,7 +319,7 @@ impl Search<'_> {
                     let mut w = *r;
                     w[a] = ramp.apply(s.inputs[i]);
                     w[b] = ramp.apply(s.inputs[j]);
-                    total += residual(&finish(w, 0.0), &s.truth, &self.scored);
+                    total += residual(&finish(w, 0.0, self.strict), &s.truth, &self.scored);
                     if s.control {
                         controls.push(w[a]);
                         if a != b {
@@ -403,14 +427,15 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
     }
     let mut unbiased = start.clone();
     unbiased.bias = 0.0;
-    let slack_start = slack(&unbiased, samples)?;
+    let strict = settings.strict;
+    let slack_start = slack_of(&unbiased, samples, strict)?;
     // Range coverage (§4: the samples cover "the domain as well as range of f"): minimal slack
     // alone would switch off a rule whose measure also moves under other shapes (the smile's
     // mouth width under stretch, dimple and jaw), so θ is kept where a full-strength expression
     // of the output's own shape reads at least ½ (`max` ≤ twice its measure) and does not fall in
     // the dead zone (`ignore` ≤ half its measure). Tighter (reach 1, a third registers) raised
     // MouthSmile's round-trip MAE from 0.07 to 0.11 through false positives.
-    let boxes: Vec<(Blendshape, f64, f64)> = RULE_OUTPUTS
+    let boxes: Vec<(Blendshape, f64, f64)> = fitted_rules(strict)
         .iter()
         .map(|&shape| {
             let (max_hi, ignore_hi) = match full_response(samples, shape) {
@@ -429,11 +454,12 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
     let ramps = ramps_of(&unbiased)?;
     let mut search = Search {
         samples,
-        scored: scored(),
+        scored: scored(strict),
         params: std::array::from_fn(|i| Blendshape::from_index(i).and_then(|b| unbiased.params(b))),
         raw: samples.iter().map(|s| ramped(&ramps, &s.inputs)).collect(),
         gamma: settings.gamma,
         control_share: settings.control_share,
+        strict,
     };
     for _ in 0..settings.passes {
         // A mirror pair is searched once, from its `_L` (or Left) member.
@@ -486,15 +512,15 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
         }
     }
     let mut profile = unbiased;
-    for shape in RULE_OUTPUTS {
+    for &shape in fitted_rules(strict) {
         profile.set_params(shape, search.params[shape.index()].expect("rule output"))?;
     }
-    let slack_theta = slack(&profile, samples)?;
+    let slack_theta = slack_of(&profile, samples, strict)?;
     let (bias, control_max, control_worst) =
-        fit_bias(&profile, &controls, settings.gamma, settings.control_share)?;
+        fit_bias(&profile, &controls, settings.gamma, settings.control_share, strict)?;
     profile.bias = bias;
     Ok(Fitted {
-        slack_fitted: slack(&profile, samples)?,
+        slack_fitted: slack_of(&profile, samples, strict)?,
         profile,
         slack_start,
         slack_theta,
@@ -510,7 +536,7 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
 /// `shape` itself for centre outputs.
 fn paired(shape: Blendshape) -> Blendshape {
     let m = shape.mirror();
-    if role(m) == Role::Rule {
+    if has_params(m) {
         m
     } else {
         shape
@@ -566,16 +592,17 @@ fn fit_bias(
     controls: &[FitSample],
     gamma: f32,
     share: f32,
+    strict: bool,
 ) -> Result<(f32, f32, Blendshape), FitError> {
     let ramps = ramps_of(profile)?;
-    let scored = scored();
+    let scored = scored(strict);
     let raw: Vec<Weights> = controls.iter().map(|s| ramped(&ramps, &s.inputs)).collect();
     // The control slack beyond γ, less the allowed share's largest.
     let beyond = |bias: f32| -> f64 {
         let mut excess: Vec<f32> = raw
             .iter()
             .flat_map(|r| {
-                let w = finish(*r, bias);
+                let w = finish(*r, bias, strict);
                 scored.iter().map(move |&b| (w[b] - gamma).max(0.0))
             })
             .collect();
@@ -588,7 +615,7 @@ fn fit_bias(
         let mut all: Vec<(f32, Blendshape)> = raw
             .iter()
             .flat_map(|r| {
-                let w = finish(*r, bias);
+                let w = finish(*r, bias, strict);
                 scored.iter().map(move |&b| (w[b], b))
             })
             .collect();

@@ -19,6 +19,9 @@ pub enum Role {
     Bound,
     /// Held at 0: not observable enough in 68 2D points (see `docs/seed-mapping.md`).
     Held,
+    /// Our extension (off with `--seed-strict`, where it is held at 0, or for LipsPucker bound
+    /// as §3.9 says): a rule of ours with [`RelParams`].
+    Extension,
 }
 
 /// The default `rel` parameters of every rule output, in the seed's order. Chosen from the
@@ -58,6 +61,47 @@ const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
     ]
 };
 
+/// Our extension rules (not the seed's; `--seed-strict` holds them at 0 and binds LipsPucker to
+/// LipsFunnel as §3.9 says), with their unfitted defaults, in canthus distances (see
+/// `Seed::rule_inputs`). A profile file without them gets these.
+const DEFAULT_EXTENSIONS: [(Blendshape, RelParams); 6] = {
+    use Blendshape::*;
+    [
+        (JawFwd, RelParams::linear(0.004, 0.04)),
+        (LipsStretchL, RelParams::linear(0.005, 0.05)),
+        (LipsStretchR, RelParams::linear(0.005, 0.05)),
+        (LipsPucker, RelParams::linear(0.005, 0.05)),
+        (ChinUpperRaise, RelParams::linear(0.003, 0.02)),
+        (Puff, RelParams::linear(0.005, 0.045)),
+    ]
+};
+
+/// Our extension rule outputs, seed order.
+pub const EXTENSION_OUTPUTS: [Blendshape; 6] = {
+    let mut out = [Blendshape::JawOpen; 6];
+    let mut i = 0;
+    while i < DEFAULT_EXTENSIONS.len() {
+        out[i] = DEFAULT_EXTENSIONS[i].0;
+        i += 1;
+    }
+    out
+};
+
+/// Every output with [`RelParams`]: the seed's 29 rules, then our extensions.
+pub const ALL_RULES: [Blendshape; 35] = {
+    let mut out = [Blendshape::JawOpen; 35];
+    let mut i = 0;
+    while i < 29 {
+        out[i] = DEFAULT_RULES[i].0;
+        i += 1;
+    }
+    while i < 35 {
+        out[i] = DEFAULT_EXTENSIONS[i - 29].0;
+        i += 1;
+    }
+    out
+};
+
 /// The 29 rule outputs (those with [`RelParams`]), in the seed's order.
 pub const RULE_OUTPUTS: [Blendshape; 29] = {
     let mut out = [Blendshape::JawOpen; 29];
@@ -74,10 +118,17 @@ pub const RULE_OUTPUTS: [Blendshape; 29] = {
 pub fn role(shape: Blendshape) -> Role {
     use Blendshape::*;
     match shape {
-        BrowsUC | LipsPucker | EyeOpenL | EyeOpenR => Role::Bound,
+        s if DEFAULT_EXTENSIONS.iter().any(|(b, _)| *b == s) => Role::Extension,
+        BrowsUC | EyeOpenL | EyeOpenR => Role::Bound,
         s if DEFAULT_RULES.iter().any(|(b, _)| *b == s) => Role::Rule,
         _ => Role::Held,
     }
+}
+
+/// Whether `shape` has [`RelParams`]: a seed rule or one of our extension rules.
+#[must_use]
+pub fn has_params(shape: Blendshape) -> bool {
+    matches!(role(shape), Role::Rule | Role::Extension)
 }
 
 /// §3.5: how the three rotation ratios become degrees. Each is first turned into an angle by a
@@ -156,7 +207,7 @@ pub enum ProfileError {
 impl Default for Profile {
     fn default() -> Self {
         let mut rules = [None; Blendshape::COUNT];
-        for (shape, params) in DEFAULT_RULES {
+        for (shape, params) in DEFAULT_RULES.into_iter().chain(DEFAULT_EXTENSIONS) {
             rules[shape.index()] = Some(params);
         }
         Self { bias: 0.0, rotation: RotationParams::default(), frontal: FrontalParams::default(), rules }
@@ -197,7 +248,7 @@ impl Profile {
     /// # Errors
     /// The shape has no rule, or the parameters are degenerate.
     pub fn set_params(&mut self, shape: Blendshape, params: RelParams) -> Result<(), ProfileError> {
-        if role(shape) != Role::Rule {
+        if !has_params(shape) {
             return Err(ProfileError::NotARule(shape));
         }
         params.ramp().map_err(|source| ProfileError::Rel { shape, source })?;
@@ -242,6 +293,10 @@ impl Profile {
             frontal: file.frontal,
             rules: [None; Blendshape::COUNT],
         };
+        // Files written before our extension rules existed get their defaults.
+        for (shape, params) in DEFAULT_EXTENSIONS {
+            profile.rules[shape.index()] = Some(params);
+        }
         for (name, params) in &file.outputs {
             let shape =
                 Blendshape::from_name(name).ok_or_else(|| invalid(format!("unknown output `{name}`")))?;
@@ -273,9 +328,10 @@ mod tests {
     #[test]
     fn roles_cover_all_51_and_the_default_round_trips() {
         let count = |r| Blendshape::ALL.iter().filter(|&&b| role(b) == r).count();
-        assert_eq!((count(Role::Rule), count(Role::Bound), count(Role::Held)), (29, 4, 18));
+        let counts = (count(Role::Rule), count(Role::Bound), count(Role::Held), count(Role::Extension));
+        assert_eq!(counts, (29, 3, 13, 6));
         let profile = Profile::default();
-        assert_eq!(profile.rules().count(), 29);
+        assert_eq!(profile.rules().count(), 35);
         let text = profile.to_json_string();
         assert_eq!(Profile::from_json_str(&text, Path::new("p.json")).unwrap(), profile);
     }
@@ -283,16 +339,16 @@ mod tests {
     #[test]
     fn the_shipped_profile_parses_and_differs_from_the_default() {
         let fitted = Profile::fitted();
-        assert_eq!(fitted.rules().count(), 29);
+        assert_eq!(fitted.rules().count(), 35);
         assert_ne!(fitted, Profile::default());
     }
 
     #[test]
     fn bad_profiles_are_refused_with_the_file_name() {
         let text = Profile::default().to_json_string();
-        let held = text.replacen("\"JawOpen\"", "\"JawFwd\"", 1);
+        let held = text.replacen("\"JawOpen\"", "\"EyeIn_L\"", 1);
         let e = Profile::from_json_str(&held, Path::new("p.json")).unwrap_err().to_string();
-        assert!(e.starts_with("p.json:") && e.contains("JawFwd"), "{e}");
+        assert!(e.starts_with("p.json:") && e.contains("EyeIn_L"), "{e}");
         let missing = text.replacen("\"JawOpen\"", "\"Nope\"", 1);
         assert!(Profile::from_json_str(&missing, Path::new("p.json")).is_err());
         let far = text.replacen("\"camera_distance\": 6.0", "\"camera_distance\": 1.0", 1);
@@ -300,7 +356,7 @@ mod tests {
         let e = Profile::from_json_str(&far, Path::new("p.json")).unwrap_err().to_string();
         assert!(e.contains("camera_distance"), "{e}");
         let mut profile = Profile::default();
-        assert!(profile.set_params(Blendshape::Puff, RelParams::linear(0.0, 1.0)).is_err());
+        assert!(profile.set_params(Blendshape::EyeInL, RelParams::linear(0.0, 1.0)).is_err());
         assert!(profile.set_params(Blendshape::JawOpen, RelParams::linear(0.5, 0.1)).is_err());
     }
 }

@@ -6,7 +6,7 @@ use glam::Vec2;
 use super::calibration::Calibration;
 use super::features::{measure, measure_rotation, Feature, Features};
 use super::frontal::{self, NeutralFace};
-use super::profile::{Profile, ProfileError, RotationParams, RULE_OUTPUTS};
+use super::profile::{Profile, ProfileError, RotationParams, ALL_RULES, EXTENSION_OUTPUTS};
 use super::rel::Ramp;
 use super::smooth::{Smoother, Smoothing, SmoothingError};
 use super::{Mapper, MapperOutput};
@@ -35,6 +35,30 @@ pub const FUNNEL_WIDTH_GAIN: f32 = 3.0;
 /// puff 0.074 out and 0.016 down: width alone reads the stretch as twice a smile. 2 lets a smile
 /// whose corner rises half as much as it widens through whole and stops one whose corner drops.
 pub const SMILE_RISE_GAIN: f32 = 2.0;
+
+/// Our extension rules (off with `--seed-strict`), constants of the bundled avatar's rig measured
+/// on its full-strength shapes in interocular distances (iod), frontal: how far the lips follow the
+/// jaw. JawOpen drops the chin 8 by 0.109 iod and parts the inner lips 62–66 by 0.376: 3.45 per
+/// unit of chin drop. An opening beyond that is the lips' own (funnel), short of it they are
+/// held together (LipsTogether).
+pub const LIP_GAP_PER_CHIN: f32 = 3.45;
+/// The lower lip 56 / 58 drops 0.353 iod with the chin's 0.109 under JawOpen: what drops beyond
+/// that is LipsLowerDown (0.048 iod on its own side, 0 on the other).
+pub const LOWER_LIP_PER_CHIN: f32 = 3.24;
+/// JawOpen narrows the lower jaw line (4–12 plus 5–11) by 0.084 iod per 0.109 of chin drop;
+/// JawFwd widens it by 0.038 while dropping the chin only 0.017.
+pub const JAW_WIDTH_PER_CHIN: f32 = 0.77;
+/// LipsStretch moves the corner out 0.091 iod and down 0.022; a smile moves it out 0.043 and up
+/// 0.084: the outward motion less half the rise is a stretch's, not a smile's.
+pub const STRETCH_RISE_SHARE: f32 = 0.5;
+/// Puff moves both corners out 0.074 iod but the lip beside them (49/59, 53/55) only 0.015;
+/// stretch moves that 0.064, a smile 0.030. A corner out beyond 1.4 × its lip side is a puff's.
+pub const PUFF_SIDE_GAIN: f32 = 1.4;
+/// What a puff leaves of a stretch's measure (the lip side's 0.015 of a puff reading 0.054).
+pub const STRETCH_PER_PUFF: f32 = 0.27;
+/// A pucker narrows the lip sides 49/59–53/55 by 0.062 iod and parts the lips 0.008; a funnel
+/// narrows them 0.044 and opens 0.074 beyond the jaw: the narrowing less 0.6 × that opening.
+pub const PUCKER_PER_OPENING: f32 = 0.6;
 
 /// Why a seed mapper could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -189,7 +213,7 @@ impl Seed {
     #[must_use]
     pub fn map_features(&self, f: &Features) -> MapperOutput {
         let inputs = self.rule_inputs(f);
-        MapperOutput { weights: combine(&self.ramps, self.bias, &inputs), pose: self.pose(f) }
+        MapperOutput { weights: combine(&self.ramps, self.bias, &inputs, self.strict_rules), pose: self.pose(f) }
     }
 
     /// The argument of every rule output's ramp (§3.1: the relative change `x/y − 1`, or the
@@ -283,6 +307,9 @@ impl Seed {
         // Seed silent — sneer: the nostril wing rising towards the inner eye corner (31–39 / 35–42).
         set(B::SneerR, ratio(n[F::NostrilEyeImageLeft], f[F::NostrilEyeImageLeft]));
         set(B::SneerL, ratio(n[F::NostrilEyeImageRight], f[F::NostrilEyeImageRight]));
+        if !self.strict_rules {
+            extension_inputs(n, f, &mut r);
+        }
         r
     }
 
@@ -313,21 +340,55 @@ impl Seed {
     }
 }
 
+/// Our extension rules (not the seed's; `--seed-strict` leaves them out): the shapes the seed
+/// holds at 0 or binds, and two seed-silent rules of ours read against the jaw, in canthus
+/// distances. See `docs/seed-mapping.md`, "Our extensions".
+fn extension_inputs(n: &Features, f: &Features, r: &mut RuleInputs) {
+    let d = |k: F| f[k] - n[k];
+    let mut set = |b: Blendshape, v: f32| r[b.index()] = v;
+    let chin = d(F::ChinDown);
+    // The lips' own opening, beyond what the jaw brings (negative: held together).
+    let lip_opening = d(F::InnerLipGapSigned) - LIP_GAP_PER_CHIN * chin;
+    set(B::LipsTogether, -lip_opening);
+    set(B::LipsLowerDownR, d(F::LowerLipDownImageLeft) - LOWER_LIP_PER_CHIN * chin);
+    set(B::LipsLowerDownL, d(F::LowerLipDownImageRight) - LOWER_LIP_PER_CHIN * chin);
+    set(B::JawFwd, d(F::JawWidth) + JAW_WIDTH_PER_CHIN * chin);
+    // The whole upper lip rising (50 and 52), not one side (LipsUpperUp) or the nostril (Sneer).
+    set(B::ChinUpperRaise, d(F::UpperLipRiseImageLeft).min(d(F::UpperLipRiseImageRight)));
+    // Corners and lip sides outwards; less the other side's inward motion, so a sideways shift
+    // of the mouth (one out, one in) is not a widening.
+    let out_l = d(F::CornerAcrossImageRight);
+    let out_r = -d(F::CornerAcrossImageLeft);
+    let side_l = d(F::LipSideAcrossImageRight);
+    let side_r = -d(F::LipSideAcrossImageLeft);
+    let (corner_l, corner_r) = (out_l + out_r.min(0.0), out_r + out_l.min(0.0));
+    let (lip_l, lip_r) = (side_l + side_r.min(0.0), side_r + side_l.min(0.0));
+    let puff_side = |corner: f32, lip: f32| corner.min(corner - PUFF_SIDE_GAIN * lip);
+    let puff = puff_side(corner_l, lip_l).min(puff_side(corner_r, lip_r));
+    set(B::Puff, puff);
+    let stretch = |corner: f32, lip: f32, rise: f32| {
+        (corner - STRETCH_RISE_SHARE * rise.max(0.0)).min(lip) - STRETCH_PER_PUFF * puff.max(0.0)
+    };
+    set(B::LipsStretchL, stretch(corner_l, lip_l, d(F::CornerRiseImageRight)));
+    set(B::LipsStretchR, stretch(corner_r, lip_r, d(F::CornerRiseImageLeft)));
+    set(B::LipsPucker, -(side_l + side_r) - PUCKER_PER_OPENING * lip_opening.max(0.0));
+}
+
 /// The argument of each output's ramp, seed order (see [`Seed::rule_inputs`]).
 pub type RuleInputs = [f32; Blendshape::COUNT];
 
 /// The rules' second half: each rule output's ramp on its input (§3.1), then [`finish`].
 /// `ramps` is indexed like the weights; entries of bound and held outputs are never read.
 #[must_use]
-pub fn combine(ramps: &[Ramp; Blendshape::COUNT], bias: f32, inputs: &RuleInputs) -> Weights {
-    finish(ramped(ramps, inputs), bias)
+pub fn combine(ramps: &[Ramp; Blendshape::COUNT], bias: f32, inputs: &RuleInputs, strict: bool) -> Weights {
+    finish(ramped(ramps, inputs), bias, strict)
 }
 
 /// Each rule output's ramp on its input (§3.1); bound and held outputs 0.
 #[must_use]
 pub fn ramped(ramps: &[Ramp; Blendshape::COUNT], inputs: &RuleInputs) -> Weights {
     let mut w = Weights::NEUTRAL;
-    for &shape in &RULE_OUTPUTS {
+    for &shape in &ALL_RULES {
         let i = shape.index();
         w[shape] = ramps[i].apply(inputs[i]);
     }
@@ -336,12 +397,18 @@ pub fn ramped(ramps: &[Ramp; Blendshape::COUNT], inputs: &RuleInputs) -> Weights
 
 /// From the ramped rule outputs to the 51 weights: the bias C (§4 eq. 33), the smile/frown
 /// exclusion (§3.6) and the bindings (§3.9). No `powf`, so `fit` can rerun it per candidate θ.
+/// `strict` (`--seed-strict`): our extension rules are held at 0 and LipsPucker is bound.
 #[must_use]
-pub fn finish(mut w: Weights, bias: f32) -> Weights {
+pub fn finish(mut w: Weights, bias: f32, strict: bool) -> Weights {
     // §4 eq. 33: g(x) = f(x|θ) + C on every rule output, kept in [0, 1]; held outputs stay 0.
     if bias != 0.0 {
-        for &shape in &RULE_OUTPUTS {
+        for &shape in &ALL_RULES {
             w[shape] = (w[shape] + bias).clamp(0.0, 1.0);
+        }
+    }
+    if strict {
+        for &shape in &EXTENSION_OUTPUTS {
+            w[shape] = 0.0;
         }
     }
     // §3.6: frown is only valid where no smile is detected, per side. After the bias, so that an
@@ -354,7 +421,9 @@ pub fn finish(mut w: Weights, bias: f32) -> Weights {
     }
     // §3.9 bindings, after the bias so that they hold exactly.
     w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
-    w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
+    if strict {
+        w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
+    }
     // "Eye-open is bound to Eye-up action exactly": EyeOpen follows EyeUp, as LipsPucker follows
     // LipsFunnel.
     w[B::EyeOpenL] = w[B::EyeUpL];

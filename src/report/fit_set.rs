@@ -14,7 +14,7 @@ use crate::landmarks::{Landmarks, COUNT};
 use crate::mapper::features::measure;
 use crate::mapper::fit::{self, FitError, FitSample, FitSettings, Fitted, PoseSample, GAMMA};
 use crate::mapper::fit_frontal::{fit_frontal, DepthGroup};
-use crate::mapper::profile::RULE_OUTPUTS;
+use crate::mapper::profile::ALL_RULES;
 use crate::mapper::{Calibration, Profile, Seed, SeedVariant, Smoothing};
 use crate::pose::HeadPose;
 
@@ -110,7 +110,7 @@ pub fn sample_truth(seed: u64, index: usize) -> (Weights, bool) {
     let i = index as u64;
     match index % 3 {
         0 => {
-            let shape = RULE_OUTPUTS[(index / 3) % RULE_OUTPUTS.len()];
+            let shape = ALL_RULES[(index / 3) % ALL_RULES.len()];
             let level = 1.0 - rng::unit(seed, LEVEL_STREAM, i) as f32;
             let mut w = Weights::NEUTRAL.with(shape, level);
             match shape {
@@ -269,7 +269,8 @@ pub fn fit_on(frames: &FitFrames, spec: &FitSpec) -> Result<(Fitted, Vec<FitSamp
         }
     }
     let samples = fit_samples(frames, &start, spec.variant)?;
-    Ok((fit::fit(&start, &samples, &FitSettings::default())?, samples))
+    let settings = FitSettings { strict: spec.variant == SeedVariant::Strict, ..FitSettings::default() };
+    Ok((fit::fit(&start, &samples, &settings)?, samples))
 }
 
 /// Generates the fit set and fits on it ([`fit_on`]).
