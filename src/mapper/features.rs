@@ -29,7 +29,7 @@ macro_rules! features {
 }
 
 /// Number of measures per frame.
-pub const FEATURE_COUNT: usize = 40;
+pub const FEATURE_COUNT: usize = 42;
 
 features! {
     VerticalRotation = "vertical_rotation",
@@ -72,11 +72,13 @@ features! {
     JawWidth = "jaw_width",
     UpperLipRiseImageLeft = "upper_lip_rise_image_left",
     UpperLipRiseImageRight = "upper_lip_rise_image_right",
+    InnerBrowRiseImageLeft = "inner_brow_rise_image_left",
+    InnerBrowRiseImageRight = "inner_brow_rise_image_right",
 }
 
 /// The measures our extension rules added (`Seed::rule_inputs`); a calibration file saved before
 /// them lacks them and gets them from its neutral points.
-pub const EXTENSION_FEATURES: [Feature; 13] = [
+pub const EXTENSION_FEATURES: [Feature; 15] = [
     Feature::CornerAcrossImageLeft,
     Feature::CornerAcrossImageRight,
     Feature::LipSideAcrossImageLeft,
@@ -90,6 +92,8 @@ pub const EXTENSION_FEATURES: [Feature; 13] = [
     Feature::JawWidth,
     Feature::UpperLipRiseImageLeft,
     Feature::UpperLipRiseImageRight,
+    Feature::InnerBrowRiseImageLeft,
+    Feature::InnerBrowRiseImageRight,
 ];
 
 impl Feature {
@@ -326,6 +330,9 @@ pub fn measure(lm: &Landmarks) -> Features {
     f[Feature::JawWidth] = ((p(12) - p(4)) + (p(11) - p(5))).dot(across) * per_canthus;
     f[Feature::UpperLipRiseImageLeft] = -down_of(p(50));
     f[Feature::UpperLipRiseImageRight] = -down_of(p(52));
+    // The inner brow end above the inner eye corner.
+    f[Feature::InnerBrowRiseImageLeft] = (p(39) - p(21)).dot(down) * per_canthus;
+    f[Feature::InnerBrowRiseImageRight] = (p(42) - p(22)).dot(down) * per_canthus;
     f
 }
 

@@ -203,7 +203,8 @@ pub enum FitError {
 /// (LipsPucker is bound).
 fn scored(strict: bool) -> Vec<Blendshape> {
     let held = |b: Blendshape| {
-        role(b) == Role::Held || (strict && role(b) == Role::Extension && b != Blendshape::LipsPucker)
+        role(b) == Role::Held
+            || (strict && role(b) == Role::Extension && !matches!(b, Blendshape::LipsPucker | Blendshape::BrowsUC))
     };
     Blendshape::ALL.iter().copied().filter(|&b| !held(b)).collect()
 }

@@ -64,9 +64,10 @@ const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
 /// Our extension rules (not the seed's; `--seed-strict` holds them at 0 and binds LipsPucker to
 /// LipsFunnel as §3.9 says), with their unfitted defaults, in canthus distances (see
 /// `Seed::rule_inputs`). A profile file without them gets these.
-const DEFAULT_EXTENSIONS: [(Blendshape, RelParams); 6] = {
+const DEFAULT_EXTENSIONS: [(Blendshape, RelParams); 7] = {
     use Blendshape::*;
     [
+        (BrowsUC, RelParams::linear(0.005, 0.05)),
         (JawFwd, RelParams::linear(0.004, 0.04)),
         (LipsStretchL, RelParams::linear(0.005, 0.05)),
         (LipsStretchR, RelParams::linear(0.005, 0.05)),
@@ -77,8 +78,8 @@ const DEFAULT_EXTENSIONS: [(Blendshape, RelParams); 6] = {
 };
 
 /// Our extension rule outputs, seed order.
-pub const EXTENSION_OUTPUTS: [Blendshape; 6] = {
-    let mut out = [Blendshape::JawOpen; 6];
+pub const EXTENSION_OUTPUTS: [Blendshape; 7] = {
+    let mut out = [Blendshape::JawOpen; 7];
     let mut i = 0;
     while i < DEFAULT_EXTENSIONS.len() {
         out[i] = DEFAULT_EXTENSIONS[i].0;
@@ -88,14 +89,14 @@ pub const EXTENSION_OUTPUTS: [Blendshape; 6] = {
 };
 
 /// Every output with [`RelParams`]: the seed's 29 rules, then our extensions.
-pub const ALL_RULES: [Blendshape; 35] = {
-    let mut out = [Blendshape::JawOpen; 35];
+pub const ALL_RULES: [Blendshape; 36] = {
+    let mut out = [Blendshape::JawOpen; 36];
     let mut i = 0;
     while i < 29 {
         out[i] = DEFAULT_RULES[i].0;
         i += 1;
     }
-    while i < 35 {
+    while i < 36 {
         out[i] = DEFAULT_EXTENSIONS[i - 29].0;
         i += 1;
     }
@@ -119,7 +120,7 @@ pub fn role(shape: Blendshape) -> Role {
     use Blendshape::*;
     match shape {
         s if DEFAULT_EXTENSIONS.iter().any(|(b, _)| *b == s) => Role::Extension,
-        BrowsUC | EyeOpenL | EyeOpenR => Role::Bound,
+        EyeOpenL | EyeOpenR => Role::Bound,
         s if DEFAULT_RULES.iter().any(|(b, _)| *b == s) => Role::Rule,
         _ => Role::Held,
     }
@@ -329,9 +330,9 @@ mod tests {
     fn roles_cover_all_51_and_the_default_round_trips() {
         let count = |r| Blendshape::ALL.iter().filter(|&&b| role(b) == r).count();
         let counts = (count(Role::Rule), count(Role::Bound), count(Role::Held), count(Role::Extension));
-        assert_eq!(counts, (29, 3, 13, 6));
+        assert_eq!(counts, (29, 2, 13, 7));
         let profile = Profile::default();
-        assert_eq!(profile.rules().count(), 35);
+        assert_eq!(profile.rules().count(), 36);
         let text = profile.to_json_string();
         assert_eq!(Profile::from_json_str(&text, Path::new("p.json")).unwrap(), profile);
     }
@@ -339,7 +340,7 @@ mod tests {
     #[test]
     fn the_shipped_profile_parses_and_differs_from_the_default() {
         let fitted = Profile::fitted();
-        assert_eq!(fitted.rules().count(), 35);
+        assert_eq!(fitted.rules().count(), 36);
         assert_ne!(fitted, Profile::default());
     }
 

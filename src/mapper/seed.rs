@@ -42,9 +42,6 @@ pub const SMILE_RISE_GAIN: f32 = 2.0;
 /// unit of chin drop. An opening beyond that is the lips' own (funnel), short of it they are
 /// held together (LipsTogether).
 pub const LIP_GAP_PER_CHIN: f32 = 3.45;
-/// The lower lip 56 / 58 drops 0.353 iod with the chin's 0.109 under JawOpen: what drops beyond
-/// that is LipsLowerDown (0.048 iod on its own side, 0 on the other).
-pub const LOWER_LIP_PER_CHIN: f32 = 3.24;
 /// JawOpen narrows the lower jaw line (4–12 plus 5–11) by 0.084 iod per 0.109 of chin drop;
 /// JawFwd widens it by 0.038 while dropping the chin only 0.017.
 pub const JAW_WIDTH_PER_CHIN: f32 = 0.77;
@@ -350,8 +347,14 @@ fn extension_inputs(n: &Features, f: &Features, r: &mut RuleInputs) {
     // The lips' own opening, beyond what the jaw brings (negative: held together).
     let lip_opening = d(F::InnerLipGapSigned) - LIP_GAP_PER_CHIN * chin;
     set(B::LipsTogether, -lip_opening);
-    set(B::LipsLowerDownR, d(F::LowerLipDownImageLeft) - LOWER_LIP_PER_CHIN * chin);
-    set(B::LipsLowerDownL, d(F::LowerLipDownImageRight) - LOWER_LIP_PER_CHIN * chin);
+    // One side of the lower lip (56 / 58) dropping more than the other: 0.048 iod on its own side,
+    // 0 on the other. The jaw, LipsTogether and JawFwd move both alike. (Against the chin, 3.24 ×
+    // its drop under JawOpen, the pose residue on the chin set the dead zone beyond the shape.)
+    let (low_r, low_l) = (d(F::LowerLipDownImageLeft), d(F::LowerLipDownImageRight));
+    set(B::LipsLowerDownR, low_r - low_l);
+    set(B::LipsLowerDownL, low_l - low_r);
+    // The inner brow ends (21, 22) rising together (BrowsU_L/R raise the outer brow).
+    set(B::BrowsUC, d(F::InnerBrowRiseImageLeft).min(d(F::InnerBrowRiseImageRight)));
     set(B::JawFwd, d(F::JawWidth) + JAW_WIDTH_PER_CHIN * chin);
     // The whole upper lip rising (50 and 52), not one side (LipsUpperUp) or the nostril (Sneer).
     set(B::ChinUpperRaise, d(F::UpperLipRiseImageLeft).min(d(F::UpperLipRiseImageRight)));
@@ -419,9 +422,10 @@ pub fn finish(mut w: Weights, bias: f32, strict: bool) -> Weights {
     if w[B::MouthSmileL] > 0.0 {
         w[B::MouthFrownL] = 0.0;
     }
-    // §3.9 bindings, after the bias so that they hold exactly.
-    w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
+    // §3.9 bindings, after the bias so that they hold exactly. Not strict, BrowsU_C and
+    // LipsPucker have rules of their own (our extensions).
     if strict {
+        w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
         w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
     }
     // "Eye-open is bound to Eye-up action exactly": EyeOpen follows EyeUp, as LipsPucker follows
