@@ -15,6 +15,7 @@ fn the_mapping_table_matches_the_code() {
             Role::Rule => "rule",
             Role::Bound => "bound",
             Role::Held => "held",
+            Role::Extension => "ext.",
         };
         assert_eq!(documented, expected, "{shape}");
     }

@@ -10,7 +10,7 @@ use yanimoji::blendshape::Blendshape;
 use yanimoji::face::{FaceParams, Generator, Identity};
 use yanimoji::mapper::features::measure;
 use yanimoji::mapper::fit::{self, FitSample, Fitted, CONTROL_SHARE, GAMMA};
-use yanimoji::mapper::profile::{Role, FITTED_JSON, RULE_OUTPUTS};
+use yanimoji::mapper::profile::{Role, ALL_RULES, FITTED_JSON};
 use yanimoji::mapper::seed::{combine, finish, ramped};
 use yanimoji::mapper::{Calibration, Profile, Seed, Smoothing};
 use yanimoji::report::fit_set::{fit_frames, fit_on, fit_profile, fit_samples, FitSpec};
@@ -66,7 +66,7 @@ fn the_fit_lowers_the_slack_on_its_samples_and_on_unseen_ones() {
 #[test]
 fn fitted_outputs_are_monotone_in_their_measure_and_in_their_shape() {
     let profile = &shipped().1.profile;
-    for shape in RULE_OUTPUTS {
+    for shape in ALL_RULES {
         let p = profile.params(shape).unwrap();
         assert!(
             p.ignore >= 0.0
@@ -142,8 +142,8 @@ fn the_bias_keeps_all_but_the_allowed_share_of_zero_control_outputs_below_gamma(
     let (mut outputs, mut above) = (0_usize, 0_usize);
     for s in controls {
         assert!(s.truth.iter().all(|(_, w)| w < GAMMA), "a control sample's truth is not below γ");
-        let w = combine(&ramps, profile.bias, &s.inputs);
-        assert_eq!(w, finish(ramped(&ramps, &s.inputs), profile.bias));
+        let w = combine(&ramps, profile.bias, &s.inputs, false);
+        assert_eq!(w, finish(ramped(&ramps, &s.inputs), profile.bias, false));
         for b in Blendshape::ALL {
             if yanimoji::mapper::profile::role(b) == Role::Held {
                 assert_eq!(w[b], 0.0);

@@ -194,12 +194,26 @@ fn held_outputs_stay_zero_and_the_bias_moves_only_rule_outputs() {
         match (role(shape), shape) {
             // §3.6 after eq. 33: the smile reads C > 0, so the frown is excluded, exactly.
             (Role::Rule, B::MouthFrownL | B::MouthFrownR) => assert_eq!(v, 0.0, "{shape}"),
-            (Role::Rule, _) => assert!((v - 0.1).abs() < 1e-6, "{shape} = {v}"),
+            (Role::Rule | Role::Extension, _) => assert!((v - 0.1).abs() < 1e-6, "{shape} = {v}"),
             (Role::Held, _) => assert_eq!(v, 0.0, "{shape}"),
             (Role::Bound, _) => {}
         }
     }
+    assert_eq!(w[B::EyeOpenL], w[B::EyeUpL]);
+    // The seed as written (`--seed-strict`): our extensions are held at 0 (C or not), BrowsU_C and
+    // LipsPucker bound as §3.9 says.
+    let strict = seed.strict();
+    let w = strict.map_features(&yanimoji::mapper::features::measure(&face::frontal())).weights;
+    for (shape, v) in w.iter() {
+        match (role(shape), shape) {
+            (Role::Extension, B::BrowsUC | B::LipsPucker) | (Role::Bound, _) => {}
+            (Role::Extension | Role::Held, _) => assert_eq!(v, 0.0, "strict {shape}"),
+            (Role::Rule, B::MouthFrownL | B::MouthFrownR) => assert_eq!(v, 0.0, "{shape}"),
+            (Role::Rule, _) => assert!((v - 0.1).abs() < 1e-6, "strict {shape} = {v}"),
+        }
+    }
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);
+    assert_eq!(w[B::LipsPucker], w[B::LipsFunnel] / 2.0);
 }
 
 #[test]

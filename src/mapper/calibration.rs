@@ -282,7 +282,10 @@ impl Calibration {
         if let Some(k) = Feature::ALL.iter().find(|&&k| calibration.neutral[k].is_nan()) {
             // Saved before our extension measures: read them off the mean neutral points.
             let points = calibration.points.as_ref().ok_or_else(|| {
-                invalid(format!("measure `{}` is missing (and there are no points to measure it on)", k.name()))
+                invalid(format!(
+                    "measure `{}` is missing (and there are no points to measure it on)",
+                    k.name()
+                ))
             })?;
             let points: [Vec2; COUNT] = std::array::from_fn(|i| Vec2::new(points[i][0], points[i][1]));
             let measured = measure(&Landmarks::new(points).map_err(|e| invalid(e.to_string()))?);

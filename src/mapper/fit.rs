@@ -17,7 +17,9 @@
 use rayon::prelude::*;
 
 use super::features::{Feature, Features};
-use super::profile::{has_params, role, Profile, ProfileError, Role, RotationParams, ALL_RULES, RULE_OUTPUTS};
+use super::profile::{
+    has_params, role, Profile, ProfileError, Role, RotationParams, ALL_RULES, RULE_OUTPUTS,
+};
 use super::rel::{Ramp, RelParams};
 use super::seed::{finish, ramped, RuleInputs};
 use crate::blendshape::{Blendshape, Weights};
@@ -204,7 +206,9 @@ pub enum FitError {
 fn scored(strict: bool) -> Vec<Blendshape> {
     let held = |b: Blendshape| {
         role(b) == Role::Held
-            || (strict && role(b) == Role::Extension && !matches!(b, Blendshape::LipsPucker | Blendshape::BrowsUC))
+            || (strict
+                && role(b) == Role::Extension
+                && !matches!(b, Blendshape::LipsPucker | Blendshape::BrowsUC))
     };
     Blendshape::ALL.iter().copied().filter(|&b| !held(b)).collect()
 }

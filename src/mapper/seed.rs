@@ -210,7 +210,10 @@ impl Seed {
     #[must_use]
     pub fn map_features(&self, f: &Features) -> MapperOutput {
         let inputs = self.rule_inputs(f);
-        MapperOutput { weights: combine(&self.ramps, self.bias, &inputs, self.strict_rules), pose: self.pose(f) }
+        MapperOutput {
+            weights: combine(&self.ramps, self.bias, &inputs, self.strict_rules),
+            pose: self.pose(f),
+        }
     }
 
     /// The argument of every rule output's ramp (§3.1: the relative change `x/y − 1`, or the
