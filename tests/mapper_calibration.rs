@@ -89,6 +89,27 @@ fn calibration_files_round_trip_and_bad_ones_are_named() {
     assert!(e.contains("c.json") && e.contains("chin_dropped"), "{e}");
     std::fs::write(&path, "{}").unwrap();
     assert!(Calibration::load(&path).unwrap_err().to_string().contains("c.json"));
+    // A file saved before our extension measures: they are measured on its neutral points.
+    let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let neutral = old["neutral"].as_object_mut().unwrap();
+    for k in yanimoji::mapper::features::EXTENSION_FEATURES {
+        assert!(neutral.remove(k.name()).is_some(), "{}", k.name());
+    }
+    std::fs::write(&path, old.to_string()).unwrap();
+    let loaded = Calibration::load(&path).unwrap();
+    for k in yanimoji::mapper::features::Feature::ALL {
+        assert!(
+            (loaded.neutral[k] - c.neutral[k]).abs() < 1e-5,
+            "{}: {} vs {}",
+            k.name(),
+            loaded.neutral[k],
+            c.neutral[k]
+        );
+    }
+    old["points"] = serde_json::Value::Null;
+    std::fs::write(&path, old.to_string()).unwrap();
+    let e = Calibration::load(&path).unwrap_err().to_string();
+    assert!(e.contains("c.json") && e.contains("missing"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

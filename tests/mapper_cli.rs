@@ -250,7 +250,9 @@ fn a_profile_file_is_used_and_a_bad_one_is_named() {
         serde_json::from_str(std::fs::read_to_string(&output).unwrap().lines().next().unwrap()).unwrap();
     // A neutral frame: every rule output is the bias C (eq. 33), held outputs stay 0.
     assert_eq!(first["weights"]["EyeBlink_L"], 0.25);
-    assert_eq!(first["weights"]["Puff"], 0.0);
+    assert_eq!(first["weights"]["MouthDimple_L"], 0.0);
+    // Our extension rules are rule outputs too; with --seed-strict they are held.
+    assert_eq!(first["weights"]["Puff"], 0.25);
     std::fs::remove_file(&output).unwrap();
     let bad = dir.join("bad.json");
     std::fs::write(&bad, profile.to_json_string().replace("\"amplifier\": 1.0", "\"amplifier\": -1.0"))
@@ -281,7 +283,13 @@ fn seed_strict_turns_the_pose_compensation_off() {
         assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
         let text = std::fs::read_to_string(&out).unwrap();
         let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-        last["weights"].as_object().unwrap().values().map(|v| v.as_f64().unwrap()).fold(0.0, f64::max)
+        let weights = last["weights"].as_object().unwrap();
+        let (name, v) = weights
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
+            .fold((String::new(), 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        eprintln!("{options:?}: largest {name} = {v}");
+        v
     };
     let (compensated, strict) =
         (largest(&["--smooth", "none"]), largest(&["--smooth", "none", "--seed-strict"]));

@@ -12,6 +12,7 @@ use mapper_common as face;
 use yanimoji::blendshape::Blendshape as B;
 use yanimoji::mapper::features::measure;
 use yanimoji::mapper::profile::{ALL_RULES, EXTENSION_OUTPUTS, RULE_OUTPUTS};
+use yanimoji::mapper::seed::LIP_GAP_PER_CHIN;
 use yanimoji::mapper::{MapperOutput, Profile, Seed, Smoothing};
 use yanimoji::Weights;
 
@@ -57,15 +58,15 @@ fn cases() -> Vec<(B, [Vec3; 68], f32, Vec<B>)> {
         (B::BrowsUL, moved(&[22, 23, 24, 25, 26], 0.0, -6.0), 0.3, vec![B::BrowsUR, B::BrowsDL, B::BrowsUC]),
         (B::BrowsUR, moved(&[17, 18, 19, 20, 21], 0.0, -6.0), 0.3, vec![B::BrowsUL, B::BrowsDR, B::BrowsUC]),
         // Jaw: opening; dropping with the lips kept together; sideways (image-right = subject's left).
-        (B::JawOpen, face::jaw_open(&n, 16.0), 0.3, vec![B::LipsTogether, B::JawLeft, B::JawRight]),
+        (B::JawOpen, avatar_jaw_open(&n), 0.3, vec![B::LipsTogether, B::JawLeft, B::JawRight]),
         (B::LipsTogether, lips_together(&n), 0.3, vec![B::JawOpen, B::LipsFunnel]),
         (B::JawLeft, jaw_sideways(6.0), 0.3, vec![B::JawRight, B::MouthLeft, B::MouthRight]),
         (B::JawRight, jaw_sideways(-6.0), 0.3, vec![B::JawLeft, B::MouthLeft, B::MouthRight]),
         // Lips: upper lip 52 / 50 up towards the nostril wing, lower lip 56 / 58 down towards the chin.
         (B::LipsUpperUpL, moved(&[52], 0.0, -6.0), 0.3, vec![B::LipsUpperUpR, B::SneerL, B::ChinUpperRaise]),
         (B::LipsUpperUpR, moved(&[50], 0.0, -6.0), 0.3, vec![B::LipsUpperUpL, B::SneerR, B::ChinUpperRaise]),
-        (B::LipsLowerDownL, moved(&[56], 0.0, 6.0), 0.3, vec![B::LipsLowerDownR, B::JawOpen]),
-        (B::LipsLowerDownR, moved(&[58], 0.0, 6.0), 0.3, vec![B::LipsLowerDownL, B::JawOpen]),
+        (B::LipsLowerDownL, moved(&[56], 0.0, 12.0), 0.3, vec![B::LipsLowerDownR, B::JawOpen]),
+        (B::LipsLowerDownR, moved(&[58], 0.0, 12.0), 0.3, vec![B::LipsLowerDownL, B::JawOpen]),
         // Lip thickness: 51 down onto 62 (upper lip rolls in), 57 up onto 66 (lower).
         (B::LipsUpperClose, moved(&[51], 0.0, 3.0), 0.3, vec![B::LipsLowerClose]),
         (B::LipsLowerClose, moved(&[57], 0.0, -3.0), 0.3, vec![B::LipsUpperClose]),
@@ -134,6 +135,13 @@ fn pucker(n: &[Vec3; 68]) -> [Vec3; 68] {
 fn puffed(n: &[Vec3; 68]) -> [Vec3; 68] {
     let p = face::moved(n, &[48], Vec3::new(-6.0, 0.0, 0.0));
     face::moved(&p, &[54], Vec3::new(6.0, 0.0, 0.0))
+}
+
+/// The lips 16 apart, the chin and jaw line dropping 16 / [`LIP_GAP_PER_CHIN`] as the bundled
+/// avatar's JawOpen does (our pucker rule discounts an opening beyond that as a funnel's).
+fn avatar_jaw_open(n: &[Vec3; 68]) -> [Vec3; 68] {
+    let jaw = face::jaw_open(n, 16.0 / LIP_GAP_PER_CHIN);
+    face::moved(&jaw, &[55, 56, 57, 58, 59, 65, 66, 67], Vec3::new(0.0, 16.0 - 16.0 / LIP_GAP_PER_CHIN, 0.0))
 }
 
 /// Chin and lower jaw line down by 12, the lips not parting (they stretch with it).

@@ -96,6 +96,12 @@ fn the_bindings_hold_exactly() {
     let open = face::moved(&narrow, &[65, 66, 67], Vec3::new(0.0, 8.0, 0.0));
     let wide_eyes = face::moved(&open, &[37, 38, 43, 44], Vec3::new(0.0, -2.0, 0.0));
     let w = map(&wide_eyes).weights;
+    assert!(w[B::EyeUpL] > 0.0 && w[B::EyeUpR] > 0.0, "{w:?}");
+    assert_eq!(w[B::EyeOpenL], w[B::EyeUpL]);
+    assert_eq!(w[B::EyeOpenR], w[B::EyeUpR]);
+    // BrowsU_C and LipsPucker are bound as §3.9 says only strict (ours have rules of their own).
+    let seed = Seed::new(&Profile::default(), &face::calibration(), &Smoothing::None).unwrap().strict();
+    let w = seed.map_features(&seed.measure(&face::project(&wide_eyes, 0.0, 0.0, 0.0))).weights;
     assert!(w[B::BrowsUL] > 0.0 && w[B::BrowsUR] > w[B::BrowsUL], "{w:?}");
     assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeUpL] > 0.0 && w[B::EyeUpR] > 0.0, "{w:?}");
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);

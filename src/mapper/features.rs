@@ -29,7 +29,7 @@ macro_rules! features {
 }
 
 /// Number of measures per frame.
-pub const FEATURE_COUNT: usize = 42;
+pub const FEATURE_COUNT: usize = 44;
 
 features! {
     VerticalRotation = "vertical_rotation",
@@ -74,11 +74,13 @@ features! {
     UpperLipRiseImageRight = "upper_lip_rise_image_right",
     InnerBrowRiseImageLeft = "inner_brow_rise_image_left",
     InnerBrowRiseImageRight = "inner_brow_rise_image_right",
+    ChinBelowLowerLip = "chin_below_lower_lip",
+    UpperLipDown = "upper_lip_down",
 }
 
 /// The measures our extension rules added (`Seed::rule_inputs`); a calibration file saved before
 /// them lacks them and gets them from its neutral points.
-pub const EXTENSION_FEATURES: [Feature; 15] = [
+pub const EXTENSION_FEATURES: [Feature; 17] = [
     Feature::CornerAcrossImageLeft,
     Feature::CornerAcrossImageRight,
     Feature::LipSideAcrossImageLeft,
@@ -94,6 +96,8 @@ pub const EXTENSION_FEATURES: [Feature; 15] = [
     Feature::UpperLipRiseImageRight,
     Feature::InnerBrowRiseImageLeft,
     Feature::InnerBrowRiseImageRight,
+    Feature::ChinBelowLowerLip,
+    Feature::UpperLipDown,
 ];
 
 impl Feature {
@@ -333,6 +337,8 @@ pub fn measure(lm: &Landmarks) -> Features {
     // The inner brow end above the inner eye corner.
     f[Feature::InnerBrowRiseImageLeft] = (p(39) - p(21)).dot(down) * per_canthus;
     f[Feature::InnerBrowRiseImageRight] = (p(42) - p(22)).dot(down) * per_canthus;
+    f[Feature::ChinBelowLowerLip] = (n.jaw - p(57)).dot(down) * per_canthus;
+    f[Feature::UpperLipDown] = down_of(p(51));
     f
 }
 

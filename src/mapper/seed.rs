@@ -39,8 +39,8 @@ pub const SMILE_RISE_GAIN: f32 = 2.0;
 /// Our extension rules (off with `--seed-strict`), constants of the bundled avatar's rig measured
 /// on its full-strength shapes in interocular distances (iod), frontal: how far the lips follow the
 /// jaw. JawOpen drops the chin 8 by 0.109 iod and parts the inner lips 62–66 by 0.376: 3.45 per
-/// unit of chin drop. An opening beyond that is the lips' own (funnel), short of it they are
-/// held together (LipsTogether).
+/// unit of chin drop. An opening beyond that is the lips' own (a funnel's, which the pucker rule
+/// discounts).
 pub const LIP_GAP_PER_CHIN: f32 = 3.45;
 /// JawOpen narrows the lower jaw line (4–12 plus 5–11) by 0.084 iod per 0.109 of chin drop;
 /// JawFwd widens it by 0.038 while dropping the chin only 0.017.
@@ -349,7 +349,10 @@ fn extension_inputs(n: &Features, f: &Features, r: &mut RuleInputs) {
     let chin = d(F::ChinDown);
     // The lips' own opening, beyond what the jaw brings (negative: held together).
     let lip_opening = d(F::InnerLipGapSigned) - LIP_GAP_PER_CHIN * chin;
-    set(B::LipsTogether, -lip_opening);
+    // Lips together: the lower lip 57 rising from the chin 8 and the upper lip 51 dropping
+    // towards it (0.225 and 0.148 iod on the avatar); an opening jaw drops the lip away from the
+    // chin (−0.25), so it reads negative.
+    set(B::LipsTogether, d(F::ChinBelowLowerLip) + d(F::UpperLipDown));
     // One side of the lower lip (56 / 58) dropping more than the other: 0.048 iod on its own side,
     // 0 on the other. The jaw, LipsTogether and JawFwd move both alike. (Against the chin, 3.24 ×
     // its drop under JawOpen, the pose residue on the chin set the dead zone beyond the shape.)
