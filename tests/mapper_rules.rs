@@ -144,11 +144,11 @@ fn avatar_jaw_open(n: &[Vec3; 68]) -> [Vec3; 68] {
     face::moved(&jaw, &[55, 56, 57, 58, 59, 65, 66, 67], Vec3::new(0.0, 16.0 - 16.0 / LIP_GAP_PER_CHIN, 0.0))
 }
 
-/// Chin and lower jaw line down by 12, the lips not parting (they stretch with it).
+/// Chin and lower jaw line down by 16, the lips not parting (they stretch with it).
 fn lips_together(n: &[Vec3; 68]) -> [Vec3; 68] {
     let mut p = *n;
     for (i, q) in p.iter_mut().enumerate().take(13).skip(4) {
-        q.y += 12.0 * (1.0 - ((i as f32 - 8.0) / 5.0).abs());
+        q.y += 16.0 * (1.0 - ((i as f32 - 8.0) / 5.0).abs());
     }
     p
 }

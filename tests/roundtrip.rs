@@ -74,8 +74,8 @@ fn the_seed_summary_is_sparsity_honest_and_consistent_with_its_rows() {
         assert!((0.0..=1.0).contains(&v), "{s:?}");
     }
     // Held shapes read 0: their rows score as the zero predictor, never fire and never detect.
-    let stretch = r.blendshapes.iter().find(|b| b.name == "LipsStretch_L").unwrap();
-    assert_eq!((stretch.mae, stretch.false_positive_rate), (stretch.mae_zero, Some(0.0)));
+    let held = r.blendshapes.iter().find(|b| b.name == "MouthDimple_L").unwrap();
+    assert_eq!((held.mae, held.false_positive_rate), (held.mae_zero, Some(0.0)));
     let csv = report::table::csv(&r);
     assert!(csv.lines().next().unwrap().ends_with("mae_zero,mae_active,false_positive_rate,skill"), "{csv}");
     assert!(csv.lines().last().unwrap().starts_with("S+M,"), "{csv}");

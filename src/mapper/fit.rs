@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use super::features::{Feature, Features};
 use super::profile::{
-    has_params, role, Profile, ProfileError, Role, RotationParams, ALL_RULES, RULE_OUTPUTS,
+    has_params, role, Profile, ProfileError, Role, RotationParams, ALL_RULES, REDEFINED, RULE_OUTPUTS,
 };
 use super::rel::{Ramp, RelParams};
 use super::seed::{finish, ramped, RuleInputs};
@@ -418,7 +418,9 @@ impl Search<'_> {
     }
 }
 
-/// Fits θ (starting from `start`'s θ) and then C on `samples` (seed §4 eq. 29–33).
+/// Fits θ (starting from `start`'s θ) and then C on `samples` (seed §4 eq. 29–33). Strict
+/// (`settings.strict`), the [`REDEFINED`] rules' θ fitted is their strict θ
+/// ([`Profile::strict_params`]).
 ///
 /// # Errors
 /// No samples, no zero-control samples, or no bias keeps the zero-control outputs below γ.
@@ -430,17 +432,80 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
     if controls.is_empty() {
         return Err(FitError::NoControl);
     }
-    let mut unbiased = start.clone();
-    unbiased.bias = 0.0;
     let strict = settings.strict;
+    // Strict, the redefined rules' strict θ sits where every step below reads θ.
+    let mut unbiased = if strict { strict_view(start)? } else { start.clone() };
+    unbiased.bias = 0.0;
     let slack_start = slack_of(&unbiased, samples, strict)?;
+    let mut profile = fit_theta(&unbiased, samples, settings, fitted_rules(strict))?;
+    let slack_theta = slack_of(&profile, samples, strict)?;
+    let (bias, control_max, control_worst) =
+        fit_bias(&profile, &controls, settings.gamma, settings.control_share, strict)?;
+    profile.bias = bias;
+    let slack_fitted = slack_of(&profile, samples, strict)?;
+    Ok(Fitted {
+        profile: if strict { strict_view(&profile)? } else { profile },
+        slack_start,
+        slack_theta,
+        slack_fitted,
+        control_max,
+        control_worst,
+        samples: samples.len(),
+        controls: controls.len(),
+    })
+}
+
+/// Fits the strict θ of the [`REDEFINED`] rules (LipsTogether, LipsLowerDown_L/R: the seed's
+/// own measures, which our extension replaces) on `seed_samples`, the same frames measured with
+/// the seed's rules ([`super::Seed::rule_inputs_as`]), so `--seed-strict` with a profile fitted
+/// by default reads them with θ fitted for them. The rest of `profile` is kept.
+///
+/// # Errors
+/// No samples, or degenerate parameters.
+pub fn fit_strict_redefined(
+    profile: &Profile,
+    seed_samples: &[FitSample],
+    settings: &FitSettings,
+) -> Result<Profile, FitError> {
+    if seed_samples.is_empty() {
+        return Err(FitError::NoSamples);
+    }
+    let mut view = strict_view(profile)?;
+    let bias = view.bias;
+    view.bias = 0.0;
+    let mut fitted = fit_theta(&view, seed_samples, &FitSettings { strict: true, ..*settings }, &REDEFINED)?;
+    fitted.bias = bias;
+    Ok(strict_view(&fitted)?)
+}
+
+/// `profile` with the [`REDEFINED`] rules' θ and strict θ swapped (its own inverse).
+fn strict_view(profile: &Profile) -> Result<Profile, ProfileError> {
+    let mut view = profile.clone();
+    for shape in REDEFINED {
+        let (ours, seeds) =
+            (profile.params(shape).expect("a rule"), profile.strict_params(shape).expect("a rule"));
+        view.set_params(shape, seeds)?;
+        view.set_strict_params(shape, ours)?;
+    }
+    Ok(view)
+}
+
+/// The coordinate search for θ of `shapes` (and their mirrors), the rest of `start` kept; bias 0.
+fn fit_theta(
+    start: &Profile,
+    samples: &[FitSample],
+    settings: &FitSettings,
+    shapes: &[Blendshape],
+) -> Result<Profile, FitError> {
+    let strict = settings.strict;
+    let mut unbiased = start.clone();
     // Range coverage (§4: the samples cover "the domain as well as range of f"): minimal slack
     // alone would switch off a rule whose measure also moves under other shapes (the smile's
     // mouth width under stretch, dimple and jaw), so θ is kept where a full-strength expression
     // of the output's own shape reads at least ½ (`max` ≤ twice its measure) and does not fall in
     // the dead zone (`ignore` ≤ half its measure). Tighter (reach 1, a third registers) raised
     // MouthSmile's round-trip MAE from 0.07 to 0.11 through false positives.
-    let boxes: Vec<(Blendshape, f64, f64)> = fitted_rules(strict)
+    let boxes: Vec<(Blendshape, f64, f64)> = shapes
         .iter()
         .map(|&shape| {
             let (max_hi, ignore_hi) = match full_response(samples, shape) {
@@ -517,23 +582,10 @@ pub fn fit(start: &Profile, samples: &[FitSample], settings: &FitSettings) -> Re
         }
     }
     let mut profile = unbiased;
-    for &shape in fitted_rules(strict) {
+    for &shape in shapes {
         profile.set_params(shape, search.params[shape.index()].expect("rule output"))?;
     }
-    let slack_theta = slack_of(&profile, samples, strict)?;
-    let (bias, control_max, control_worst) =
-        fit_bias(&profile, &controls, settings.gamma, settings.control_share, strict)?;
-    profile.bias = bias;
-    Ok(Fitted {
-        slack_fitted: slack_of(&profile, samples, strict)?,
-        profile,
-        slack_start,
-        slack_theta,
-        control_max,
-        control_worst,
-        samples: samples.len(),
-        controls: controls.len(),
-    })
+    Ok(profile)
 }
 
 /// The rule output that shares `shape`'s θ: its mirror (the face and the fit set are left–right

@@ -103,6 +103,17 @@ pub const ALL_RULES: [Blendshape; 36] = {
     out
 };
 
+/// The seed-silent rules whose measure our extension replaces (LipsTogether, LipsLowerDown_L/R):
+/// strict (`--seed-strict`), they read the seed-era measure with θ of their own
+/// ([`Profile::strict_params`]); not strict, ours with [`Profile::params`].
+pub const REDEFINED: [Blendshape; 3] =
+    [Blendshape::LipsTogether, Blendshape::LipsLowerDownL, Blendshape::LipsLowerDownR];
+
+/// The unfitted θ of our measures for [`REDEFINED`], in canthus distances (a full LipsTogether
+/// reads ≈ 0.3, a full LipsLowerDown ≈ 0.04 on the bundled avatar).
+const DEFAULT_REDEFINED: [RelParams; 3] =
+    [RelParams::linear(0.03, 0.3), RelParams::linear(0.005, 0.04), RelParams::linear(0.005, 0.04)];
+
 /// The 29 rule outputs (those with [`RelParams`]), in the seed's order.
 pub const RULE_OUTPUTS: [Blendshape; 29] = {
     let mut out = [Blendshape::JawOpen; 29];
@@ -171,6 +182,8 @@ pub struct Profile {
     /// Our pose compensation's camera distance and depths (not the seed's; see `frontal`).
     pub frontal: FrontalParams,
     rules: [Option<RelParams>; Blendshape::COUNT],
+    // θ of the seed's own measure for the [`REDEFINED`] rules, used strict.
+    strict_rules: [RelParams; 3],
 }
 
 /// Why a profile cannot be used or read.
@@ -211,7 +224,17 @@ impl Default for Profile {
         for (shape, params) in DEFAULT_RULES.into_iter().chain(DEFAULT_EXTENSIONS) {
             rules[shape.index()] = Some(params);
         }
-        Self { bias: 0.0, rotation: RotationParams::default(), frontal: FrontalParams::default(), rules }
+        let strict_rules = REDEFINED.map(|b| rules[b.index()].expect("a seed rule"));
+        for (b, params) in REDEFINED.iter().zip(DEFAULT_REDEFINED) {
+            rules[b.index()] = Some(params);
+        }
+        Self {
+            bias: 0.0,
+            rotation: RotationParams::default(),
+            frontal: FrontalParams::default(),
+            rules,
+            strict_rules,
+        }
     }
 }
 
@@ -223,6 +246,9 @@ struct ProfileFile {
     #[serde(default)]
     frontal: FrontalParams,
     outputs: BTreeMap<String, RelParams>,
+    // Absent from files written before our extensions: their `outputs` θ is the seed's measure's.
+    #[serde(default)]
+    strict_outputs: BTreeMap<String, RelParams>,
 }
 
 /// The profile fitted on the bundled avatar (`yanimoji fit --out src/mapper/default_profile.json`).
@@ -242,6 +268,27 @@ impl Profile {
     #[must_use]
     pub fn params(&self, shape: Blendshape) -> Option<RelParams> {
         self.rules[shape.index()]
+    }
+
+    /// The `rel` parameters `--seed-strict` uses: [`Profile::params`], but for the [`REDEFINED`]
+    /// rules the θ of the seed's own measure.
+    #[must_use]
+    pub fn strict_params(&self, shape: Blendshape) -> Option<RelParams> {
+        match REDEFINED.iter().position(|&b| b == shape) {
+            Some(k) => Some(self.strict_rules[k]),
+            None => self.params(shape),
+        }
+    }
+
+    /// Sets the strict θ of a [`REDEFINED`] rule; other outputs have one θ ([`Profile::set_params`]).
+    ///
+    /// # Errors
+    /// The shape is not redefined, or the parameters are degenerate.
+    pub fn set_strict_params(&mut self, shape: Blendshape, params: RelParams) -> Result<(), ProfileError> {
+        let k = REDEFINED.iter().position(|&b| b == shape).ok_or(ProfileError::NotARule(shape))?;
+        params.ramp().map_err(|source| ProfileError::Rel { shape, source })?;
+        self.strict_rules[k] = params;
+        Ok(())
     }
 
     /// Sets the `rel` parameters of a rule output (what `fit` does).
@@ -267,8 +314,15 @@ impl Profile {
     #[must_use]
     pub fn to_json_string(&self) -> String {
         let outputs = self.rules().map(|(b, p)| (b.seed_name().to_string(), p)).collect();
-        let file =
-            ProfileFile { bias: self.bias, rotation: self.rotation, frontal: self.frontal.clone(), outputs };
+        let strict_outputs =
+            REDEFINED.iter().zip(self.strict_rules).map(|(b, p)| (b.seed_name().to_string(), p)).collect();
+        let file = ProfileFile {
+            bias: self.bias,
+            rotation: self.rotation,
+            frontal: self.frontal.clone(),
+            outputs,
+            strict_outputs,
+        };
         serde_json::to_string_pretty(&file).expect("a profile always serialises") + "\n"
     }
 
@@ -293,6 +347,7 @@ impl Profile {
             rotation: file.rotation,
             frontal: file.frontal,
             rules: [None; Blendshape::COUNT],
+            strict_rules: Profile::default().strict_rules,
         };
         // Files written before our extension rules existed get their defaults.
         for (shape, params) in DEFAULT_EXTENSIONS {
@@ -307,6 +362,18 @@ impl Profile {
             Blendshape::ALL.iter().find(|&&b| role(b) == Role::Rule && profile.params(b).is_none())
         {
             return Err(invalid(format!("output {missing} is missing")));
+        }
+        for (k, &shape) in REDEFINED.iter().enumerate() {
+            profile.strict_rules[k] = match file.strict_outputs.get(shape.seed_name()) {
+                Some(&params) => params,
+                None => profile.params(shape).expect("checked above"),
+            };
+            profile.set_strict_params(shape, profile.strict_rules[k]).map_err(|e| invalid(e.to_string()))?;
+        }
+        if let Some(name) =
+            file.strict_outputs.keys().find(|n| !REDEFINED.iter().any(|b| b.seed_name() == n.as_str()))
+        {
+            return Err(invalid(format!("strict_outputs: `{name}` has one θ for both variants")));
         }
         Ok(profile)
     }
@@ -335,6 +402,33 @@ mod tests {
         assert_eq!(profile.rules().count(), 36);
         let text = profile.to_json_string();
         assert_eq!(Profile::from_json_str(&text, Path::new("p.json")).unwrap(), profile);
+    }
+
+    #[test]
+    fn redefined_rules_keep_a_strict_theta_and_older_files_read_theirs_from_outputs() {
+        let mut profile = Profile::default();
+        profile.set_strict_params(Blendshape::LipsTogether, RelParams::linear(0.02, 0.09)).unwrap();
+        assert!(profile.set_strict_params(Blendshape::JawOpen, RelParams::linear(0.0, 1.0)).is_err());
+        let text = profile.to_json_string();
+        let back = Profile::from_json_str(&text, Path::new("p.json")).unwrap();
+        assert_eq!(back, profile);
+        assert_eq!(back.strict_params(Blendshape::LipsTogether), Some(RelParams::linear(0.02, 0.09)));
+        assert_ne!(back.strict_params(Blendshape::LipsTogether), back.params(Blendshape::LipsTogether));
+        assert_eq!(back.strict_params(Blendshape::JawOpen), back.params(Blendshape::JawOpen));
+        // A file without `strict_outputs` (before our extensions): its θ is the seed measure's.
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value.as_object_mut().unwrap().remove("strict_outputs");
+        let old = Profile::from_json_str(&value.to_string(), Path::new("p.json")).unwrap();
+        for shape in REDEFINED {
+            assert_eq!(old.strict_params(shape), old.params(shape), "{shape}");
+        }
+        let bad = text.replacen(
+            "\"strict_outputs\": {",
+            "\"strict_outputs\": {\"JawOpen\": {\"ignore\": 0.0, \"max\": 1.0, \"amplifier\": 1.0},",
+            1,
+        );
+        let e = Profile::from_json_str(&bad, Path::new("p.json")).unwrap_err().to_string();
+        assert!(e.contains("JawOpen"), "{e}");
     }
 
     #[test]

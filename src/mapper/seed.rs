@@ -6,7 +6,7 @@ use glam::Vec2;
 use super::calibration::Calibration;
 use super::features::{measure, measure_rotation, Feature, Features};
 use super::frontal::{self, NeutralFace};
-use super::profile::{Profile, ProfileError, RotationParams, ALL_RULES, EXTENSION_OUTPUTS};
+use super::profile::{Profile, ProfileError, RotationParams, ALL_RULES, EXTENSION_OUTPUTS, REDEFINED};
 use super::rel::Ramp;
 use super::smooth::{Smoother, Smoothing, SmoothingError};
 use super::{Mapper, MapperOutput};
@@ -119,8 +119,10 @@ pub struct Seed {
     inv_eye_span_image_right: f32,
     // Pose compensation (our extension, `frontal`); `None` for the seed as written.
     frontal: Option<NeutralFace>,
-    // The seed's rules as written (`--seed-strict`): no smile gate.
+    // The seed's rules as written (`--seed-strict`): no smile gate, no extension rules.
     strict_rules: bool,
+    // The ramps of the seed's own measure for the rules our extension redefines (used strict).
+    strict_ramps: [Ramp; 3],
     last_rotation: Option<HeadPose>,
     smoother: Smoother,
 }
@@ -155,6 +157,13 @@ impl Seed {
                 NeutralFace::new(&points, &profile.frontal)
             }),
             strict_rules: false,
+            strict_ramps: {
+                let ramp = |b: Blendshape| {
+                    let params = profile.strict_params(b).expect("a seed rule");
+                    params.ramp().map_err(|source| ProfileError::Rel { shape: b, source })
+                };
+                [ramp(REDEFINED[0])?, ramp(REDEFINED[1])?, ramp(REDEFINED[2])?]
+            },
             last_rotation: None,
             smoother: Smoother::new(smoothing)?,
         })
@@ -165,6 +174,9 @@ impl Seed {
     pub fn strict(mut self) -> Self {
         self.frontal = None;
         self.strict_rules = true;
+        for (b, ramp) in REDEFINED.iter().zip(self.strict_ramps) {
+            self.ramps[b.index()] = ramp;
+        }
         self
     }
 
@@ -221,6 +233,14 @@ impl Seed {
     /// on the profile, so `fit` measures it once per sample and tries many θ on it.
     #[must_use]
     pub fn rule_inputs(&self, f: &Features) -> RuleInputs {
+        self.rule_inputs_as(f, self.strict_rules)
+    }
+
+    /// [`Seed::rule_inputs`] with the seed's rules as written (`seed_rules`: no smile gate, no
+    /// extension rules) or ours, whatever this mapper's variant; `fit` measures the seed's
+    /// measures of the redefined rules on pose-compensated frames with it.
+    #[must_use]
+    pub fn rule_inputs_as(&self, f: &Features, seed_rules: bool) -> RuleInputs {
         let n = &self.neutral;
         let ratio = |x: f32, y: f32| x / y - 1.0;
         let mut r = [0.0_f32; Blendshape::COUNT];
@@ -230,7 +250,7 @@ impl Seed {
         // `mouth_left_width` is image-left (corner 48), i.e. the subject's RIGHT: MouthSmile_R.
         let smile_r = ratio(f[F::MouthWidthRatioImageLeft], n[F::MouthWidthRatioImageLeft]);
         let smile_l = ratio(f[F::MouthWidthRatioImageRight], n[F::MouthWidthRatioImageRight]);
-        if self.strict_rules {
+        if seed_rules {
             set(B::MouthSmileR, smile_r);
             set(B::MouthSmileL, smile_l);
         } else {
@@ -307,7 +327,7 @@ impl Seed {
         // Seed silent — sneer: the nostril wing rising towards the inner eye corner (31–39 / 35–42).
         set(B::SneerR, ratio(n[F::NostrilEyeImageLeft], f[F::NostrilEyeImageLeft]));
         set(B::SneerL, ratio(n[F::NostrilEyeImageRight], f[F::NostrilEyeImageRight]));
-        if !self.strict_rules {
+        if !seed_rules {
             extension_inputs(n, f, &mut r);
         }
         r

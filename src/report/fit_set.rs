@@ -216,6 +216,28 @@ pub fn fit_samples(
     Ok(per_group?.into_iter().flatten().collect())
 }
 
+/// [`fit_samples`] of the pose-compensated seed, but every rule measured as the seed writes it
+/// ([`Seed::rule_inputs_as`]).
+fn seed_rule_samples(frames: &FitFrames, profile: &Profile) -> Result<Vec<FitSample>, RoundTripError> {
+    let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = frames
+        .groups
+        .par_iter()
+        .map(|(calibration, frames)| {
+            let seed = Seed::new(profile, calibration, &Smoothing::None)
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+            Ok(frames
+                .iter()
+                .map(|f| FitSample {
+                    inputs: seed.rule_inputs_as(&seed.measure(&f.landmarks), true),
+                    truth: f.truth,
+                    control: f.control,
+                })
+                .collect())
+        })
+        .collect();
+    Ok(per_group?.into_iter().flatten().collect())
+}
+
 /// Each frame's head-rotation ratios against its calibration, with the true pose (for the gains).
 #[must_use]
 pub fn pose_samples(frames: &FitFrames) -> Vec<PoseSample> {
@@ -269,8 +291,16 @@ pub fn fit_on(frames: &FitFrames, spec: &FitSpec) -> Result<(Fitted, Vec<FitSamp
         }
     }
     let samples = fit_samples(frames, &start, spec.variant)?;
-    let settings = FitSettings { strict: spec.variant == SeedVariant::Strict, ..FitSettings::default() };
-    Ok((fit::fit(&start, &samples, &settings)?, samples))
+    let strict = spec.variant == SeedVariant::Strict;
+    let settings = FitSettings { strict, ..FitSettings::default() };
+    let mut fitted = fit::fit(&start, &samples, &settings)?;
+    if !strict {
+        // The seed's own measures of the rules our extension redefines, on the same
+        // (pose-compensated) frames, for their strict θ.
+        let seed_samples = seed_rule_samples(frames, &start)?;
+        fitted.profile = fit::fit_strict_redefined(&fitted.profile, &seed_samples, &settings)?;
+    }
+    Ok((fitted, samples))
 }
 
 /// Generates the fit set and fits on it ([`fit_on`]).
