@@ -19,6 +19,7 @@ pub(crate) mod openface;
 pub mod profile;
 pub mod rel;
 pub mod seed;
+mod seed_extensions;
 pub mod smooth;
 pub mod solve;
 pub mod weights_input;
