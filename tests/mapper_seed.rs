@@ -96,6 +96,12 @@ fn the_bindings_hold_exactly() {
     let open = face::moved(&narrow, &[65, 66, 67], Vec3::new(0.0, 8.0, 0.0));
     let wide_eyes = face::moved(&open, &[37, 38, 43, 44], Vec3::new(0.0, -2.0, 0.0));
     let w = map(&wide_eyes).weights;
+    assert!(w[B::EyeUpL] > 0.0 && w[B::EyeUpR] > 0.0, "{w:?}");
+    assert_eq!(w[B::EyeOpenL], w[B::EyeUpL]);
+    assert_eq!(w[B::EyeOpenR], w[B::EyeUpR]);
+    // BrowsU_C and LipsPucker are bound as §3.9 says only strict (ours have rules of their own).
+    let seed = Seed::new(&Profile::default(), &face::calibration(), &Smoothing::None).unwrap().strict();
+    let w = seed.map_features(&seed.measure(&face::project(&wide_eyes, 0.0, 0.0, 0.0))).weights;
     assert!(w[B::BrowsUL] > 0.0 && w[B::BrowsUR] > w[B::BrowsUL], "{w:?}");
     assert!(w[B::LipsFunnel] > 0.0 && w[B::EyeUpL] > 0.0 && w[B::EyeUpR] > 0.0, "{w:?}");
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);
@@ -194,12 +200,26 @@ fn held_outputs_stay_zero_and_the_bias_moves_only_rule_outputs() {
         match (role(shape), shape) {
             // §3.6 after eq. 33: the smile reads C > 0, so the frown is excluded, exactly.
             (Role::Rule, B::MouthFrownL | B::MouthFrownR) => assert_eq!(v, 0.0, "{shape}"),
-            (Role::Rule, _) => assert!((v - 0.1).abs() < 1e-6, "{shape} = {v}"),
+            (Role::Rule | Role::Extension, _) => assert!((v - 0.1).abs() < 1e-6, "{shape} = {v}"),
             (Role::Held, _) => assert_eq!(v, 0.0, "{shape}"),
             (Role::Bound, _) => {}
         }
     }
+    assert_eq!(w[B::EyeOpenL], w[B::EyeUpL]);
+    // The seed as written (`--seed-strict`): our extensions are held at 0 (C or not), BrowsU_C and
+    // LipsPucker bound as §3.9 says.
+    let strict = seed.strict();
+    let w = strict.map_features(&yanimoji::mapper::features::measure(&face::frontal())).weights;
+    for (shape, v) in w.iter() {
+        match (role(shape), shape) {
+            (Role::Extension, B::BrowsUC | B::LipsPucker) | (Role::Bound, _) => {}
+            (Role::Extension | Role::Held, _) => assert_eq!(v, 0.0, "strict {shape}"),
+            (Role::Rule, B::MouthFrownL | B::MouthFrownR) => assert_eq!(v, 0.0, "{shape}"),
+            (Role::Rule, _) => assert!((v - 0.1).abs() < 1e-6, "strict {shape} = {v}"),
+        }
+    }
     assert_eq!(w[B::BrowsUC], 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0);
+    assert_eq!(w[B::LipsPucker], w[B::LipsFunnel] / 2.0);
 }
 
 #[test]

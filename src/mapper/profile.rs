@@ -19,6 +19,9 @@ pub enum Role {
     Bound,
     /// Held at 0: not observable enough in 68 2D points (see `docs/seed-mapping.md`).
     Held,
+    /// Our extension (off with `--seed-strict`, where it is held at 0, or for LipsPucker bound
+    /// as §3.9 says): a rule of ours with [`RelParams`].
+    Extension,
 }
 
 /// The default `rel` parameters of every rule output, in the seed's order. Chosen from the
@@ -58,6 +61,59 @@ const DEFAULT_RULES: [(Blendshape, RelParams); 29] = {
     ]
 };
 
+/// Our extension rules (not the seed's; `--seed-strict` holds them at 0 and binds LipsPucker to
+/// LipsFunnel as §3.9 says), with their unfitted defaults, in canthus distances (see
+/// `Seed::rule_inputs`). A profile file without them gets these.
+const DEFAULT_EXTENSIONS: [(Blendshape, RelParams); 7] = {
+    use Blendshape::*;
+    [
+        (BrowsUC, RelParams::linear(0.005, 0.05)),
+        (JawFwd, RelParams::linear(0.004, 0.04)),
+        (LipsStretchL, RelParams::linear(0.005, 0.05)),
+        (LipsStretchR, RelParams::linear(0.005, 0.05)),
+        (LipsPucker, RelParams::linear(0.005, 0.05)),
+        (ChinUpperRaise, RelParams::linear(0.003, 0.02)),
+        (Puff, RelParams::linear(0.005, 0.045)),
+    ]
+};
+
+/// Our extension rule outputs, seed order.
+pub const EXTENSION_OUTPUTS: [Blendshape; 7] = {
+    let mut out = [Blendshape::JawOpen; 7];
+    let mut i = 0;
+    while i < DEFAULT_EXTENSIONS.len() {
+        out[i] = DEFAULT_EXTENSIONS[i].0;
+        i += 1;
+    }
+    out
+};
+
+/// Every output with [`RelParams`]: the seed's 29 rules, then our extensions.
+pub const ALL_RULES: [Blendshape; 36] = {
+    let mut out = [Blendshape::JawOpen; 36];
+    let mut i = 0;
+    while i < 29 {
+        out[i] = DEFAULT_RULES[i].0;
+        i += 1;
+    }
+    while i < 36 {
+        out[i] = DEFAULT_EXTENSIONS[i - 29].0;
+        i += 1;
+    }
+    out
+};
+
+/// The seed-silent rules whose measure our extension replaces (LipsTogether, LipsLowerDown_L/R):
+/// strict (`--seed-strict`), they read the seed-era measure with θ of their own
+/// ([`Profile::strict_params`]); not strict, ours with [`Profile::params`].
+pub const REDEFINED: [Blendshape; 3] =
+    [Blendshape::LipsTogether, Blendshape::LipsLowerDownL, Blendshape::LipsLowerDownR];
+
+/// The unfitted θ of our measures for [`REDEFINED`], in canthus distances (a full LipsTogether
+/// reads ≈ 0.3, a full LipsLowerDown ≈ 0.04 on the bundled avatar).
+const DEFAULT_REDEFINED: [RelParams; 3] =
+    [RelParams::linear(0.03, 0.3), RelParams::linear(0.005, 0.04), RelParams::linear(0.005, 0.04)];
+
 /// The 29 rule outputs (those with [`RelParams`]), in the seed's order.
 pub const RULE_OUTPUTS: [Blendshape; 29] = {
     let mut out = [Blendshape::JawOpen; 29];
@@ -74,10 +130,17 @@ pub const RULE_OUTPUTS: [Blendshape; 29] = {
 pub fn role(shape: Blendshape) -> Role {
     use Blendshape::*;
     match shape {
-        BrowsUC | LipsPucker | EyeOpenL | EyeOpenR => Role::Bound,
+        s if DEFAULT_EXTENSIONS.iter().any(|(b, _)| *b == s) => Role::Extension,
+        EyeOpenL | EyeOpenR => Role::Bound,
         s if DEFAULT_RULES.iter().any(|(b, _)| *b == s) => Role::Rule,
         _ => Role::Held,
     }
+}
+
+/// Whether `shape` has [`RelParams`]: a seed rule or one of our extension rules.
+#[must_use]
+pub fn has_params(shape: Blendshape) -> bool {
+    matches!(role(shape), Role::Rule | Role::Extension)
 }
 
 /// §3.5: how the three rotation ratios become degrees. Each is first turned into an angle by a
@@ -119,6 +182,8 @@ pub struct Profile {
     /// Our pose compensation's camera distance and depths (not the seed's; see `frontal`).
     pub frontal: FrontalParams,
     rules: [Option<RelParams>; Blendshape::COUNT],
+    // θ of the seed's own measure for the [`REDEFINED`] rules, used strict.
+    strict_rules: [RelParams; 3],
 }
 
 /// Why a profile cannot be used or read.
@@ -156,10 +221,20 @@ pub enum ProfileError {
 impl Default for Profile {
     fn default() -> Self {
         let mut rules = [None; Blendshape::COUNT];
-        for (shape, params) in DEFAULT_RULES {
+        for (shape, params) in DEFAULT_RULES.into_iter().chain(DEFAULT_EXTENSIONS) {
             rules[shape.index()] = Some(params);
         }
-        Self { bias: 0.0, rotation: RotationParams::default(), frontal: FrontalParams::default(), rules }
+        let strict_rules = REDEFINED.map(|b| rules[b.index()].expect("a seed rule"));
+        for (b, params) in REDEFINED.iter().zip(DEFAULT_REDEFINED) {
+            rules[b.index()] = Some(params);
+        }
+        Self {
+            bias: 0.0,
+            rotation: RotationParams::default(),
+            frontal: FrontalParams::default(),
+            rules,
+            strict_rules,
+        }
     }
 }
 
@@ -171,6 +246,9 @@ struct ProfileFile {
     #[serde(default)]
     frontal: FrontalParams,
     outputs: BTreeMap<String, RelParams>,
+    // Absent from files written before our extensions: their `outputs` θ is the seed's measure's.
+    #[serde(default)]
+    strict_outputs: BTreeMap<String, RelParams>,
 }
 
 /// The profile fitted on the bundled avatar (`yanimoji fit --out src/mapper/default_profile.json`).
@@ -192,12 +270,33 @@ impl Profile {
         self.rules[shape.index()]
     }
 
+    /// The `rel` parameters `--seed-strict` uses: [`Profile::params`], but for the [`REDEFINED`]
+    /// rules the θ of the seed's own measure.
+    #[must_use]
+    pub fn strict_params(&self, shape: Blendshape) -> Option<RelParams> {
+        match REDEFINED.iter().position(|&b| b == shape) {
+            Some(k) => Some(self.strict_rules[k]),
+            None => self.params(shape),
+        }
+    }
+
+    /// Sets the strict θ of a [`REDEFINED`] rule; other outputs have one θ ([`Profile::set_params`]).
+    ///
+    /// # Errors
+    /// The shape is not redefined, or the parameters are degenerate.
+    pub fn set_strict_params(&mut self, shape: Blendshape, params: RelParams) -> Result<(), ProfileError> {
+        let k = REDEFINED.iter().position(|&b| b == shape).ok_or(ProfileError::NotARule(shape))?;
+        params.ramp().map_err(|source| ProfileError::Rel { shape, source })?;
+        self.strict_rules[k] = params;
+        Ok(())
+    }
+
     /// Sets the `rel` parameters of a rule output (what `fit` does).
     ///
     /// # Errors
     /// The shape has no rule, or the parameters are degenerate.
     pub fn set_params(&mut self, shape: Blendshape, params: RelParams) -> Result<(), ProfileError> {
-        if role(shape) != Role::Rule {
+        if !has_params(shape) {
             return Err(ProfileError::NotARule(shape));
         }
         params.ramp().map_err(|source| ProfileError::Rel { shape, source })?;
@@ -215,8 +314,15 @@ impl Profile {
     #[must_use]
     pub fn to_json_string(&self) -> String {
         let outputs = self.rules().map(|(b, p)| (b.seed_name().to_string(), p)).collect();
-        let file =
-            ProfileFile { bias: self.bias, rotation: self.rotation, frontal: self.frontal.clone(), outputs };
+        let strict_outputs =
+            REDEFINED.iter().zip(self.strict_rules).map(|(b, p)| (b.seed_name().to_string(), p)).collect();
+        let file = ProfileFile {
+            bias: self.bias,
+            rotation: self.rotation,
+            frontal: self.frontal.clone(),
+            outputs,
+            strict_outputs,
+        };
         serde_json::to_string_pretty(&file).expect("a profile always serialises") + "\n"
     }
 
@@ -241,7 +347,12 @@ impl Profile {
             rotation: file.rotation,
             frontal: file.frontal,
             rules: [None; Blendshape::COUNT],
+            strict_rules: Profile::default().strict_rules,
         };
+        // Files written before our extension rules existed get their defaults.
+        for (shape, params) in DEFAULT_EXTENSIONS {
+            profile.rules[shape.index()] = Some(params);
+        }
         for (name, params) in &file.outputs {
             let shape =
                 Blendshape::from_name(name).ok_or_else(|| invalid(format!("unknown output `{name}`")))?;
@@ -251,6 +362,18 @@ impl Profile {
             Blendshape::ALL.iter().find(|&&b| role(b) == Role::Rule && profile.params(b).is_none())
         {
             return Err(invalid(format!("output {missing} is missing")));
+        }
+        for (k, &shape) in REDEFINED.iter().enumerate() {
+            profile.strict_rules[k] = match file.strict_outputs.get(shape.seed_name()) {
+                Some(&params) => params,
+                None => profile.params(shape).expect("checked above"),
+            };
+            profile.set_strict_params(shape, profile.strict_rules[k]).map_err(|e| invalid(e.to_string()))?;
+        }
+        if let Some(name) =
+            file.strict_outputs.keys().find(|n| !REDEFINED.iter().any(|b| b.seed_name() == n.as_str()))
+        {
+            return Err(invalid(format!("strict_outputs: `{name}` has one θ for both variants")));
         }
         Ok(profile)
     }
@@ -273,26 +396,54 @@ mod tests {
     #[test]
     fn roles_cover_all_51_and_the_default_round_trips() {
         let count = |r| Blendshape::ALL.iter().filter(|&&b| role(b) == r).count();
-        assert_eq!((count(Role::Rule), count(Role::Bound), count(Role::Held)), (29, 4, 18));
+        let counts = (count(Role::Rule), count(Role::Bound), count(Role::Held), count(Role::Extension));
+        assert_eq!(counts, (29, 2, 13, 7));
         let profile = Profile::default();
-        assert_eq!(profile.rules().count(), 29);
+        assert_eq!(profile.rules().count(), 36);
         let text = profile.to_json_string();
         assert_eq!(Profile::from_json_str(&text, Path::new("p.json")).unwrap(), profile);
     }
 
     #[test]
+    fn redefined_rules_keep_a_strict_theta_and_older_files_read_theirs_from_outputs() {
+        let mut profile = Profile::default();
+        profile.set_strict_params(Blendshape::LipsTogether, RelParams::linear(0.02, 0.09)).unwrap();
+        assert!(profile.set_strict_params(Blendshape::JawOpen, RelParams::linear(0.0, 1.0)).is_err());
+        let text = profile.to_json_string();
+        let back = Profile::from_json_str(&text, Path::new("p.json")).unwrap();
+        assert_eq!(back, profile);
+        assert_eq!(back.strict_params(Blendshape::LipsTogether), Some(RelParams::linear(0.02, 0.09)));
+        assert_ne!(back.strict_params(Blendshape::LipsTogether), back.params(Blendshape::LipsTogether));
+        assert_eq!(back.strict_params(Blendshape::JawOpen), back.params(Blendshape::JawOpen));
+        // A file without `strict_outputs` (before our extensions): its θ is the seed measure's.
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value.as_object_mut().unwrap().remove("strict_outputs");
+        let old = Profile::from_json_str(&value.to_string(), Path::new("p.json")).unwrap();
+        for shape in REDEFINED {
+            assert_eq!(old.strict_params(shape), old.params(shape), "{shape}");
+        }
+        let bad = text.replacen(
+            "\"strict_outputs\": {",
+            "\"strict_outputs\": {\"JawOpen\": {\"ignore\": 0.0, \"max\": 1.0, \"amplifier\": 1.0},",
+            1,
+        );
+        let e = Profile::from_json_str(&bad, Path::new("p.json")).unwrap_err().to_string();
+        assert!(e.contains("JawOpen"), "{e}");
+    }
+
+    #[test]
     fn the_shipped_profile_parses_and_differs_from_the_default() {
         let fitted = Profile::fitted();
-        assert_eq!(fitted.rules().count(), 29);
+        assert_eq!(fitted.rules().count(), 36);
         assert_ne!(fitted, Profile::default());
     }
 
     #[test]
     fn bad_profiles_are_refused_with_the_file_name() {
         let text = Profile::default().to_json_string();
-        let held = text.replacen("\"JawOpen\"", "\"JawFwd\"", 1);
+        let held = text.replacen("\"JawOpen\"", "\"EyeIn_L\"", 1);
         let e = Profile::from_json_str(&held, Path::new("p.json")).unwrap_err().to_string();
-        assert!(e.starts_with("p.json:") && e.contains("JawFwd"), "{e}");
+        assert!(e.starts_with("p.json:") && e.contains("EyeIn_L"), "{e}");
         let missing = text.replacen("\"JawOpen\"", "\"Nope\"", 1);
         assert!(Profile::from_json_str(&missing, Path::new("p.json")).is_err());
         let far = text.replacen("\"camera_distance\": 6.0", "\"camera_distance\": 1.0", 1);
@@ -300,7 +451,7 @@ mod tests {
         let e = Profile::from_json_str(&far, Path::new("p.json")).unwrap_err().to_string();
         assert!(e.contains("camera_distance"), "{e}");
         let mut profile = Profile::default();
-        assert!(profile.set_params(Blendshape::Puff, RelParams::linear(0.0, 1.0)).is_err());
+        assert!(profile.set_params(Blendshape::EyeInL, RelParams::linear(0.0, 1.0)).is_err());
         assert!(profile.set_params(Blendshape::JawOpen, RelParams::linear(0.5, 0.1)).is_err());
     }
 }

@@ -6,8 +6,13 @@ use glam::Vec2;
 use super::calibration::Calibration;
 use super::features::{measure, measure_rotation, Feature, Features};
 use super::frontal::{self, NeutralFace};
-use super::profile::{Profile, ProfileError, RotationParams, RULE_OUTPUTS};
+use super::profile::{Profile, ProfileError, RotationParams, ALL_RULES, EXTENSION_OUTPUTS, REDEFINED};
 use super::rel::Ramp;
+use super::seed_extensions::extension_inputs;
+pub use super::seed_extensions::{
+    JAW_WIDTH_PER_CHIN, LIP_GAP_PER_CHIN, PUCKER_PER_OPENING, PUFF_SIDE_GAIN, STRETCH_PER_PUFF,
+    STRETCH_RISE_SHARE,
+};
 use super::smooth::{Smoother, Smoothing, SmoothingError};
 use super::{Mapper, MapperOutput};
 use crate::blendshape::{Blendshape, Weights};
@@ -98,8 +103,10 @@ pub struct Seed {
     inv_eye_span_image_right: f32,
     // Pose compensation (our extension, `frontal`); `None` for the seed as written.
     frontal: Option<NeutralFace>,
-    // The seed's rules as written (`--seed-strict`): no smile gate.
+    // The seed's rules as written (`--seed-strict`): no smile gate, no extension rules.
     strict_rules: bool,
+    // The ramps of the seed's own measure for the rules our extension redefines (used strict).
+    strict_ramps: [Ramp; 3],
     last_rotation: Option<HeadPose>,
     smoother: Smoother,
 }
@@ -134,6 +141,13 @@ impl Seed {
                 NeutralFace::new(&points, &profile.frontal)
             }),
             strict_rules: false,
+            strict_ramps: {
+                let ramp = |b: Blendshape| {
+                    let params = profile.strict_params(b).expect("a seed rule");
+                    params.ramp().map_err(|source| ProfileError::Rel { shape: b, source })
+                };
+                [ramp(REDEFINED[0])?, ramp(REDEFINED[1])?, ramp(REDEFINED[2])?]
+            },
             last_rotation: None,
             smoother: Smoother::new(smoothing)?,
         })
@@ -144,6 +158,9 @@ impl Seed {
     pub fn strict(mut self) -> Self {
         self.frontal = None;
         self.strict_rules = true;
+        for (b, ramp) in REDEFINED.iter().zip(self.strict_ramps) {
+            self.ramps[b.index()] = ramp;
+        }
         self
     }
 
@@ -189,7 +206,10 @@ impl Seed {
     #[must_use]
     pub fn map_features(&self, f: &Features) -> MapperOutput {
         let inputs = self.rule_inputs(f);
-        MapperOutput { weights: combine(&self.ramps, self.bias, &inputs), pose: self.pose(f) }
+        MapperOutput {
+            weights: combine(&self.ramps, self.bias, &inputs, self.strict_rules),
+            pose: self.pose(f),
+        }
     }
 
     /// The argument of every rule output's ramp (§3.1: the relative change `x/y − 1`, or the
@@ -197,6 +217,14 @@ impl Seed {
     /// on the profile, so `fit` measures it once per sample and tries many θ on it.
     #[must_use]
     pub fn rule_inputs(&self, f: &Features) -> RuleInputs {
+        self.rule_inputs_as(f, self.strict_rules)
+    }
+
+    /// [`Seed::rule_inputs`] with the seed's rules as written (`seed_rules`: no smile gate, no
+    /// extension rules) or ours, whatever this mapper's variant; `fit` measures the seed's
+    /// measures of the redefined rules on pose-compensated frames with it.
+    #[must_use]
+    pub fn rule_inputs_as(&self, f: &Features, seed_rules: bool) -> RuleInputs {
         let n = &self.neutral;
         let ratio = |x: f32, y: f32| x / y - 1.0;
         let mut r = [0.0_f32; Blendshape::COUNT];
@@ -206,7 +234,7 @@ impl Seed {
         // `mouth_left_width` is image-left (corner 48), i.e. the subject's RIGHT: MouthSmile_R.
         let smile_r = ratio(f[F::MouthWidthRatioImageLeft], n[F::MouthWidthRatioImageLeft]);
         let smile_l = ratio(f[F::MouthWidthRatioImageRight], n[F::MouthWidthRatioImageRight]);
-        if self.strict_rules {
+        if seed_rules {
             set(B::MouthSmileR, smile_r);
             set(B::MouthSmileL, smile_l);
         } else {
@@ -283,6 +311,9 @@ impl Seed {
         // Seed silent — sneer: the nostril wing rising towards the inner eye corner (31–39 / 35–42).
         set(B::SneerR, ratio(n[F::NostrilEyeImageLeft], f[F::NostrilEyeImageLeft]));
         set(B::SneerL, ratio(n[F::NostrilEyeImageRight], f[F::NostrilEyeImageRight]));
+        if !seed_rules {
+            extension_inputs(n, f, &mut r);
+        }
         r
     }
 
@@ -319,15 +350,15 @@ pub type RuleInputs = [f32; Blendshape::COUNT];
 /// The rules' second half: each rule output's ramp on its input (§3.1), then [`finish`].
 /// `ramps` is indexed like the weights; entries of bound and held outputs are never read.
 #[must_use]
-pub fn combine(ramps: &[Ramp; Blendshape::COUNT], bias: f32, inputs: &RuleInputs) -> Weights {
-    finish(ramped(ramps, inputs), bias)
+pub fn combine(ramps: &[Ramp; Blendshape::COUNT], bias: f32, inputs: &RuleInputs, strict: bool) -> Weights {
+    finish(ramped(ramps, inputs), bias, strict)
 }
 
 /// Each rule output's ramp on its input (§3.1); bound and held outputs 0.
 #[must_use]
 pub fn ramped(ramps: &[Ramp; Blendshape::COUNT], inputs: &RuleInputs) -> Weights {
     let mut w = Weights::NEUTRAL;
-    for &shape in &RULE_OUTPUTS {
+    for &shape in &ALL_RULES {
         let i = shape.index();
         w[shape] = ramps[i].apply(inputs[i]);
     }
@@ -336,12 +367,18 @@ pub fn ramped(ramps: &[Ramp; Blendshape::COUNT], inputs: &RuleInputs) -> Weights
 
 /// From the ramped rule outputs to the 51 weights: the bias C (§4 eq. 33), the smile/frown
 /// exclusion (§3.6) and the bindings (§3.9). No `powf`, so `fit` can rerun it per candidate θ.
+/// `strict` (`--seed-strict`): our extension rules are held at 0 and LipsPucker is bound.
 #[must_use]
-pub fn finish(mut w: Weights, bias: f32) -> Weights {
+pub fn finish(mut w: Weights, bias: f32, strict: bool) -> Weights {
     // §4 eq. 33: g(x) = f(x|θ) + C on every rule output, kept in [0, 1]; held outputs stay 0.
     if bias != 0.0 {
-        for &shape in &RULE_OUTPUTS {
+        for &shape in &ALL_RULES {
             w[shape] = (w[shape] + bias).clamp(0.0, 1.0);
+        }
+    }
+    if strict {
+        for &shape in &EXTENSION_OUTPUTS {
+            w[shape] = 0.0;
         }
     }
     // §3.6: frown is only valid where no smile is detected, per side. After the bias, so that an
@@ -352,9 +389,12 @@ pub fn finish(mut w: Weights, bias: f32) -> Weights {
     if w[B::MouthSmileL] > 0.0 {
         w[B::MouthFrownL] = 0.0;
     }
-    // §3.9 bindings, after the bias so that they hold exactly.
-    w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
-    w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
+    // §3.9 bindings, after the bias so that they hold exactly. Not strict, BrowsU_C and
+    // LipsPucker have rules of their own (our extensions).
+    if strict {
+        w[B::BrowsUC] = 0.8 * (w[B::BrowsUL] + w[B::BrowsUR]) / 2.0;
+        w[B::LipsPucker] = w[B::LipsFunnel] / 2.0;
+    }
     // "Eye-open is bound to Eye-up action exactly": EyeOpen follows EyeUp, as LipsPucker follows
     // LipsFunnel.
     w[B::EyeOpenL] = w[B::EyeUpL];

@@ -14,7 +14,7 @@ use crate::landmarks::{Landmarks, COUNT};
 use crate::mapper::features::measure;
 use crate::mapper::fit::{self, FitError, FitSample, FitSettings, Fitted, PoseSample, GAMMA};
 use crate::mapper::fit_frontal::{fit_frontal, DepthGroup};
-use crate::mapper::profile::RULE_OUTPUTS;
+use crate::mapper::profile::ALL_RULES;
 use crate::mapper::{Calibration, Profile, Seed, SeedVariant, Smoothing};
 use crate::pose::HeadPose;
 
@@ -110,7 +110,7 @@ pub fn sample_truth(seed: u64, index: usize) -> (Weights, bool) {
     let i = index as u64;
     match index % 3 {
         0 => {
-            let shape = RULE_OUTPUTS[(index / 3) % RULE_OUTPUTS.len()];
+            let shape = ALL_RULES[(index / 3) % ALL_RULES.len()];
             let level = 1.0 - rng::unit(seed, LEVEL_STREAM, i) as f32;
             let mut w = Weights::NEUTRAL.with(shape, level);
             match shape {
@@ -216,6 +216,28 @@ pub fn fit_samples(
     Ok(per_group?.into_iter().flatten().collect())
 }
 
+/// [`fit_samples`] of the pose-compensated seed, but every rule measured as the seed writes it
+/// ([`Seed::rule_inputs_as`]).
+fn seed_rule_samples(frames: &FitFrames, profile: &Profile) -> Result<Vec<FitSample>, RoundTripError> {
+    let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = frames
+        .groups
+        .par_iter()
+        .map(|(calibration, frames)| {
+            let seed = Seed::new(profile, calibration, &Smoothing::None)
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+            Ok(frames
+                .iter()
+                .map(|f| FitSample {
+                    inputs: seed.rule_inputs_as(&seed.measure(&f.landmarks), true),
+                    truth: f.truth,
+                    control: f.control,
+                })
+                .collect())
+        })
+        .collect();
+    Ok(per_group?.into_iter().flatten().collect())
+}
+
 /// Each frame's head-rotation ratios against its calibration, with the true pose (for the gains).
 #[must_use]
 pub fn pose_samples(frames: &FitFrames) -> Vec<PoseSample> {
@@ -269,7 +291,16 @@ pub fn fit_on(frames: &FitFrames, spec: &FitSpec) -> Result<(Fitted, Vec<FitSamp
         }
     }
     let samples = fit_samples(frames, &start, spec.variant)?;
-    Ok((fit::fit(&start, &samples, &FitSettings::default())?, samples))
+    let strict = spec.variant == SeedVariant::Strict;
+    let settings = FitSettings { strict, ..FitSettings::default() };
+    let mut fitted = fit::fit(&start, &samples, &settings)?;
+    if !strict {
+        // The seed's own measures of the rules our extension redefines, on the same
+        // (pose-compensated) frames, for their strict θ.
+        let seed_samples = seed_rule_samples(frames, &start)?;
+        fitted.profile = fit::fit_strict_redefined(&fitted.profile, &seed_samples, &settings)?;
+    }
+    Ok((fitted, samples))
 }
 
 /// Generates the fit set and fits on it ([`fit_on`]).
