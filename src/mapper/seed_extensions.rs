@@ -2,7 +2,6 @@
 //! outputs the seed holds at 0 or binds, and our measures for LipsTogether and LipsLowerDown.
 
 use super::features::{Feature, Features};
-use super::seed::RuleInputs;
 use crate::blendshape::Blendshape;
 
 use Blendshape as B;
@@ -31,8 +30,9 @@ pub const PUCKER_PER_OPENING: f32 = 0.6;
 
 /// Our extension rules (not the seed's; `--seed-strict` leaves them out): the shapes the seed
 /// holds at 0 or binds, and two seed-silent rules of ours read against the jaw, in canthus
-/// distances. See `docs/seed-mapping.md`, "Our extensions".
-pub(super) fn extension_inputs(n: &Features, f: &Features, r: &mut RuleInputs) {
+/// distances, into `r` (the seed's `RuleInputs`, indexed like the weights). See
+/// `docs/seed-mapping.md`, "Our extensions".
+pub(super) fn extension_inputs(n: &Features, f: &Features, r: &mut [f32; Blendshape::COUNT]) {
     let d = |k: F| f[k] - n[k];
     let mut set = |b: Blendshape, v: f32| r[b.index()] = v;
     let chin = d(F::ChinDown);
