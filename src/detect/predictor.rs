@@ -3,7 +3,7 @@
 
 use glam::Vec2;
 
-use super::predictor_model::{parse, Cascade, Model, Tree};
+use super::predictor_model::{parse, Cascade, Model, Split, Tree};
 use super::serialize::{FormatError, Reader};
 use super::types::{FaceBox, GreyImage};
 
@@ -68,8 +68,7 @@ impl ShapePredictor {
             let features = &mut features[..cascade.features.len()];
             self.sample_features(image, &to_image, &shape, cascade, features);
             chosen_leaves.clear();
-            let trees = &self.model.trees[cascade.trees.clone()];
-            chosen_leaves.extend(trees.iter().map(|tree| self.leaf_start(tree, features)));
+            self.leaf_starts(&self.model.trees[cascade.trees.clone()], features, &mut chosen_leaves);
             add_leaves(&mut shape, self.model.leaves.values(), &chosen_leaves);
         }
         shape.chunks_exact(2).map(|p| to_image.output_point(p[0], p[1])).collect()
@@ -125,6 +124,36 @@ impl ShapePredictor {
         let a = (cov[0][0] + cov[1][1]) / count / self.reference_spread;
         let b = (cov[1][0] - cov[0][1]) / count / self.reference_spread;
         [[a as f32, -b as f32], [b as f32, a as f32]]
+    }
+
+    /// `leaf_start` of each of `trees`, in order. Trees are walked `WALKS` at a time, level by
+    /// level without branches: a split's direction is a coin toss the branch predictor cannot
+    /// learn, and independent walks overlap their loads.
+    fn leaf_starts(&self, trees: &[Tree], features: &[i16], starts: &mut Vec<usize>) {
+        const WALKS: usize = 8;
+        let dims = self.model.initial_shape.len();
+        let mut groups = trees.chunks_exact(WALKS);
+        for group in &mut groups {
+            let splits = group[0].splits;
+            if !group.iter().all(|t| t.splits == splits) {
+                starts.extend(group.iter().map(|tree| self.leaf_start(tree, features)));
+                continue;
+            }
+            let tables: [&[Split]; WALKS] =
+                std::array::from_fn(|k| &self.model.splits[group[k].first_split..][..splits]);
+            let mut nodes = [0usize; WALKS];
+            // Full trees: every walk takes log2(splits + 1) steps to a leaf.
+            for _ in 0..(splits + 1).trailing_zeros() {
+                for (node, table) in nodes.iter_mut().zip(&tables) {
+                    let split = table[*node];
+                    let difference = features[split.first as usize] - features[split.second as usize];
+                    *node = 2 * *node + 2 - usize::from(difference > split.threshold);
+                }
+            }
+            starts
+                .extend(group.iter().zip(nodes).map(|(t, node)| t.first_leaf_value + (node - splits) * dims));
+        }
+        starts.extend(groups.remainder().iter().map(|tree| self.leaf_start(tree, features)));
     }
 
     /// Where in `leaves` the values `tree` selects for these features start, as dlib's
