@@ -20,7 +20,7 @@
 //!   [i, i+1) × [j, j+1);
 //! - head pose angles: see [`pose`];
 //! - colours are linear (scene-referred) until a PNG is written, which encodes sRGB.
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod avatar;

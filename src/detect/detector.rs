@@ -239,12 +239,66 @@ fn overlaps(a: FaceBox, b: FaceBox, test: OverlapTest) -> bool {
 
 #[cfg(test)]
 mod tests {
+    use super::super::simd;
     use super::*;
 
     /// A deterministic pixel generator.
     fn lcg(seed: &mut u64) -> u64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         *seed >> 33
+    }
+
+    /// Every intermediate (pyramid levels, fHOG planes, filter scores) and the detections, as
+    /// bits, for one image at one upsampling.
+    fn everything(d: &FaceDetector, image: &image::RgbImage, upsample: u32) -> Vec<u64> {
+        let s = &d.model.scanner;
+        let mut img =
+            Planar::from_interleaved(image.width() as usize, image.height() as usize, image.as_raw());
+        for _ in 0..upsample {
+            img = pyramid::pyramid_up2(&img);
+        }
+        let levels =
+            pyramid::level_count(img.width, img.height, s.min_level_width, s.min_level_height, s.max_levels);
+        let smaller = smaller_levels(&img, levels);
+        let mut bits = Vec::new();
+        for level in std::iter::once(&img).chain(&smaller) {
+            bits.extend(level.channels.iter().flatten().map(|&v| u64::from(v)));
+            let feats = fhog::extract(level, s.cell_size, s.filter_rows, s.filter_cols);
+            bits.extend(feats.planes.iter().map(|v| u64::from(v.to_bits())));
+            let banks: Vec<&FilterBank> = d.model.filters.iter().map(|f| &f.bank).collect();
+            let mut scores = vec![Saliency::default(); banks.len()];
+            filters::saliencies(&banks, &feats, &mut scores, &mut Scratch::default());
+            for area in scores.iter().filter_map(|s| s.area.map(|a| (s, a))) {
+                let (scores, a) = area;
+                for r in a.top..=a.bottom {
+                    bits.extend((a.left..=a.right).map(|c| u64::from(scores.at(a, r, c).to_bits())));
+                }
+            }
+        }
+        for found in d.detect_with_threshold(image, upsample, -1.0) {
+            let f = found.face;
+            bits.extend([f.left, f.top, f.right, f.bottom].map(|v| v as u64));
+            bits.extend([found.score.to_bits(), found.filter as u64]);
+        }
+        bits
+    }
+
+    #[test]
+    fn the_avx2_and_baseline_builds_agree_bit_for_bit() {
+        let d = FaceDetector::frontal();
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/detect/render_01_smile.png");
+        let render = image::open(path).unwrap().to_rgb8();
+        let mut seed = 5;
+        // Odd sizes leave tails past every vector loop.
+        let noise = image::RgbImage::from_fn(203, 157, |_, _| {
+            let v = lcg(&mut seed);
+            image::Rgb([v as u8, (v >> 8) as u8, (v >> 16) as u8])
+        });
+        for (image, upsample) in [(&render, 0), (&render, 1), (&noise, 1)] {
+            let baseline = simd::with_avx2(false, || everything(&d, image, upsample));
+            let avx2 = simd::with_avx2(true, || everything(&d, image, upsample));
+            assert!(baseline == avx2, "upsample {upsample}");
+        }
     }
 
     #[test]

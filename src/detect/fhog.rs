@@ -4,6 +4,7 @@
 //! 18 signed + 9 unsigned + 4 texture features per cell, in planes padded for filtering.
 
 use super::pyramid::Planar;
+use super::simd::avx2_dispatch;
 
 /// Number of feature planes.
 pub(crate) const PLANES: usize = 31;
@@ -44,32 +45,34 @@ struct Histograms {
     bins: Vec<[f32; 18]>,
 }
 
-/// The fHOG of `img` with `cell_size`-pixel cells (dlib's `extract_fhog_features` into planar
-/// `array2d<float>`s). Images too small for one interior cell give empty planes.
-pub(crate) fn extract(img: &Planar, cell_size: usize, filter_rows: usize, filter_cols: usize) -> Fhog {
-    let cells_of = |n: usize| ((n as f32 / cell_size as f32) as f64 + 0.5) as usize;
-    let (cells_nr, cells_nc) = (cells_of(img.height), cells_of(img.width));
-    if cells_nr < 3 || cells_nc < 3 {
-        return Fhog::default();
-    }
-    let hist = histograms(img, cell_size, cells_nr, cells_nc);
-    let energy = cell_energy(&hist, cells_nr, cells_nc);
-    let blocks = BlockNorms::new(&energy, cells_nr, cells_nc);
-    let (hog_nr, hog_nc) = (cells_nr - 2, cells_nc - 2);
-    let rows = hog_nr + filter_rows - 1;
-    let cols = hog_nc + filter_cols - 1;
-    let mut out = Fhog { rows, cols, planes: vec![0.0; PLANES * rows * cols] };
-    let (row_offset, col_offset) = ((filter_rows - 1) / 2, (filter_cols - 1) / 2);
-    for y in 0..hog_nr {
-        for x in 0..hog_nc {
-            let features = cell_features(&hist.bins[(y + 2) * hist.cols + x + 2], &blocks, y, x);
-            let at = (y + row_offset) * cols + x + col_offset;
-            for (plane, value) in features.into_iter().enumerate() {
-                out.planes[plane * rows * cols + at] = value;
+avx2_dispatch! {
+    /// The fHOG of `img` with `cell_size`-pixel cells (dlib's `extract_fhog_features` into planar
+    /// `array2d<float>`s). Images too small for one interior cell give empty planes.
+    pub(crate) fn extract(img: &Planar, cell_size: usize, filter_rows: usize, filter_cols: usize) -> Fhog {
+        let cells_of = |n: usize| ((n as f32 / cell_size as f32) as f64 + 0.5) as usize;
+        let (cells_nr, cells_nc) = (cells_of(img.height), cells_of(img.width));
+        if cells_nr < 3 || cells_nc < 3 {
+            return Fhog::default();
+        }
+        let hist = histograms(img, cell_size, cells_nr, cells_nc);
+        let energy = cell_energy(&hist, cells_nr, cells_nc);
+        let blocks = BlockNorms::new(&energy, cells_nr, cells_nc);
+        let (hog_nr, hog_nc) = (cells_nr - 2, cells_nc - 2);
+        let rows = hog_nr + filter_rows - 1;
+        let cols = hog_nc + filter_cols - 1;
+        let mut out = Fhog { rows, cols, planes: vec![0.0; PLANES * rows * cols] };
+        let (row_offset, col_offset) = ((filter_rows - 1) / 2, (filter_cols - 1) / 2);
+        for y in 0..hog_nr {
+            for x in 0..hog_nc {
+                let features = cell_features(&hist.bins[(y + 2) * hist.cols + x + 2], &blocks, y, x);
+                let at = (y + row_offset) * cols + x + col_offset;
+                for (plane, value) in features.into_iter().enumerate() {
+                    out.planes[plane * rows * cols + at] = value;
+                }
             }
         }
+        out
     }
-    out
 }
 
 /// Per-pixel gradient orientation keys and magnitudes of one image row.
@@ -99,6 +102,7 @@ fn orientation(dx: f32, dy: f32) -> u32 {
 /// per column): of the colour channel with the largest squared length (in `f32`, exact for
 /// 8-bit differences). dlib's SIMD columns prefer the later channel on a tie, its scalar ones
 /// the earlier.
+#[inline(always)]
 fn row_gradients(
     img: &Planar,
     y: usize,
@@ -171,6 +175,7 @@ struct ColumnVotes {
     right: Vec<f32>,
 }
 
+#[inline(always)]
 fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> ColumnVotes {
     let cell = cell_size as f32;
     let mut votes = ColumnVotes { offset: vec![], left: vec![], right: vec![] };
@@ -195,6 +200,7 @@ fn column_votes(cell_size: usize, visible_nc: usize, simd_end: usize) -> ColumnV
 
 /// Every pixel's gradient magnitude voted into the four nearest cells' histograms, in the
 /// row-major pixel order dlib uses (float sums depend on the order).
+#[inline(always)]
 fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) -> Histograms {
     let mut hist = Histograms { cols: cells_nc + 2, bins: vec![[0.0; 18]; (cells_nr + 2) * (cells_nc + 2)] };
     let visible_nr = (cells_nr * cell_size).min(img.height) - 1;
@@ -243,6 +249,7 @@ fn histograms(img: &Planar, cell_size: usize, cells_nr: usize, cells_nc: usize) 
 }
 
 /// Each cell's energy: the sum over the 9 unsigned orientations of the squared bin sums.
+#[inline(always)]
 fn cell_energy(hist: &Histograms, cells_nr: usize, cells_nc: usize) -> Vec<f32> {
     let mut energy = vec![0.0f32; cells_nr * cells_nc];
     for r in 0..cells_nr {
@@ -267,6 +274,7 @@ struct BlockNorms {
 }
 
 impl BlockNorms {
+    #[inline(always)]
     fn new(energy: &[f32], cells_nr: usize, cells_nc: usize) -> Self {
         let eps = 0.0001f32;
         let (rows, cols) = (cells_nr - 1, cells_nc - 1);
@@ -283,6 +291,7 @@ impl BlockNorms {
     }
 
     /// The four blocks containing interior cell `(y+1, x+1)`, in dlib's lane order.
+    #[inline(always)]
     fn around(&self, y: usize, x: usize) -> [(f32, f32); 4] {
         [(y + 1, x + 1), (y, x + 1), (y + 1, x), (y, x)].map(|(r, c)| {
             let i = r * self.cols + c;
@@ -293,6 +302,7 @@ impl BlockNorms {
 
 /// The 31 features of interior cell `(y+1, x+1)` with histogram `h`: each bin clipped and
 /// normalised by its four blocks and summed (dlib's `sum` of a 4-lane vector: pairs first).
+#[inline(always)]
 fn cell_features(h: &[f32; 18], blocks: &BlockNorms, y: usize, x: usize) -> [f32; PLANES] {
     let lanes = blocks.around(y, x);
     let norm = |value: f32| -> [f32; 4] {

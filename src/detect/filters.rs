@@ -9,6 +9,7 @@
 //! writes (like the column pass) column by column.
 
 use super::fhog::{Fhog, PLANES};
+use super::simd::avx2_dispatch;
 use super::svd::SeparablePair;
 
 /// One separable term of a filter bank: a row filter and a column filter on one plane.
@@ -140,22 +141,24 @@ pub(crate) fn saliencies(banks: &[&FilterBank], feats: &Fhog, outs: &mut [Salien
     }
 }
 
-/// Copies a plane into `scratch.quads`, 4 rows interleaved (rows past the end are zeros), and
-/// notes which row groups are all zeros.
-fn interleave_rows(plane: &[f32], nr: usize, nc: usize, scratch: &mut Scratch) {
-    let groups = nr.div_ceil(4);
-    scratch.quads.clear();
-    scratch.quads.resize(groups * nc * 4, 0.0);
-    scratch.zero_groups.clear();
-    for (group, dst) in scratch.quads.chunks_exact_mut(nc * 4).enumerate() {
-        let mut zero = true;
-        for j in 0..4.min(nr - group * 4) {
-            for (quad, &v) in dst.chunks_exact_mut(4).zip(&plane[(group * 4 + j) * nc..][..nc]) {
-                quad[j] = v;
-                zero &= v == 0.0;
+avx2_dispatch! {
+    /// Copies a plane into `scratch.quads`, 4 rows interleaved (rows past the end are zeros), and
+    /// notes which row groups are all zeros.
+    fn interleave_rows(plane: &[f32], nr: usize, nc: usize, scratch: &mut Scratch) {
+        let groups = nr.div_ceil(4);
+        scratch.quads.clear();
+        scratch.quads.resize(groups * nc * 4, 0.0);
+        scratch.zero_groups.clear();
+        for (group, dst) in scratch.quads.chunks_exact_mut(nc * 4).enumerate() {
+            let mut zero = true;
+            for j in 0..4.min(nr - group * 4) {
+                for (quad, &v) in dst.chunks_exact_mut(4).zip(&plane[(group * 4 + j) * nc..][..nc]) {
+                    quad[j] = v;
+                    zero &= v == 0.0;
+                }
             }
+            scratch.zero_groups.push(zero);
         }
-        scratch.zero_groups.push(zero);
     }
 }
 
@@ -232,6 +235,7 @@ fn correlate10<const STRIDE: usize>(
 }
 
 /// `correlate` with its two flags as constants, so each loop is compiled without branches.
+#[inline(always)]
 fn correlate_with<const STRIDE: usize>(
     input: &[f32],
     taps: &[f32],
@@ -247,45 +251,47 @@ fn correlate_with<const STRIDE: usize>(
     }
 }
 
-/// One separable term on the plane in `scratch.quads`: the row pass over every row group
-/// (4 rows at once), stored column by column, then the column pass over the valid area.
-fn separable(
-    nr: usize,
-    nc: usize,
-    area: Area,
-    term: &Term,
-    out: &mut [f32],
-    scratch: &mut Scratch,
-    accumulate: bool,
-) {
-    let (vc, split) = (area.cols(), simd_cols(area));
-    let Scratch { quads, zero_groups, group_out, columns } = scratch;
-    // Slack: the last column's scratch rows (and the last row group's) run a few values past.
-    columns.resize(vc * nr + term.col.len().max(4), 0.0);
-    group_out.resize(vc * 4, 0.0);
-    // Columns are `nr` rows apart, so the last row group's quads spill into the next column's
-    // first rows; going down from the last group, the first group then overwrites them.
-    for (group, &zero) in zero_groups.iter().enumerate().rev() {
-        if zero {
-            for c in 0..vc {
-                columns[c * nr + group * 4..][..4].fill(0.0);
+avx2_dispatch! {
+    /// One separable term on the plane in `scratch.quads`: the row pass over every row group
+    /// (4 rows at once), stored column by column, then the column pass over the valid area.
+    fn separable(
+        nr: usize,
+        nc: usize,
+        area: Area,
+        term: &Term,
+        out: &mut [f32],
+        scratch: &mut Scratch,
+        accumulate: bool,
+    ) {
+        let (vc, split) = (area.cols(), simd_cols(area));
+        let Scratch { quads, zero_groups, group_out, columns } = scratch;
+        // Slack: the last column's scratch rows (and the last row group's) run a few values past.
+        columns.resize(vc * nr + term.col.len().max(4), 0.0);
+        group_out.resize(vc * 4, 0.0);
+        // Columns are `nr` rows apart, so the last row group's quads spill into the next column's
+        // first rows; going down from the last group, the first group then overwrites them.
+        for (group, &zero) in zero_groups.iter().enumerate().rev() {
+            if zero {
+                for c in 0..vc {
+                    columns[c * nr + group * 4..][..4].fill(0.0);
+                }
+                continue;
             }
-            continue;
+            // Output column first_col + c reads input columns c.. (4 values per column).
+            let input = &quads[group * nc * 4..][..nc * 4];
+            let (simd, tail) = group_out.split_at_mut(split * 4);
+            correlate_with::<4>(input, &term.row, simd, true, false);
+            correlate_with::<4>(&input[split * 4..], &term.row, tail, false, false);
+            for (c, quad) in group_out.chunks_exact(4).enumerate() {
+                columns[c * nr + group * 4..][..4].copy_from_slice(quad);
+            }
         }
-        // Output column first_col + c reads input columns c.. (4 values per column).
-        let input = &quads[group * nc * 4..][..nc * 4];
-        let (simd, tail) = group_out.split_at_mut(split * 4);
-        correlate_with::<4>(input, &term.row, simd, true, false);
-        correlate_with::<4>(&input[split * 4..], &term.row, tail, false, false);
-        for (c, quad) in group_out.chunks_exact(4).enumerate() {
-            columns[c * nr + group * 4..][..4].copy_from_slice(quad);
-        }
+        // All columns in one sweep, each column's scratch rows included (reading into the next
+        // column): two long loops rather than one short one per column.
+        let (simd, tail) = out[..vc * nr].split_at_mut(split * nr);
+        correlate_with::<1>(columns, &term.col, simd, true, accumulate);
+        correlate_with::<1>(&columns[split * nr..], &term.col, tail, false, accumulate);
     }
-    // All columns in one sweep, each column's scratch rows included (reading into the next
-    // column): two long loops rather than one short one per column.
-    let (simd, tail) = out[..vc * nr].split_at_mut(split * nr);
-    correlate_with::<1>(columns, &term.col, simd, true, accumulate);
-    correlate_with::<1>(&columns[split * nr..], &term.col, tail, false, accumulate);
 }
 
 /// One full filter (dlib's `float_spatially_filter_image`): the interleaved sums run across

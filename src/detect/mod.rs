@@ -19,6 +19,7 @@ mod predictor;
 mod predictor_model;
 mod pyramid;
 mod serialize;
+mod simd;
 mod svd;
 mod types;
 

@@ -5,6 +5,7 @@
 //! Pixel values and sizes match dlib exactly, including its float rounding, because the fHOG
 //! features (and so the scores) are computed from them.
 
+use super::simd::avx2_dispatch;
 use super::types::FaceBox;
 
 /// An 8-bit RGB image stored as three planes (red, green, blue), each row-major. Planes make
@@ -116,6 +117,7 @@ impl Gathered {
 
     /// Gathers source row `row` (`values`), converting it to `f32` first in one vectorised
     /// pass so the gathers are plain loads.
+    #[inline(always)]
     fn fill(&mut self, row: usize, values: &[u8], plan: &ColumnPlan) {
         self.row = row;
         self.converted.clear();
@@ -136,6 +138,7 @@ impl Gathered {
 
 /// Makes `slots` hold source rows `top` and `bottom` (reusing what is there: consecutive output
 /// rows share source rows) and returns their indices.
+#[inline(always)]
 fn fetch(
     slots: &mut [Gathered; 2],
     top: usize,
@@ -176,53 +179,55 @@ fn truncate_to_byte(v: f32) -> u8 {
     ((floor + MAGIC).to_bits() & 0xFF) as u8
 }
 
-/// dlib's `resize_image(in, out, interpolate_bilinear())` for RGB images: every output pixel
-/// samples the input at `(c·(in_w-1)/(out_w-1), r·(in_h-1)/(out_h-1))`, and channel values are
-/// truncated, not rounded.
-pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
-    let mut out = Planar { width: out_w, height: out_h, channels: Default::default() };
-    for channel in &mut out.channels {
-        *channel = vec![0; out_w * out_h];
-    }
-    if out_w == 0 || out_h == 0 || src.width == 0 || src.height == 0 {
-        return out;
-    }
-    let plan = ColumnPlan::new(src.width, out_w);
-    let simd = plan.simd();
-    let mut slots: [[Gathered; 2]; 3] = std::array::from_fn(|_| [Gathered::new(simd), Gathered::new(simd)]);
-    let y_scale = (src.height as f64 - 1.0) / (out_h.max(2) as f64 - 1.0);
-    let last_row = src.height - 1;
-    let mut y = -y_scale;
-    for r in 0..out_h {
-        y += y_scale;
-        let top = (y.floor().max(0.0) as usize).min(last_row);
-        let bottom = (top + 1).min(last_row);
-        let tb_frac = y - top as f64;
-        let (tb, inv_tb) = (tb_frac as f32, (1.0 - tb_frac) as f32);
-        for ((plane, out_plane), slots) in src.channels.iter().zip(&mut out.channels).zip(&mut slots) {
-            let out_row = &mut out_plane[r * out_w..][..out_w];
-            let (u, l) = fetch(slots, top, bottom, plane, src.width, &plan);
-            let (upper, lower) = (&slots[u], &slots[l]);
-            let (inv_frac, frac) = (&plan.inv_frac[..simd], &plan.frac[..simd]);
-            let (ul, ur, ll, lr) =
-                (&upper.left[..simd], &upper.right[..simd], &lower.left[..simd], &lower.right[..simd]);
-            for (i, o) in out_row[..simd].iter_mut().enumerate() {
-                // The corner weights as dlib forms them: vertical × horizontal, in `float`.
-                let (tl, tr) = (inv_tb * inv_frac[i], inv_tb * frac[i]);
-                let (bl, br) = (tb * inv_frac[i], tb * frac[i]);
-                *o = truncate_to_byte(tl * ul[i] + tr * ur[i] + bl * ll[i] + br * lr[i]);
-            }
-            let (upper_px, lower_px) =
-                (&plane[top * src.width..][..src.width], &plane[bottom * src.width..][..src.width]);
-            let tail = plan.left.iter().zip(&plan.right).skip(simd).zip(&plan.tail);
-            for (o, ((&li, &ri), &lr)) in out_row[simd..].iter_mut().zip(tail) {
-                let top_mix = (1.0 - lr) * f64::from(upper_px[li]) + lr * f64::from(upper_px[ri]);
-                let bottom_mix = (1.0 - lr) * f64::from(lower_px[li]) + lr * f64::from(lower_px[ri]);
-                *o = ((1.0 - tb_frac) * top_mix + tb_frac * bottom_mix) as u8;
+avx2_dispatch! {
+    /// dlib's `resize_image(in, out, interpolate_bilinear())` for RGB images: every output pixel
+    /// samples the input at `(c·(in_w-1)/(out_w-1), r·(in_h-1)/(out_h-1))`, and channel values are
+    /// truncated, not rounded.
+    pub(crate) fn resize_rgb(src: &Planar, out_w: usize, out_h: usize) -> Planar {
+        let mut out = Planar { width: out_w, height: out_h, channels: Default::default() };
+        for channel in &mut out.channels {
+            *channel = vec![0; out_w * out_h];
+        }
+        if out_w == 0 || out_h == 0 || src.width == 0 || src.height == 0 {
+            return out;
+        }
+        let plan = ColumnPlan::new(src.width, out_w);
+        let simd = plan.simd();
+        let mut slots: [[Gathered; 2]; 3] = std::array::from_fn(|_| [Gathered::new(simd), Gathered::new(simd)]);
+        let y_scale = (src.height as f64 - 1.0) / (out_h.max(2) as f64 - 1.0);
+        let last_row = src.height - 1;
+        let mut y = -y_scale;
+        for r in 0..out_h {
+            y += y_scale;
+            let top = (y.floor().max(0.0) as usize).min(last_row);
+            let bottom = (top + 1).min(last_row);
+            let tb_frac = y - top as f64;
+            let (tb, inv_tb) = (tb_frac as f32, (1.0 - tb_frac) as f32);
+            for ((plane, out_plane), slots) in src.channels.iter().zip(&mut out.channels).zip(&mut slots) {
+                let out_row = &mut out_plane[r * out_w..][..out_w];
+                let (u, l) = fetch(slots, top, bottom, plane, src.width, &plan);
+                let (upper, lower) = (&slots[u], &slots[l]);
+                let (inv_frac, frac) = (&plan.inv_frac[..simd], &plan.frac[..simd]);
+                let (ul, ur, ll, lr) =
+                    (&upper.left[..simd], &upper.right[..simd], &lower.left[..simd], &lower.right[..simd]);
+                for (i, o) in out_row[..simd].iter_mut().enumerate() {
+                    // The corner weights as dlib forms them: vertical × horizontal, in `float`.
+                    let (tl, tr) = (inv_tb * inv_frac[i], inv_tb * frac[i]);
+                    let (bl, br) = (tb * inv_frac[i], tb * frac[i]);
+                    *o = truncate_to_byte(tl * ul[i] + tr * ur[i] + bl * ll[i] + br * lr[i]);
+                }
+                let (upper_px, lower_px) =
+                    (&plane[top * src.width..][..src.width], &plane[bottom * src.width..][..src.width]);
+                let tail = plan.left.iter().zip(&plan.right).skip(simd).zip(&plan.tail);
+                for (o, ((&li, &ri), &lr)) in out_row[simd..].iter_mut().zip(tail) {
+                    let top_mix = (1.0 - lr) * f64::from(upper_px[li]) + lr * f64::from(upper_px[ri]);
+                    let bottom_mix = (1.0 - lr) * f64::from(lower_px[li]) + lr * f64::from(lower_px[ri]);
+                    *o = ((1.0 - tb_frac) * top_mix + tb_frac * bottom_mix) as u8;
+                }
             }
         }
+        out
     }
-    out
 }
 
 /// One level down dlib's `pyramid_down<6>`: `⌊5·size/6⌋` in each direction, bilinear.
