@@ -5,6 +5,7 @@ use glam::Vec2;
 
 use super::predictor_model::{parse, Cascade, Model, Split, Tree};
 use super::serialize::{FormatError, Reader};
+use super::simd::avx2_dispatch;
 use super::types::{FaceBox, GreyImage};
 
 /// A loaded dlib 68-point (or any-point) shape predictor.
@@ -63,10 +64,11 @@ impl ShapePredictor {
         let to_image = BoxTransform::new(face);
         let mut shape = self.model.initial_shape.clone();
         let mut features = vec![0i16; self.model.max_features];
+        let mut pixels = vec![0usize; self.model.max_features];
         let mut chosen_leaves = Vec::new();
         for cascade in &self.model.cascades {
             let features = &mut features[..cascade.features.len()];
-            self.sample_features(image, &to_image, &shape, cascade, features);
+            self.sample_features(image, &to_image, &shape, cascade, features, &mut pixels);
             chosen_leaves.clear();
             self.leaf_starts(&self.model.trees[cascade.trees.clone()], features, &mut chosen_leaves);
             add_leaves(&mut shape, self.model.leaves.values(), &chosen_leaves);
@@ -75,6 +77,8 @@ impl ShapePredictor {
     }
 
     /// The feature pixel intensities of one cascade, as dlib's `extract_feature_pixel_values`.
+    /// Every position first, then every read: the image is mostly out of cache by now, and
+    /// a loop of loads alone keeps many of them in flight.
     fn sample_features(
         &self,
         image: &GreyImage,
@@ -82,15 +86,19 @@ impl ShapePredictor {
         shape: &[f32],
         cascade: &Cascade,
         values: &mut [i16],
+        at: &mut [usize],
     ) {
         let m = self.similarity_to(shape);
-        for (value, pixel) in values.iter_mut().zip(&self.model.features[cascade.features.clone()]) {
+        for (at, pixel) in at.iter_mut().zip(&self.model.features[cascade.features.clone()]) {
             let [dx, dy] = pixel.delta;
             let anchor = 2 * pixel.anchor as usize;
             let x = m[0][0] * dx + m[0][1] * dy + shape[anchor];
             let y = m[1][0] * dx + m[1][1] * dy + shape[anchor + 1];
             let (px, py) = to_image.apply(f64::from(x), f64::from(y));
-            *value = i16::from(intensity_at(image, px, py));
+            *at = pixel_index(image, px, py);
+        }
+        for (value, &at) in values.iter_mut().zip(&*at) {
+            *value = image.pixels.get(at).map_or(0, |&p| i16::from(p));
         }
     }
 
@@ -169,19 +177,22 @@ impl ShapePredictor {
     }
 }
 
-/// Adds the leaves starting at `starts` to `shape`, in their order, as dlib's
-/// `current_shape += tree(...)` does tree by tree. Each value still sees the same additions
-/// in the same order, but going through a few dozen trees once per group of values keeps
-/// many leaves' memory loads in flight at once: the leaves do not fit in cache, and waiting
-/// for them is most of the time a prediction takes.
-fn add_leaves(shape: &mut [f32], leaves: &[f32], starts: &[usize]) {
-    const TREES_AT_ONCE: usize = 32;
-    for group in starts.chunks(TREES_AT_ONCE) {
-        add_leaf_group(shape, leaves, group);
+avx2_dispatch! {
+    /// Adds the leaves starting at `starts` to `shape`, in their order, as dlib's
+    /// `current_shape += tree(...)` does tree by tree. Each value still sees the same additions
+    /// in the same order, but going through a few dozen trees once per group of values keeps
+    /// many leaves' memory loads in flight at once: the leaves do not fit in cache, and waiting
+    /// for them is most of the time a prediction takes.
+    fn add_leaves(shape: &mut [f32], leaves: &[f32], starts: &[usize]) {
+        const TREES_AT_ONCE: usize = 32;
+        for group in starts.chunks(TREES_AT_ONCE) {
+            add_leaf_group(shape, leaves, group);
+        }
     }
 }
 
 /// `add_leaves` for one group of trees, sixteen values at a time.
+#[inline(always)]
 fn add_leaf_group(shape: &mut [f32], leaves: &[f32], starts: &[usize]) {
     const LANES: usize = 16;
     let dims = shape.len();
@@ -205,6 +216,7 @@ fn add_leaf_group(shape: &mut [f32], leaves: &[f32], starts: &[usize]) {
 }
 
 /// `shape += leaf`, element by element (a plain loop the compiler vectorises).
+#[inline(always)]
 fn add_to(shape: &mut [f32], leaf: &[f32]) {
     for (s, l) in shape.iter_mut().zip(leaf) {
         *s += l;
@@ -213,15 +225,18 @@ fn add_to(shape: &mut [f32], leaf: &[f32]) {
 
 /// The intensity of the pixel nearest `(x, y)` (dlib rounds with `floor(v + 0.5)`), or 0
 /// outside the image or for a non-finite position.
+#[cfg(test)]
 fn intensity_at(image: &GreyImage, x: f64, y: f64) -> u8 {
+    image.pixels.get(pixel_index(image, x, y)).copied().unwrap_or(0)
+}
+
+/// The index in `image.pixels` of the pixel nearest `(x, y)`, or `usize::MAX` outside the
+/// image or for a non-finite position.
+fn pixel_index(image: &GreyImage, x: f64, y: f64) -> usize {
     let (Some(column), Some(row)) = (nearest_index(x, image.width), nearest_index(y, image.height)) else {
-        return 0;
+        return usize::MAX;
     };
-    row.checked_mul(image.width)
-        .and_then(|start| start.checked_add(column))
-        .and_then(|i| image.pixels.get(i))
-        .copied()
-        .unwrap_or(0)
+    row.checked_mul(image.width).and_then(|start| start.checked_add(column)).unwrap_or(usize::MAX)
 }
 
 /// `floor(v + 0.5)` when that lies in `0..size`: then `v + 0.5` is in `[0, size)` and
@@ -305,6 +320,7 @@ fn centred_points(shape: &[f32]) -> (Vec<[f64; 2]>, f64) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::simd;
     use super::*;
 
     /// Writes dlib's compact integer: a control byte (bit 7 negative, low bits byte count),
@@ -530,6 +546,24 @@ mod tests {
             }
         }
         assert_eq!(predictor.similarity_to(&predictor.model.initial_shape), [[1.0, 0.0], [0.0, 1.0]]);
+    }
+
+    #[test]
+    fn leaves_add_up_the_same_on_avx2_and_baseline() {
+        // 68 parts, as dlib's model: whole 16-value groups and a tail.
+        let dims = 136;
+        let leaves: Vec<f32> = (0..dims * 50).map(|i| ((i * 7919) % 2001) as f32 * 1e-4 - 0.1).collect();
+        let starts: Vec<usize> = (0..45).map(|t| (t * 13) % 50 * dims).collect();
+        let start: Vec<f32> = (0..dims).map(|i| i as f32 * 0.01).collect();
+        let mut tree_by_tree = start.clone();
+        for &s in &starts {
+            add_to(&mut tree_by_tree, &leaves[s..s + dims]);
+        }
+        for avx2 in [false, true] {
+            let mut shape = start.clone();
+            simd::with_avx2(avx2, || add_leaves(&mut shape, &leaves, &starts));
+            assert!(shape.iter().zip(&tree_by_tree).all(|(a, b)| a.to_bits() == b.to_bits()), "avx2 {avx2}");
+        }
     }
 
     #[test]
