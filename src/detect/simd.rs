@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 static MODE: AtomicU8 = AtomicU8::new(0);
 
 /// Whether the AVX2 variants run: where the CPU has AVX2 (unless a test says otherwise).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 #[inline]
 pub(crate) fn avx2() -> bool {
     match MODE.load(Ordering::Relaxed) {
@@ -20,6 +21,7 @@ pub(crate) fn avx2() -> bool {
     }
 }
 
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 fn cpu_has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::arch::is_x86_feature_detected!("avx2");
