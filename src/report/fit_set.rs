@@ -12,9 +12,11 @@ use glam::Vec2;
 
 use crate::landmarks::{Landmarks, COUNT};
 use crate::mapper::features::measure;
+use crate::mapper::features::Features;
 use crate::mapper::fit::{self, FitError, FitSample, FitSettings, Fitted, PoseSample, GAMMA};
 use crate::mapper::fit_frontal::{fit_frontal, DepthGroup};
 use crate::mapper::profile::ALL_RULES;
+use crate::mapper::seed::RuleInputs;
 use crate::mapper::{Calibration, Profile, Seed, SeedVariant, Smoothing};
 use crate::pose::HeadPose;
 
@@ -196,39 +198,34 @@ pub fn fit_samples(
     profile: &Profile,
     variant: SeedVariant,
 ) -> Result<Vec<FitSample>, RoundTripError> {
-    let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = frames
-        .groups
-        .par_iter()
-        .map(|(calibration, frames)| {
-            let seed = Seed::new(profile, calibration, &Smoothing::None)
-                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
-            let seed = seed.with_variant(variant);
-            Ok(frames
-                .iter()
-                .map(|f| FitSample {
-                    inputs: seed.rule_inputs(&seed.measure(&f.landmarks)),
-                    truth: f.truth,
-                    control: f.control,
-                })
-                .collect())
-        })
-        .collect();
-    Ok(per_group?.into_iter().flatten().collect())
+    samples_by(frames, profile, variant, Seed::rule_inputs)
 }
 
 /// [`fit_samples`] of the pose-compensated seed, but every rule measured as the seed writes it
 /// ([`Seed::rule_inputs_as`]).
 fn seed_rule_samples(frames: &FitFrames, profile: &Profile) -> Result<Vec<FitSample>, RoundTripError> {
+    samples_by(frames, profile, SeedVariant::PoseCompensated, |seed, f| seed.rule_inputs_as(f, true))
+}
+
+/// Each frame's rule inputs by `inputs` (from the `variant` seed calibrated on the frame's group,
+/// and the frame's measures), with its truth and control flag.
+fn samples_by(
+    frames: &FitFrames,
+    profile: &Profile,
+    variant: SeedVariant,
+    inputs: impl Fn(&Seed, &Features) -> RuleInputs + Sync,
+) -> Result<Vec<FitSample>, RoundTripError> {
     let per_group: Result<Vec<Vec<FitSample>>, RoundTripError> = frames
         .groups
         .par_iter()
         .map(|(calibration, frames)| {
             let seed = Seed::new(profile, calibration, &Smoothing::None)
-                .map_err(|e| RoundTripError::Seed(e.to_string()))?;
+                .map_err(|e| RoundTripError::Seed(e.to_string()))?
+                .with_variant(variant);
             Ok(frames
                 .iter()
                 .map(|f| FitSample {
-                    inputs: seed.rule_inputs_as(&seed.measure(&f.landmarks), true),
+                    inputs: inputs(&seed, &seed.measure(&f.landmarks)),
                     truth: f.truth,
                     control: f.control,
                 })
