@@ -11,6 +11,7 @@ pub mod calibration;
 pub mod features;
 pub mod fit;
 pub(crate) mod fit_frontal;
+mod fit_rotation;
 pub mod frontal;
 pub mod input;
 mod kind;

@@ -389,6 +389,12 @@ impl Profile {
     }
 }
 
+/// A fitted profile value rounded to 1e-5, so that the profile JSON stays short and the value
+/// stored is the value the fit scored.
+pub(super) fn quantise(v: f64) -> f32 {
+    ((v * 1e5).round() / 1e5) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
