@@ -2,7 +2,9 @@
 //! frame rate from their timestamps, a warning when that lead-in moves, and its JSON file.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use crate::input::FileError;
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
@@ -139,22 +141,9 @@ pub enum CalibrationError {
         /// The timestamp.
         t: f64,
     },
-    /// The file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The file is not a calibration.
-    #[error("{path}: {problem}")]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        problem: String,
-    },
+    /// The file could not be read, or is not a calibration.
+    #[error(transparent)]
+    File(#[from] FileError),
 }
 
 /// A calibration and what was suspicious about its lead-in.
@@ -260,8 +249,10 @@ impl Calibration {
     /// The file cannot be read, is not a calibration, or holds non-finite or missing values.
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
         let text = crate::input::read_text(path, crate::input::Cap::Text)
-            .map_err(|source| CalibrationError::Io { path: path.to_path_buf(), source })?;
-        let invalid = |problem: String| CalibrationError::Invalid { path: path.to_path_buf(), problem };
+            .map_err(|source| FileError::Io { path: path.to_path_buf(), source })?;
+        let invalid = |problem: String| {
+            CalibrationError::from(FileError::Invalid { path: path.to_path_buf(), problem })
+        };
         let value = crate::input::json::parse(&text).map_err(|e| invalid(e.to_string()))?;
         if value.get("format").and_then(serde_json::Value::as_str) == Some(super::solve::FORMAT) {
             return Err(invalid(

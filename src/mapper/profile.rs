@@ -2,7 +2,9 @@
 //! global bias C, with a default profile and its JSON form (so `fit` can fill and ship one).
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use crate::input::FileError;
 
 use serde::{Deserialize, Serialize};
 
@@ -189,22 +191,9 @@ pub struct Profile {
 /// Why a profile cannot be used or read.
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
-    /// The file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The file is not a profile.
-    #[error("{path}: {problem}")]
-    Invalid {
-        /// The file (empty for in-memory text).
-        path: PathBuf,
-        /// What is wrong.
-        problem: String,
-    },
+    /// The file could not be read, or is not a profile (the path is empty for in-memory text).
+    #[error(transparent)]
+    File(#[from] FileError),
     /// `rel` parameters of a shape that has no rule.
     #[error("{0} is not a rule output of the seed mapper (it is bound or held at 0)")]
     NotARule(Blendshape),
@@ -331,7 +320,8 @@ impl Profile {
     /// # Errors
     /// Not JSON, an unknown or non-rule output name, a missing rule output, degenerate parameters.
     pub fn from_json_str(text: &str, path: &Path) -> Result<Self, ProfileError> {
-        let invalid = |problem: String| ProfileError::Invalid { path: path.to_path_buf(), problem };
+        let invalid =
+            |problem: String| ProfileError::from(FileError::Invalid { path: path.to_path_buf(), problem });
         let file: ProfileFile = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
         if !(file.bias.is_finite()
             && file.rotation.range_deg > 0.0
@@ -384,7 +374,7 @@ impl Profile {
     /// See [`Profile::from_json_str`], or the file cannot be read.
     pub fn load(path: &Path) -> Result<Self, ProfileError> {
         let text = crate::input::read_text(path, crate::input::Cap::Text)
-            .map_err(|source| ProfileError::Io { path: path.to_path_buf(), source })?;
+            .map_err(|source| FileError::Io { path: path.to_path_buf(), source })?;
         Self::from_json_str(&text, path)
     }
 }
