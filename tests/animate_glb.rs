@@ -3,8 +3,11 @@
 //! input's weights (by target name) and head pose within 1e-6; `synth`'s `truth` works as `map`'s
 //! `weights` do; bad input exits 2 naming the line and writes nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod cli_support;
+
+use cli_support::{ok, run, temp_dir};
+
+use std::path::Path;
 
 use glam::{Quat, Vec3};
 use gltf::animation::util::ReadOutputs;
@@ -12,21 +15,6 @@ use gltf::animation::Property;
 use serde_json::Value;
 use yanimoji::avatar::{self, MorphWeights};
 use yanimoji::{Blendshape, HeadPose};
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-animate-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
-}
-
-fn ok(out: &Output) {
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-}
 
 /// A LINEAR sample of `values` (`stride` floats a key) at `t`.
 fn sample(times: &[f32], values: &[f32], stride: usize, t: f32) -> Vec<f32> {

@@ -2,29 +2,16 @@
 //! column, what the JSON Lines of the same run say (weights under their ARKit names, head angles in
 //! radians, timecodes that read back to `t`).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod cli_support;
+
+use cli_support::{ok, run, temp_dir};
+
+use std::path::Path;
 
 use serde_json::Value;
 use yanimoji::output::curves::livelink::{self, parse_timecode};
 use yanimoji::output::curves::ARKIT_LOCATIONS;
 use yanimoji::Blendshape;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-map-formats-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs");
-    out
-}
-
-fn ok(out: &Output) {
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-}
 
 /// A 75-frame, 30 fps synth sequence with head motion and expressions, mapped to `format`.
 fn mapped(dir: &Path, format: &str) -> String {

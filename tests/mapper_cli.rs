@@ -1,23 +1,16 @@
 //! `yanimoji map` through the binary: good sequences map, every kind of bad input exits 2 naming
 //! the file and line and leaves no output, a single bad frame late in a sequence is skipped.
 
+mod cli_support;
+
+use cli_support::{run, temp_dir};
+
 mod mapper_common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
 use mapper_common as face;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-mapper-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
-}
 
 /// `yanimoji map --in INPUT --out OUTPUT <options>`.
 fn map(input: &Path, output: &Path, options: &[&str]) -> Output {

@@ -3,26 +3,15 @@
 //! every frame within its palette's error, and `--video` without `ffmpeg` is a clear error before
 //! anything is rendered.
 
+mod cli_support;
+
+use cli_support::{ok, run, temp_dir};
+
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use image::AnimationDecoder;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-render-animation-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
-}
-
-fn ok(out: &Output) {
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-}
 
 const SMALL: [&str; 6] = ["--size", "48x40", "--spp", "1", "--seed", "3"];
 

@@ -2,18 +2,15 @@
 //! ends with frames byte-identical to an uninterrupted run, re-renders a frame that does not
 //! decode, and leaves no temporary file behind.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+mod cli_support;
+
+use cli_support::{ok, temp_dir};
+
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 const FRAMES: usize = 12;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-render-resume-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn render(seq: &Path, out: &Path, extra: &[&str]) -> Command {
     let mut command = Command::new(env!("CARGO_BIN_EXE_yanimoji"));
@@ -33,10 +30,6 @@ fn render(seq: &Path, out: &Path, extra: &[&str]) -> Command {
         .arg(out)
         .args(extra);
     command
-}
-
-fn ok(out: &Output) {
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 fn names(dir: &Path) -> Vec<String> {

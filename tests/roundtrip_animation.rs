@@ -2,30 +2,18 @@
 //! `synth` sequence, three panels wide, byte-identical from run to run; a bad line is an error
 //! naming file:line that writes nothing.
 
+mod cli_support;
+
+use cli_support::{ok, run, temp_dir};
+
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use image::AnimationDecoder;
 
 const FRAMES: u32 = 40;
 const SIZE: u32 = 96;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("yanimoji-roundtrip-animation-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().expect("the binary runs")
-}
-
-fn ok(out: &Output) {
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-}
 
 /// A two-second synth sequence: a neutral first second, then an expression and a head turn.
 fn synth(dir: &Path) -> PathBuf {
