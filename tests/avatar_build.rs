@@ -159,9 +159,11 @@ fn anchors_are_mirror_symmetric_and_anatomically_ordered() {
     assert!(p[37].y > p[41].y && p[38].y > p[40].y, "upper lid above lower lid");
     assert!(p[51].y > p[62].y && p[62].y > p[66].y && p[66].y > p[57].y, "lip contours stack");
     for i in 0..8 {
-        // Down the outline towards the chin, never outwards (0 and 1 may share the face's width).
+        // Down the outline towards the chin, never outwards, but from 0 (level with the eye
+        // corners) to 1 the outline may still widen a little to the cheekbones.
+        let widening_m = if i == 0 { 0.004 } else { 1e-4 };
         assert!(
-            p[i].x <= p[i + 1].x + 1e-4 && p[i].y > p[i + 1].y,
+            p[i].x <= p[i + 1].x + widening_m && p[i].y > p[i + 1].y,
             "jaw {i} → {} runs down to the chin",
             i + 1
         );

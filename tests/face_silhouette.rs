@@ -243,11 +243,12 @@ fn frontal_points_stay_on_the_anchors_which_are_the_outline() {
     check_poses([params], 0);
     let (anchored, silhouette) =
         (landmarks(&params, Contour::Anchored), landmarks(&params, Contour::Silhouette));
-    // The avatar's jaw anchors lie on its frontal outline, 0 and 16 up to 1.7 px inside it (the
-    // face's edge in front of the ears, measured by ray casting).
+    // The avatar's jaw anchors lie on its frontal outline: 0 and 16 up to 1.7 px inside it (the
+    // face's edge in front of the ears, measured by ray casting), 7 and 9 beside the chin up to
+    // 2.8 px (the frontmost skin by the outline's arc, where the jaw turns under).
     for j in 0..17 {
         let d = anchored.point(j).distance(silhouette.point(j));
-        assert!(d < 2.0, "frontal jaw {j} moved {d} px");
+        assert!(d < 3.0, "frontal jaw {j} moved {d} px");
     }
 }
 

@@ -13,9 +13,9 @@ use Feature as F;
 /// unit of chin drop. An opening beyond that is the lips' own (a funnel's, which the pucker rule
 /// discounts).
 pub const LIP_GAP_PER_CHIN: f32 = 3.45;
-/// JawOpen narrows the lower jaw line (4–12 plus 5–11) by 0.084 iod per 0.109 of chin drop;
-/// JawFwd widens it by 0.038 while dropping the chin only 0.017.
-pub const JAW_WIDTH_PER_CHIN: f32 = 0.77;
+/// JawOpen narrows the lower jaw line (4–12 plus 5–11) by 0.073 iod per 0.108 of chin drop;
+/// JawFwd widens it by 0.033 while dropping the chin only 0.017.
+pub const JAW_WIDTH_PER_CHIN: f32 = 0.68;
 /// LipsStretch moves the corner out 0.091 iod and down 0.022; a smile moves it out 0.043 and up
 /// 0.084: the outward motion less half the rise is a stretch's, not a smile's.
 pub const STRETCH_RISE_SHARE: f32 = 0.5;

@@ -197,31 +197,27 @@ fn place(model: &Model) -> [Option<(u32, u32)>; 68] {
         };
     }
 
-    // Jaw 16..12 on the frontal outline at ear to jaw-angle heights: the widest vertex of each
-    // row in front of the ear (z > 15 mm, i.e. ≈ 45 mm behind the eye corners as in OpenFace's
-    // mean face), where the skin still faces outwards.
-    for (k, y) in [(16, -0.004), (15, -0.026), (14, -0.046), (13, -0.064), (12, -0.082)] {
-        let row = band_row_near(y);
-        let widest = (0..=n / 2)
-            .map(|j| skin.grid(row, j))
-            .filter(|&v| pos(v).z > 0.015)
-            .max_by(|&a, &b| pos(a).x.total_cmp(&pos(b).x));
-        set!(k, SKIN, widest.unwrap_or(0));
-    }
-    // 11..9 on an elliptical arc from 12 down to the chin 8 (the lower outline seen frontally):
-    // the frontmost skin vertex within 2.5 mm of each arc point in the frontal plane.
+    // Jaw 16..8 as iBUG 300-W annotates the outline (dlib's mean shape shows it): 16 on the
+    // frontal outline level with the outer eye corner, 8 at the bottom of the chin, 15..9 evenly
+    // spaced along the outline between them.
     let chin_row = (skin.mouth_row..skin.rows.len())
         .find(|&r| model.skin_normals[skin.grid(r, 0) as usize].z < 0.05)
         .unwrap_or(skin.mouth_row);
-    set!(8, SKIN, skin.grid(chin_row, 0));
-    let (angle_start, chin) = (pos(right[12].map_or(0, |r| r.1)), pos(skin.grid(chin_row, 0)));
-    for (k, angle_deg) in [(11, 22.5f64), (10, 45.0), (9, 67.5)] {
-        let (s, c) = angle_deg.to_radians().sin_cos();
-        let target = DVec3::new(angle_start.x * c, angle_start.y + (chin.y - angle_start.y) * s, 0.0);
-        let frontmost = (0..skin.closed.len() as u32)
-            .filter(|&v| pos(v).x >= 0.0 && (pos(v) - target).truncate().length() < 0.0025)
-            .max_by(|&a, &b| pos(a).z.total_cmp(&pos(b).z));
-        set!(k, SKIN, frontmost.unwrap_or(0));
+    let chin = skin.grid(chin_row, 0);
+    set!(8, SKIN, chin);
+    let outline = frontal_outline(model, pos(skin.grid(skin.eye_row, skin.eye_corner_cols.1)).y, chin);
+    let projected: Vec<DVec3> = outline.iter().map(|&v| frontal_projection(pos(v))).collect();
+    let mut along = vec![0.0];
+    for pair in projected.windows(2) {
+        along.push(along.last().copied().unwrap_or(0.0) + (pair[1] - pair[0]).length());
+    }
+    let total = along.last().copied().unwrap_or(0.0);
+    for (k, slot) in right.iter_mut().enumerate().take(17).skip(9) {
+        let wanted = total * (16 - k) as f64 / 8.0;
+        let nearest = (0..outline.len())
+            .min_by(|&a, &b| (along[a] - wanted).abs().total_cmp(&(along[b] - wanted).abs()))
+            .unwrap_or(0);
+        *slot = Some((SKIN, outline[nearest]));
     }
     // Brows 22..26 (inner to outer, +X) on the brow strip's upper edge.
     for (k, quarter) in [(22, 0), (23, 1), (24, 2), (25, 3)] {
@@ -274,12 +270,67 @@ fn place(model: &Model) -> [Option<(u32, u32)>; 68] {
     for (k, x) in [(57, 0.0), (56, 0.0085), (55, 0.019)] {
         set!(k, SKIN, at(band_row_near(MOUTH_Y - lower_lip_depth(x)), x));
     }
+    // As in dlib's mean shape: the inner corners 7.7 % of the mouth's width in from the outer
+    // ones, and 63, 65 straight below the upper lip's peak 52.
     let inner_col = |x: f64| column_near(skin.mouth_row, x).unwrap_or(0).min(corner - 1);
+    let corner_x = pos(skin.grid(skin.mouth_row, corner)).x;
     set!(62, SKIN, skin.grid(skin.mouth_row, 0));
-    set!(63, SKIN, skin.grid(skin.mouth_row, inner_col(0.012)));
-    set!(64, SKIN, skin.grid(skin.mouth_row, corner - 1));
+    set!(63, SKIN, skin.grid(skin.mouth_row, inner_col(0.0075)));
+    set!(64, SKIN, skin.grid(skin.mouth_row, inner_col(corner_x * (1.0 - 2.0 * 0.077))));
     set!(66, SKIN, skin.lower_copy(skin.mouth_row, 0).unwrap_or(0));
-    set!(65, SKIN, skin.lower_copy(skin.mouth_row, inner_col(0.012)).unwrap_or(0));
+    set!(65, SKIN, skin.lower_copy(skin.mouth_row, inner_col(0.0075)).unwrap_or(0));
 
     right
+}
+
+/// Distance of the viewpoint the frontal outline is seen from (on the +Z axis, metres): about
+/// where the generator's camera puts the face.
+const FRONTAL_VIEW_Z: f64 = 0.45;
+
+/// The lowest horizontal row the outline is taken from (metres): below it the jaw turns under
+/// towards the neck, and a row's furthest-out vertex would be the neck's.
+const OUTLINE_ROWS_BOTTOM_Y: f64 = -0.082;
+
+/// Where `p` appears to a camera on the +Z axis at [`FRONTAL_VIEW_Z`] (x and y over depth).
+fn frontal_projection(p: DVec3) -> DVec3 {
+    let depth = FRONTAL_VIEW_Z - p.z;
+    DVec3::new(p.x / depth, p.y / depth, 0.0)
+}
+
+/// The +X frontal outline from height `top_y` down to the chin vertex, top first: in each horizontal row,
+/// the vertex seen furthest out from the frontal viewpoint (in front of the ear); below the
+/// horizontal rows, where the outline turns in under the jaw, the frontmost vertex near each
+/// point of an elliptical arc from the lowest row's outline point to the chin.
+fn frontal_outline(model: &Model, top_y: f64, chin: u32) -> Vec<u32> {
+    let skin = &model.skin;
+    let n = skin.azimuths.len();
+    let pos = |v: u32| skin.part.positions[v as usize];
+    let outward = |v: u32| frontal_projection(pos(v)).x;
+    let mut outline: Vec<u32> = (0..skin.rows.len())
+        .filter(|&r| skin.rows[r].elevation_rad == 0.0 && skin.rows[r].origin_y <= top_y)
+        .filter(|&r| skin.rows[r].origin_y >= OUTLINE_ROWS_BOTTOM_Y)
+        .filter_map(|r| {
+            (0..=n / 2)
+                .map(|j| skin.grid(r, j))
+                .filter(|&v| pos(v).z > 0.0)
+                .max_by(|&a, &b| outward(a).total_cmp(&outward(b)))
+        })
+        .collect();
+    outline.sort_by(|&a, &b| pos(b).y.total_cmp(&pos(a).y));
+    outline.dedup();
+    let (start, end) = (pos(outline.last().copied().unwrap_or(chin)), pos(chin));
+    for step in 1..32 {
+        let (s, c) = (f64::from(step) / 32.0 * std::f64::consts::FRAC_PI_2).sin_cos();
+        let target = DVec3::new(start.x * c, start.y + (end.y - start.y) * s, 0.0);
+        let frontmost = (0..skin.closed.len() as u32)
+            .filter(|&v| pos(v).x >= 0.0 && (pos(v) - target).truncate().length() < 0.0025)
+            .max_by(|&a, &b| pos(a).z.total_cmp(&pos(b).z));
+        if let Some(v) = frontmost {
+            if outline.last() != Some(&v) {
+                outline.push(v);
+            }
+        }
+    }
+    outline.push(chin);
+    outline
 }

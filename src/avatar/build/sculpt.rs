@@ -122,6 +122,10 @@ pub fn head_sdf(p: DVec3) -> f64 {
     let socket = ellipsoid(p, v(EYE_CENTRE.x, 0.0005, 0.068), v(0.0155, 0.0135, 0.019));
     d = smax(d, -socket, 0.012);
     d = smin(d, sphere(p, EYE_CENTRE, LID_RADIUS_M), 0.009);
+    // The upper lid's fold (the orbital fat under the brow): without it the socket above the lid
+    // is a trench the brow shades, which a detector reads as the lid.
+    let fold = ellipsoid(p, v(EYE_CENTRE.x, 0.009, 0.058), v(0.016, 0.008, 0.012));
+    d = smin(d, fold, 0.008);
     // The ear: a flattened lobe on the side of the head with a bowl (the concha) on its outer
     // face; seen from the axis it stays star-shaped, so it is a relief rather than a free flap.
     let ear = ellipsoid(p, v(0.071, -0.014, -0.016), v(0.013, 0.029, 0.016));

@@ -186,7 +186,10 @@ mod tests {
         for frame in &lead_in {
             let out = offset.solve_single(frame);
             assert!(strongest(out.weights) < 1e-3, "{:?}", out.weights);
-            assert!(out.pose.rotation().angle_between(calibration.pose().rotation()) < 1e-4);
+            // From the quaternion difference's vector part: `angle_between`'s f32 acos cannot resolve
+            // angles under 7e-4 rad.
+            let angle = 2.0 * (out.pose.rotation().inverse() * calibration.pose().rotation()).xyz().length();
+            assert!(angle < 1e-4, "{angle} rad");
         }
         // The offsets lie in the lead-in's image plane (the generator's camera looks down −Z).
         let to_world = DMat3::from_quat(calibration.rotation);
