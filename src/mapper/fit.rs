@@ -36,8 +36,10 @@ pub const AMPLIFIER_MAX: f32 = 4.0;
 /// Range coverage: a rule's `max` is at most this times its own shape's full response (so a full
 /// expression reads 1 or more; see [`fit`]).
 pub const MAX_PER_FULL: f64 = 1.0;
-/// Range coverage: a rule's `ignore` is at most this times its own shape's full response.
-pub const IGNORE_PER_FULL: f64 = 0.25;
+/// Range coverage: a rule's `ignore` is at most this times its own shape's full response, so a
+/// tenth of the shape registers. Tuned on round-trip seed 5 (0.25, 0.15, 0.1, 0.05: frontal S+M
+/// mae_active 0.187, 0.185, 0.178, 0.184; the skill falls with it, frontally 0.55, 0.53, 0.50, 0.44).
+pub const IGNORE_PER_FULL: f64 = 0.1;
 
 /// Eq. 31: the share of zero-control outputs allowed at or above γ ([`FitSettings::control_share`]).
 /// On the posed fit set the largest 1 % are extreme poses the compensation leaves a residue on
@@ -426,9 +428,8 @@ fn fit_theta(
     // Range coverage (§4: the samples cover "the domain as well as range of f"): minimal slack
     // alone would switch off a rule whose measure also moves under other shapes (the smile's
     // mouth width under stretch, dimple and jaw), so θ is kept where a full-strength expression
-    // of the output's own shape reads at least ½ (`max` ≤ twice its measure) and does not fall in
-    // the dead zone (`ignore` ≤ half its measure). Tighter (reach 1, a third registers) raised
-    // MouthSmile's round-trip MAE from 0.07 to 0.11 through false positives.
+    // of the output's own shape reads 1 (`max` ≤ its measure, `MAX_PER_FULL`) and a tenth of it
+    // is past the dead zone (`IGNORE_PER_FULL`).
     let boxes: Vec<(Blendshape, f64, f64)> = shapes
         .iter()
         .map(|&shape| {
