@@ -103,8 +103,9 @@ fn the_neutral_pose_sweep_measures_where_the_detector_puts_each_point() {
     let (avatar, generator) = (bundled_support::avatar(), bundled_support::generator());
     let rig = DetectorRig::new(avatar, generator, detector());
     let anchored = neutral_sweep(&rig, Contour::Anchored).expect("faces found");
-    let outline = neutral_sweep(&rig, Contour::Silhouette).expect("faces found");
-    for sweep in [&anchored, &outline] {
+    let silhouette = neutral_sweep(&rig, Contour::Silhouette).expect("faces found");
+    let outline = neutral_sweep(&rig, Contour::Outline).expect("faces found");
+    for sweep in [&anchored, &silhouette, &outline] {
         assert_eq!((sweep.poses, sweep.missed), (15, 0), "every pose of the sweep is found");
         assert_eq!(sweep.point_iod.len(), 68);
         assert!(sweep.point_iod.iter().all(|v| (0.001..0.5).contains(v)), "{sweep:?}");
@@ -116,9 +117,13 @@ fn the_neutral_pose_sweep_measures_where_the_detector_puts_each_point() {
             assert!((iod - mean(range.clone())).abs() < 1e-4, "{iod} against {}", mean(range.clone()));
         }
     }
-    // The contour moves only the jaw line, and the outline is nearer where the detector puts it.
-    assert_eq!(anchored.point_iod[17..], outline.point_iod[17..]);
-    assert!(outline.jaw_iod < anchored.jaw_iod, "{} against {}", outline.jaw_iod, anchored.jaw_iod);
+    // The contour moves only the jaw line; the silhouette is nearer where the detector puts it,
+    // and spread evenly along it (as the annotation protocol spaces the jaw) nearer still.
+    for sweep in [&silhouette, &outline] {
+        assert_eq!(anchored.point_iod[17..], sweep.point_iod[17..]);
+    }
+    assert!(silhouette.jaw_iod < anchored.jaw_iod, "{} against {}", silhouette.jaw_iod, anchored.jaw_iod);
+    assert!(outline.jaw_iod < silhouette.jaw_iod, "{} against {}", outline.jaw_iod, silhouette.jaw_iod);
 }
 
 #[test]

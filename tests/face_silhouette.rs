@@ -284,3 +284,46 @@ fn same_parameters_same_points_on_any_thread_and_after_other_samples() {
     let elsewhere = std::thread::spawn(move || bits(generator().generate(&params(27.0)).unwrap().landmarks));
     assert_eq!(elsewhere.join().unwrap(), first);
 }
+
+#[test]
+fn the_outline_contour_is_the_silhouette_spread_evenly() {
+    for (yaw, pitch) in [(0.0, 0.0), (25.0, 5.0), (-30.0, -10.0)] {
+        let params = FaceParams { pose: HeadPose::from_degrees(yaw, pitch, 0.0), ..FaceParams::default() };
+        let (silhouette, outline) =
+            (landmarks(&params, Contour::Silhouette), landmarks(&params, Contour::Outline));
+        for j in [0, 8, 16] {
+            assert_eq!(outline.point(j), silhouette.point(j), "yaw {yaw}: end {j} moved");
+        }
+        for j in 17..68 {
+            assert_eq!(outline.point(j), silhouette.point(j), "yaw {yaw}: {j} is not a jaw point");
+        }
+        for (first, last) in [(0, 8), (8, 16)] {
+            // Each point's distance along the silhouette's polyline, which must be k/8 of it.
+            let line: Vec<Vec2> = (first..=last).map(|j| silhouette.point(j)).collect();
+            let length: f32 = line.windows(2).map(|w| w[0].distance(w[1])).sum();
+            let along = |p: Vec2| {
+                let mut walked = 0.0;
+                let mut best = (f32::MAX, 0.0);
+                for w in line.windows(2) {
+                    let seg = w[1] - w[0];
+                    let t = ((p - w[0]).dot(seg) / seg.length_squared().max(1e-12)).clamp(0.0, 1.0);
+                    let off = (w[0] + seg * t).distance(p);
+                    if off < best.0 {
+                        best = (off, walked + t * seg.length());
+                    }
+                    walked += seg.length();
+                }
+                best
+            };
+            for k in 1..8 {
+                let (off, at) = along(outline.point(first + k));
+                assert!(off < 1e-3, "yaw {yaw}: point {} is {off} px off the silhouette's line", first + k);
+                assert!(
+                    (at - length * k as f32 / 8.0).abs() < 1e-2,
+                    "yaw {yaw}: point {} at {at} of {length}",
+                    first + k
+                );
+            }
+        }
+    }
+}

@@ -62,7 +62,7 @@ fn detected_table(avatar: &Avatar, model: Option<&Path>) -> anyhow::Result<(Vec<
     let no_face =
         || format!("--detector: no face found on the neutral render of {}", avatar.source().display());
     let rows = detected_observability(&rig).with_context(no_face)?;
-    let sweep = neutral_sweep(&rig, yanimoji::face::Contour::Silhouette).with_context(no_face)?;
+    let sweep = neutral_sweep(&rig, yanimoji::face::Contour::Outline).with_context(no_face)?;
     Ok((rows, sweep))
 }
 

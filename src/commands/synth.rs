@@ -84,6 +84,8 @@ pub enum ContourChoice {
     Anchored,
     /// Jaw points on the visible outline of the posed head.
     Silhouette,
+    /// Jaw points on the visible outline, spread evenly along it (as iBUG 300-W annotates).
+    Outline,
 }
 
 /// `--format`.
@@ -155,6 +157,7 @@ pub fn run(args: SynthArgs) -> anyhow::Result<Outcome> {
     let contour = match args.contour {
         ContourChoice::Anchored => Contour::Anchored,
         ContourChoice::Silhouette => Contour::Silhouette,
+        ContourChoice::Outline => Contour::Outline,
     };
     // Frames are streamed to the output as they are made, so a long sequence needs no memory
     // beyond one frame; only the last one is kept, for the plot.
@@ -208,6 +211,7 @@ impl From<ContourChoice> for Contour {
         match choice {
             ContourChoice::Anchored => Contour::Anchored,
             ContourChoice::Silhouette => Contour::Silhouette,
+            ContourChoice::Outline => Contour::Outline,
         }
     }
 }

@@ -39,6 +39,37 @@ pub enum Contour {
     Anchored,
     /// On the visible outline of the posed head.
     Silhouette,
+    /// On the visible outline, spread evenly along it as iBUG 300-W annotates the jaw: the
+    /// silhouette's points 0, 8 and 16 kept, 1–7 and 9–15 moved along the line through the
+    /// silhouette's 17 points to equal steps of its length (see [`spread_evenly`]).
+    Outline,
+}
+
+/// Moves jaw points 1–7 and 9–15 along the polyline through all 17 to equal arc-length steps
+/// between 0, 8 and 16 (which stay). On a turned head the silhouette's points bunch where their
+/// rays from the face centre meet the outline obliquely (the far cheek); annotators, and dlib
+/// after them, space the jaw points evenly along what is visible.
+#[must_use]
+pub fn spread_evenly(points: &[Vec2; 17]) -> [Vec2; 17] {
+    let mut spread = *points;
+    for (first, last) in [(0, 8), (8, 16)] {
+        let line = &points[first..=last];
+        let mut along = [0.0f32; 9];
+        for k in 1..9 {
+            along[k] = along[k - 1] + line[k].distance(line[k - 1]);
+        }
+        if along[8] <= 0.0 || !along[8].is_finite() {
+            continue;
+        }
+        for (step, slot) in spread[first + 1..last].iter_mut().enumerate() {
+            let wanted = along[8] * (step + 1) as f32 / 8.0;
+            let k = (1..9).find(|&k| along[k] >= wanted).unwrap_or(8);
+            let length = along[k] - along[k - 1];
+            let t = if length > 0.0 { (wanted - along[k - 1]) / length } else { 0.0 };
+            *slot = line[k - 1].lerp(line[k], t);
+        }
+    }
+    spread
 }
 
 /// An outline found more than this far inside the anchor (pixels, along the ray) is not taken.
@@ -251,6 +282,33 @@ impl FacePatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spreading_keeps_the_ends_and_the_line_and_makes_the_steps_equal() {
+        // Bunched towards 8 on one side, towards 16 on the other (along another direction).
+        let points: [Vec2; 17] = std::array::from_fn(|j| {
+            if j <= 8 {
+                Vec2::new(100.0 * (j as f32 / 8.0).powi(3), 0.0)
+            } else {
+                Vec2::new(100.0, 0.0) + Vec2::new(30.0, 40.0) * ((j - 8) as f32 / 8.0).sqrt()
+            }
+        });
+        let spread = spread_evenly(&points);
+        for j in [0, 8, 16] {
+            assert_eq!(spread[j], points[j]);
+        }
+        for (j, p) in spread.iter().enumerate() {
+            let want = if j <= 8 {
+                Vec2::new(12.5 * j as f32, 0.0)
+            } else {
+                Vec2::new(100.0, 0.0) + Vec2::new(30.0, 40.0) * ((j - 8) as f32 / 8.0)
+            };
+            assert!((*p - want).length() < 1e-3, "{j}: {p}");
+        }
+        // Identity when already even.
+        let even: [Vec2; 17] = std::array::from_fn(|j| Vec2::new(j as f32 * 3.0, 0.0));
+        assert!(spread_evenly(&even).iter().zip(&even).all(|(a, b)| a.distance(*b) < 1e-4));
+    }
 
     #[test]
     fn pseudo_angle_is_monotone_and_cut_opposite_the_axis() {

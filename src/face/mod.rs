@@ -190,7 +190,7 @@ impl Generator {
         if let Some(bad) = points.iter().position(|p| !p.is_finite()) {
             return Err(GenerateError::OffCamera(bad));
         }
-        if params.contour == Contour::Silhouette {
+        if params.contour != Contour::Anchored {
             let warp = self.identity_warp(&params.identity);
             let warp = (!params.identity.is_neutral()).then_some(&warp);
             let (jaw, _) = self.model.patch.silhouette(
@@ -201,6 +201,7 @@ impl Generator {
                 &camera.world_from_camera.inverse(),
                 &points,
             );
+            let jaw = if params.contour == Contour::Outline { contour::spread_evenly(&jaw) } else { jaw };
             points[..17].copy_from_slice(&jaw);
         }
         let sigma_px = params.noise.sigma_px(points[36].distance(points[45]));
