@@ -186,8 +186,10 @@ fn bad_input_to_fit_exits_2_and_writes_nothing() {
     let avatar_s = avatar.to_str().unwrap();
     let missing = dir.join("missing.glb");
     let unwritable = dir.join("no-such-dir/p.json");
-    let cases: [(Vec<&str>, &str); 3] = [
+    let cases: [(Vec<&str>, &str); 5] = [
         (vec!["fit", "--samples", "0", "--avatar", avatar_s, "--out", out_s], "--samples"),
+        (vec!["fit", "--frontal-share", "1.5", "--avatar", avatar_s, "--out", out_s], "--frontal-share"),
+        (vec!["fit", "--frontal-share", "NaN", "--avatar", avatar_s, "--out", out_s], "--frontal-share"),
         (vec!["fit", "--avatar", missing.to_str().unwrap(), "--out", out_s], "missing.glb"),
         (
             vec!["fit", "--samples", "30", "--avatar", avatar_s, "--out", unwritable.to_str().unwrap()],
@@ -209,4 +211,22 @@ fn bad_input_to_fit_exits_2_and_writes_nothing() {
     assert_eq!(result.status.code(), Some(0));
     assert_eq!(Profile::load(&out).unwrap(), Profile::default());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_frontal_share_of_the_fit_set_is_frontal_in_whole_triples() {
+    let frontal = |share: f64| {
+        let spec = FitSpec { samples: 600, seed: 31, frontal_share: share, ..FitSpec::default() };
+        let frames: Vec<_> =
+            fit_frames(generator(), &spec).unwrap().groups.into_iter().flat_map(|(_, f)| f).collect();
+        assert_eq!(frames.len(), 600);
+        let is_frontal: Vec<bool> = frames.iter().map(|f| f.pose == yanimoji::HeadPose::default()).collect();
+        // A sweep, its random expression and its control share their pose kind.
+        assert!(is_frontal.chunks(3).all(|t| t.iter().all(|&f| f == t[0])), "share {share}");
+        is_frontal.iter().filter(|&&f| f).count() as f64 / 600.0
+    };
+    assert_eq!(frontal(0.0), 0.0);
+    assert_eq!(frontal(1.0), 1.0);
+    let half = frontal(0.5);
+    assert!((0.4..0.6).contains(&half), "{half}");
 }

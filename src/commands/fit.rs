@@ -41,6 +41,9 @@ pub struct FitArgs {
     /// Roll of the samples drawn uniformly within ±this, degrees.
     #[arg(long, default_value_t = FitSpec::default().max_roll_deg)]
     pub max_roll: f32,
+    /// Share of the samples drawn frontal (0 to 1); the rest are posed within the bounds.
+    #[arg(long, default_value_t = FitSpec::default().frontal_share)]
+    pub frontal_share: f64,
     /// Fit the seed exactly as written, without our pose compensation.
     #[arg(long)]
     pub seed_strict: bool,
@@ -79,6 +82,9 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
             bail!("{flag} must be a finite number in [0, 80), got {v}");
         }
     }
+    if !(args.frontal_share.is_finite() && (0.0..=1.0).contains(&args.frontal_share)) {
+        bail!("--frontal-share must be a number from 0 to 1, got {}", args.frontal_share);
+    }
     let mut inputs = vec![("--avatar", args.avatar.as_path())];
     inputs.extend(args.detections.iter().map(|p| ("--detections", p.as_path())));
     distinct::check_text(&inputs, &[], &[("--out", &args.out)])?;
@@ -100,6 +106,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         max_yaw_deg: args.max_yaw,
         max_pitch_deg: args.max_pitch,
         max_roll_deg: args.max_roll,
+        frontal_share: args.frontal_share,
         variant: SeedVariant::strict_if(args.seed_strict),
         ..FitSpec::default()
     };

@@ -36,10 +36,10 @@ pub const AMPLIFIER_MAX: f32 = 4.0;
 /// Range coverage: a rule's `max` is at most this times its own shape's full response (so a full
 /// expression reads 1 or more; see [`fit`]).
 pub const MAX_PER_FULL: f64 = 1.0;
-/// Range coverage: a rule's `ignore` is at most this times its own shape's full response, so a
-/// tenth of the shape registers. Tuned on round-trip seed 5 (0.25, 0.15, 0.1, 0.05: frontal S+M
-/// mae_active 0.187, 0.185, 0.178, 0.184; the skill falls with it, frontally 0.55, 0.53, 0.50, 0.44).
-pub const IGNORE_PER_FULL: f64 = 0.1;
+/// Range coverage: a rule's `ignore` is at most this times its own shape's full response. Tuned
+/// on round-trip seed 5 with half the fit set frontal (`FitSpec::frontal_share`): 0.25, 0.15, 0.1
+/// gave S+M skill at ±25° 0.422, 0.365, 0.319 and frontal mae_active 0.158, 0.147, 0.139.
+pub const IGNORE_PER_FULL: f64 = 0.25;
 
 /// Eq. 31: the share of zero-control outputs allowed at or above γ ([`FitSettings::control_share`]).
 /// On the posed fit set the largest 1 % are extreme poses the compensation leaves a residue on
@@ -428,7 +428,7 @@ fn fit_theta(
     // Range coverage (§4: the samples cover "the domain as well as range of f"): minimal slack
     // alone would switch off a rule whose measure also moves under other shapes (the smile's
     // mouth width under stretch, dimple and jaw), so θ is kept where a full-strength expression
-    // of the output's own shape reads 1 (`max` ≤ its measure, `MAX_PER_FULL`) and a tenth of it
+    // of the output's own shape reads 1 (`max` ≤ its measure, `MAX_PER_FULL`) and a quarter of it
     // is past the dead zone (`IGNORE_PER_FULL`).
     let boxes: Vec<(Blendshape, f64, f64)> = shapes
         .iter()

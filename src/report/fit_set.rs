@@ -35,6 +35,9 @@ pub struct FitSpec {
     pub max_pitch_deg: f32,
     /// Roll drawn uniformly in ±this, degrees.
     pub max_roll_deg: f32,
+    /// Share of the samples that are frontal (whole sweep / random / control triples, drawn);
+    /// the rest are posed within the bounds.
+    pub frontal_share: f64,
     /// Fit the pose-compensated seed, or the seed exactly as written.
     pub variant: SeedVariant,
 }
@@ -44,7 +47,11 @@ impl Default for FitSpec {
         // 3000 samples: 125 identities, ≈ 34 sweep samples per rule output; the release fit takes
         // a few seconds on 2 cores, so the shipped-profile test can re-fit it. Seed 2018 (the seed's
         // year), not the round trip's default 1, so the identities the fit sees are not the ones
-        // `roundtrip` measures. Poses over the seed's whole range (§3.5: ±30°), roll as the round trip.
+        // `roundtrip` measures. Poses over the seed's whole range (§3.5: ±30°), roll as the round trip;
+        // half of them frontal: posed samples alone set the dead zones by the pose compensation's
+        // residue at extreme poses, and frontal faces then read too little (tuned on round-trip
+        // seed 5: shares 0, ¼, ⅓, ½ gave S+M mae_active 0.187, 0.171, 0.170, 0.158 frontally and
+        // 0.216, 0.204, 0.201, 0.196 at ±25°, skill at ±25° 0.425, 0.424, 0.429, 0.422).
         Self {
             samples: 3000,
             seed: 2018,
@@ -52,6 +59,7 @@ impl Default for FitSpec {
             max_yaw_deg: 30.0,
             max_pitch_deg: 30.0,
             max_roll_deg: 10.0,
+            frontal_share: 0.5,
             variant: SeedVariant::PoseCompensated,
         }
     }
@@ -98,6 +106,7 @@ pub struct FitFrames {
 
 const LEVEL_STREAM: u64 = 24;
 const POSE_STREAM: u64 = 25;
+const FRONTAL_STREAM: u64 = 26;
 const RANDOM_OFFSET: u64 = 1 << 32;
 const CONTROL_OFFSET: u64 = 2 << 32;
 
@@ -134,6 +143,10 @@ pub fn sample_truth(seed: u64, index: usize) -> (Weights, bool) {
 }
 
 fn sample_pose(spec: &FitSpec, index: usize) -> HeadPose {
+    // Whole sweep / random / control triples are frontal, each with probability `frontal_share`.
+    if rng::unit(spec.seed, FRONTAL_STREAM, (index / 3) as u64) < spec.frontal_share {
+        return HeadPose::default();
+    }
     let u = |k: u64| rng::unit(spec.seed, POSE_STREAM, index as u64 * 4 + k) as f32 * 2.0 - 1.0;
     HeadPose::from_degrees(u(0) * spec.max_yaw_deg, u(1) * spec.max_pitch_deg, u(2) * spec.max_roll_deg)
 }
