@@ -66,6 +66,14 @@ impl HeadPose {
             * Affine3A::from_quat(self.rotation())
             * Affine3A::from_translation(-pivot)
     }
+
+    /// The angle (radians) of the rotation taking this pose's rotation to `other`'s, from the
+    /// quaternion difference's vector part: glam's f32 `angle_between` goes through `acos` and
+    /// cannot resolve angles under 7e-4 rad.
+    #[cfg(test)]
+    pub(crate) fn rotation_gap_rad(&self, other: &HeadPose) -> f32 {
+        2.0 * (self.rotation().inverse() * other.rotation()).xyz().length()
+    }
 }
 
 #[cfg(test)]

@@ -1,30 +1,28 @@
 //! `yanimoji render`: avatar + weights + pose + camera + lights → PNG or EXR, one frame or a
 //! sharded sequence. Glue only: flags become library values, then `render::Renderer` and a writer.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 use anyhow::{bail, ensure, Context};
 use clap::{Args, ValueEnum};
 use glam::Vec3;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use super::render_film::{render_with_progress, Writer};
 use super::render_input::{
-    check_angles, check_directory, check_weights_fit, check_weights_range, missing_blendshapes,
-    output_format, parse_size, parse_vec3, read_sequence, resolve_shard, Format, SequenceFrame,
+    check_angles, check_directory, check_weights_fit, check_weights_range, output_format, parse_size,
+    parse_vec3, read_sequence, resolve_shard, Format,
 };
 use super::render_preview::{frame_rate, Preview};
+use super::render_sequence::{render_sequence, warn_of_missing_targets, SequenceJob};
 use super::Outcome;
 use yanimoji::avatar::{self, Avatar, MorphWeights};
 use yanimoji::camera::Camera;
 use yanimoji::face::presets::{Preset, PresetParser};
 use yanimoji::face::Generator;
-use yanimoji::output::exr::{self, ExrPrecision};
-use yanimoji::output::png::{self, Channels, Tonemap};
-use yanimoji::render::{framing, DirectionalLight, Environment, Film, Frame, Integrator, Renderer, Settings};
-use yanimoji::{Blendshape, HeadPose};
+use yanimoji::output::exr::ExrPrecision;
+use yanimoji::output::png::{Channels, Tonemap};
+use yanimoji::render::{framing, DirectionalLight, Environment, Frame, Integrator, Renderer, Settings};
+use yanimoji::HeadPose;
 
 /// Flags of `yanimoji render`.
 #[derive(Debug, Args)]
@@ -158,23 +156,6 @@ impl From<TonemapArg> for Tonemap {
     }
 }
 
-/// How frames are written.
-struct Writer {
-    tonemap: Tonemap,
-    precision: ExrPrecision,
-    channels: Channels,
-}
-
-impl Writer {
-    fn write(&self, film: &Film, path: &Path, format: Format) -> anyhow::Result<()> {
-        match format {
-            Format::Png => png::write(path, film, self.tonemap, self.channels)?,
-            Format::Exr => exr::write(path, film, self.precision)?,
-        }
-        Ok(())
-    }
-}
-
 fn camera_for(
     args: &RenderArgs,
     avatar: &Avatar,
@@ -254,47 +235,6 @@ fn settings_for(args: &RenderArgs) -> anyhow::Result<Settings> {
         }
     }
     Ok(settings)
-}
-
-/// A sequence made for another avatar may move blendshapes this one lacks: said once, then
-/// rendered without them.
-fn warn_of_missing_targets(avatar: &Avatar, frames: &[SequenceFrame]) {
-    let mut missing: Vec<Blendshape> =
-        frames.iter().flat_map(|f| missing_blendshapes(avatar, &f.weights.blendshapes)).collect();
-    missing.sort_by_key(|shape| *shape as usize);
-    missing.dedup();
-    if !missing.is_empty() {
-        let names: Vec<String> = missing.iter().map(ToString::to_string).collect();
-        eprintln!(
-            "warning: --sequence: {} has no morph targets for {} (their weights are left out)",
-            avatar.source().display(),
-            names.join(", ")
-        );
-    }
-}
-
-/// Renders with a progress bar on stderr that appears only on a terminal and only once the
-/// render has taken a second.
-fn render_with_progress(renderer: &mut Renderer<'_>, frame: &Frame<'_>, label: &str) -> anyhow::Result<Film> {
-    let bar = ProgressBar::hidden();
-    let interactive = std::io::stderr().is_terminal();
-    let shown = AtomicBool::new(false);
-    let start = Instant::now();
-    let progress = |done: usize, total: usize| {
-        if interactive && start.elapsed().as_secs_f32() > 1.0 && !shown.swap(true, Ordering::Relaxed) {
-            bar.set_style(
-                ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} tiles, {eta} left")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
-            );
-            bar.set_message(label.to_string());
-            bar.set_draw_target(ProgressDrawTarget::stderr());
-        }
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    };
-    let film = renderer.render(frame, Some(&progress))?;
-    bar.finish_and_clear();
-    Ok(film)
 }
 
 /// The one frame's weights, and the flag they came from (for messages).
@@ -408,101 +348,16 @@ pub fn run(args: RenderArgs) -> anyhow::Result<Outcome> {
         writer.write(&film, out, format)?;
         return Ok(Outcome::Ok);
     };
-    let job =
-        SequenceJob { generator: generator.as_ref(), size_flag, shard: shard.unwrap_or((0, 1)), format };
-    render_sequence(&args, &frames, &mut renderer, &writer, &mut preview, &job)?;
+    let job = SequenceJob {
+        generator: generator.as_ref(),
+        size_flag,
+        frame_cameras: args.camera_pos.is_none() && args.gltf_camera.is_none(),
+        out: args.out.as_deref(),
+        skip_existing: args.skip_existing,
+        shard: shard.unwrap_or((0, 1)),
+        format,
+    };
+    render_sequence(&frames, &mut renderer, &writer, &mut preview, &job)?;
     preview.finish()?;
     Ok(Outcome::Ok)
-}
-
-/// What a sequence render needs beside the renderer and its outputs.
-struct SequenceJob<'a> {
-    /// The face model, when a frame carries an identity or a camera.
-    generator: Option<&'a Generator>,
-    /// `--size`, which overrides a frame camera's own.
-    size_flag: Option<(u32, u32)>,
-    /// This shard `k` of `n`.
-    shard: (usize, usize),
-    /// The frame files' format.
-    format: Format,
-}
-
-/// Renders this shard's frames of `frames` into `--out` (unless `--skip-existing` finds them
-/// there) and the previews. One BVH build, then a refit per frame (same topology; see
-/// benches/render.rs).
-fn render_sequence(
-    args: &RenderArgs,
-    frames: &[SequenceFrame],
-    renderer: &mut Renderer<'_>,
-    writer: &Writer,
-    preview: &mut Preview,
-    job: &SequenceJob<'_>,
-) -> anyhow::Result<()> {
-    let (k, n) = job.shard;
-    let camera_flags = args.camera_pos.is_some() || args.gltf_camera.is_some();
-    let mut skipped = 0;
-    if args.skip_existing {
-        if let Some(dir) = &args.out {
-            let removed = remove_stale_temporaries(dir, frames.len(), (k, n))?;
-            if removed > 0 {
-                eprintln!("removed {removed} temporary file(s) a killed run left in {}", dir.display());
-            }
-        }
-    }
-    for (index, frame) in frames.iter().enumerate().filter(|(i, _)| i % n == k) {
-        if let (true, Some(dir)) = (args.skip_existing, &args.out) {
-            if image::open(dir.join(frame_name(index))).is_ok() {
-                skipped += 1;
-                continue;
-            }
-        }
-        let camera = match (&frame.camera, job.generator, camera_flags) {
-            (Some(record), Some(generator), false) => {
-                let camera = record
-                    .to_camera(generator.camera().world_from_camera)
-                    .map_err(|problem| anyhow::anyhow!("--sequence: frame {index}: {problem}"))?;
-                match job.size_flag {
-                    Some((w, h)) => camera.with_size(w, h),
-                    None => camera,
-                }
-            }
-            _ => *renderer.camera(),
-        };
-        let warp =
-            job.generator.filter(|_| !frame.identity.is_neutral()).map(|g| g.identity_warp(&frame.identity));
-        let frame = Frame::new(&frame.weights).posed(frame.pose).warped(warp.as_ref()).through(camera);
-        let film = render_with_progress(renderer, &frame, &format!("frame {index}"))?;
-        if let Some(dir) = &args.out {
-            writer.write(&film, &dir.join(frame_name(index)), job.format)?;
-        }
-        preview.push(&film)?;
-    }
-    if skipped > 0 {
-        eprintln!("skipped {skipped} existing frame(s) (--skip-existing)");
-    }
-    Ok(())
-}
-
-/// A sequence frame's file name.
-fn frame_name(index: usize) -> String {
-    format!("frame_{index:05}.png")
-}
-
-/// Deletes the atomic writer's temporary files (`.frame_NNNNN.png.PID.tmp`) of this shard's
-/// frames in `dir`: a killed run leaves them behind. Other shards' files are left alone, as
-/// those shards may still be running. Returns how many were removed.
-fn remove_stale_temporaries(dir: &Path, frames: usize, (k, n): (usize, usize)) -> anyhow::Result<usize> {
-    let mut removed = 0;
-    let entries = std::fs::read_dir(dir).with_context(|| format!("--out {}", dir.display()))?;
-    for entry in entries.filter_map(Result::ok) {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let Some(rest) = name.strip_prefix(".frame_") else { continue };
-        let index = rest.get(..5).and_then(|d| d.parse::<usize>().ok());
-        let ours = index.is_some_and(|i| i < frames && i % n == k);
-        if ours && rest[5..].starts_with(".png.") && name.ends_with(".tmp") {
-            std::fs::remove_file(entry.path()).with_context(|| format!("{}", entry.path().display()))?;
-            removed += 1;
-        }
-    }
-    Ok(removed)
 }

@@ -12,6 +12,8 @@ pub mod features;
 pub mod fit;
 pub(crate) mod fit_frontal;
 mod fit_rotation;
+mod fit_score;
+mod fit_theta;
 pub mod frontal;
 pub mod input;
 mod kind;

@@ -69,7 +69,7 @@ impl FitSpec {
     /// Whether the samples turn the head (so the rotation gains can be fitted).
     #[must_use]
     pub fn posed(&self) -> bool {
-        self.max_yaw_deg > 0.0 || self.max_pitch_deg > 0.0
+        self.frontal_share < 1.0 && (self.max_yaw_deg > 0.0 || self.max_pitch_deg > 0.0)
     }
 }
 

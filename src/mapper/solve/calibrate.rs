@@ -186,9 +186,7 @@ mod tests {
         for frame in &lead_in {
             let out = offset.solve_single(frame);
             assert!(strongest(out.weights) < 1e-3, "{:?}", out.weights);
-            // From the quaternion difference's vector part: `angle_between`'s f32 acos cannot resolve
-            // angles under 7e-4 rad.
-            let angle = 2.0 * (out.pose.rotation().inverse() * calibration.pose().rotation()).xyz().length();
+            let angle = out.pose.rotation_gap_rad(&calibration.pose());
             assert!(angle < 1e-4, "{angle} rad");
         }
         // The offsets lie in the lead-in's image plane (the generator's camera looks down −Z).

@@ -301,8 +301,7 @@ mod tests {
                 for (x, y) in a.weights.as_array().iter().zip(b.weights.as_array()) {
                     assert!((x - y).abs() < 1e-5, "{:?} vs {:?}", a.weights, b.weights);
                 }
-                // The quaternion difference's vector part (f32 acos cannot resolve under 7e-4 rad).
-                let angle = 2.0 * (a.pose.rotation().inverse() * b.pose.rotation()).xyz().length();
+                let angle = a.pose.rotation_gap_rad(&b.pose);
                 assert!(angle < 1e-5, "{angle} rad");
                 assert!((a.pose.translation + glam::Vec3::from(offset) - b.pose.translation).length() < 1e-5);
             }
