@@ -1,7 +1,8 @@
 //! Speed of the detector on one thread, against dlib's (Python module, 1 thread, 640×480 render,
 //! `shared/reference/dlib.md`): model load 1.25 s, detection 28.6 ms (upsample 0) and 124 ms
 //! (upsample 1), prediction 1.37 ms per face. Targets: load ≤ 0.8 s, detection ≤ 20 ms without
-//! upsampling, prediction ≤ 0.3 ms.
+//! upsampling, prediction ≤ 0.3 ms. `predict_68_box_jitter_1` is the command line's default
+//! prediction (`--box-jitter 1`: 54 predictions and a mirrored grey image per face).
 //!
 //! Needs dlib's 68-point model (Debian's libdlib-data, or `YANIMOJI_DLIB_MODEL`).
 
@@ -9,7 +10,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use yanimoji::detect::{self, FaceDetector, GreyImage};
+use yanimoji::detect::{self, BoxJitter, FaceDetector, GreyImage};
 
 fn bench(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("one thread");
@@ -34,6 +35,9 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.bench_function("predict_68", |b| pool.install(|| b.iter(|| predictor.predict(&grey, face))));
+    group.bench_function("predict_68_box_jitter_1", |b| {
+        pool.install(|| b.iter(|| BoxJitter::STABLE.predict(&predictor, &grey, face)))
+    });
     group.bench_function("grey_640x480", |b| b.iter(|| GreyImage::from_rgb(&picture)));
     group.finish();
 }

@@ -57,7 +57,8 @@ pub fn run(path: &Path, format: InfoFormat, detector: Option<Option<&Path>>) -> 
 fn detected_table(avatar: &Avatar, model: Option<&Path>) -> anyhow::Result<(Vec<DetectedRow>, NeutralSweep)> {
     let generator = Generator::from_avatar(avatar)
         .with_context(|| format!("--detector: {} has no landmark anchors", avatar.source().display()))?;
-    let detector = LandmarkDetector::new(detect::load_predictor(&detect::locate_model(model)?)?, 1);
+    let detector = LandmarkDetector::new(detect::load_predictor(&detect::locate_model(model)?)?, 1)
+        .with_box_jitter(detect::BoxJitter::STABLE);
     let rig = DetectorRig::new(avatar, &generator, &detector);
     let no_face =
         || format!("--detector: no face found on the neutral render of {}", avatar.source().display());

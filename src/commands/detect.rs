@@ -38,6 +38,12 @@ pub struct DetectArgs {
     /// finds only faces larger than about 80 pixels).
     #[arg(long, default_value_t = 1)]
     pub upsample: u32,
+    /// Average the predictor over (2K+1)³ boxes around each face's box, shifted and scaled by up
+    /// to K steps of 1/90 of its side: on smooth skin dlib's points jump by about a pixel for
+    /// changes the eye cannot see, and the mean keeps what the face decides. 0 gives dlib's own
+    /// points; 1 (27 predictions) is what the shipped detector profile was fitted on.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub box_jitter: u32,
     /// Frames per second of a folder (for `t`).
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
@@ -136,6 +142,7 @@ pub(crate) fn parse_box(text: &str) -> anyhow::Result<FaceBox> {
 pub fn run(args: DetectArgs) -> anyhow::Result<Outcome> {
     ensure!(args.fps.is_finite() && args.fps > 0.0, "--fps {}: must be a positive number", args.fps);
     ensure!(args.upsample <= 3, "--upsample {}: at most 3 (each doubles the image)", args.upsample);
+    let jitter = super::box_jitter(args.box_jitter)?;
     let given = args.r#box.as_deref().map(parse_box).transpose()?;
     let mut inputs = vec![("--in", args.input.as_path())];
     inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
@@ -154,7 +161,8 @@ pub fn run(args: DetectArgs) -> anyhow::Result<Outcome> {
         images.len()
     );
     let model = detect::locate_model(args.model.as_deref())?;
-    let detector = LandmarkDetector::new(detect::load_predictor(&model)?, args.upsample);
+    let detector =
+        LandmarkDetector::new(detect::load_predictor(&model)?, args.upsample).with_box_jitter(jitter);
     let single = images.len() == 1 && !args.input.is_dir();
 
     let mut text = String::new();

@@ -61,6 +61,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
         .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
     let here = generator.model().landmarks().fingerprint();
     let (mut lead_ins, mut samples, mut sources) = (Vec::new(), Vec::new(), Vec::new());
+    let mut box_jitter = None;
     for path in &args.detections {
         let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
             .with_context(|| format!("{}: cannot read", path.display()))?;
@@ -72,6 +73,14 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
             path.display(),
             saved.avatar,
             args.avatar.display()
+        );
+        let first = *box_jitter.get_or_insert(saved.box_jitter);
+        ensure!(
+            saved.box_jitter == first,
+            "{}: detections made with --box-jitter {}, the files before it with {}: a profile describes one way of detecting",
+            path.display(),
+            saved.box_jitter.steps(),
+            first.steps()
         );
         let (l, s) = saved.training(lead_ins.len());
         lead_ins.extend(l);
@@ -89,9 +98,14 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
         face: args.ridge_face,
         modes: args.modes,
     };
-    let detector = "dlib 68-point shape predictor and frontal face detector (upsample 1) on the renders of \
-                    `roundtrip --landmarks detector`";
-    let mut profile = fit_profile(&generator, &lead_ins, &samples, ridges, detector);
+    let jitter = box_jitter.unwrap_or_default();
+    let detector = format!(
+        "dlib 68-point shape predictor (box jitter {}: mean of {} predictions) and frontal face detector \
+         (upsample 1) on the renders of `roundtrip --landmarks detector`",
+        jitter.steps(),
+        jitter.predictions()
+    );
+    let mut profile = fit_profile(&generator, &lead_ins, &samples, ridges, &detector);
     profile.fit = format!("{}; round trips: {}", profile.fit, sources.join("; "));
     atomic::write(&args.out, profile.to_json_string().as_bytes())?;
     let mut sigma = profile.sigma_iod.to_vec();

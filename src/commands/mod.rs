@@ -41,3 +41,15 @@ pub(crate) fn say(out: &std::path::Path, line: &str) {
         println!("{line}");
     }
 }
+
+/// The `--box-jitter K` flag's setting, refused past the largest grid.
+pub(crate) fn box_jitter(steps: u32) -> anyhow::Result<yanimoji::detect::BoxJitter> {
+    use yanimoji::detect::BoxJitter;
+    anyhow::ensure!(
+        steps <= BoxJitter::MAX_STEPS,
+        "--box-jitter {steps}: at most {} ({} predictions per face)",
+        BoxJitter::MAX_STEPS,
+        BoxJitter::new(BoxJitter::MAX_STEPS).predictions()
+    );
+    Ok(BoxJitter::new(steps))
+}

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use anyhow::{bail, Context};
+use anyhow::{bail, ensure, Context};
 use clap::{Args, ValueEnum};
 
 use yanimoji::avatar::{self, observability};
@@ -91,6 +91,10 @@ pub struct RoundtripArgs {
     /// /usr/share/dlib/shape_predictor_68_face_landmarks.dat].
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// With `--landmarks detector`: average the predictor over (2K+1)³ boxes around each face's
+    /// box (shifted and scaled by up to K steps of 1/90 of its side); 0 gives dlib's own points.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub box_jitter: u32,
     /// With `--landmarks detector`: also write every picture's detected points here, to replay
     /// with `--detections` or fit on with `fit-detector`.
     #[arg(long)]
@@ -161,6 +165,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             bail!("{flag} must be a finite number ≥ 0, got {v}");
         }
     }
+    super::box_jitter(args.box_jitter)?;
     let mut inputs = vec![("--avatar", args.avatar.as_path())];
     inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
     inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
@@ -208,17 +213,26 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
         Some(path) => {
             let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
                 .with_context(|| format!("{}: cannot read", path.display()))?;
-            Some(
-                SavedDetections::from_json_lines(&text)
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
-            )
+            let saved = SavedDetections::from_json_lines(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            ensure!(
+                saved.box_jitter.steps() == args.box_jitter,
+                "{}: saved with --box-jitter {}; this run asks for {} (give the same)",
+                path.display(),
+                saved.box_jitter.steps(),
+                args.box_jitter
+            );
+            Some(saved)
         }
         None => None,
     };
     let by_detector = args.classes.unwrap_or(landmarks) == LandmarkChoice::Detector;
     let detector = if saved.is_none() && (landmarks == LandmarkChoice::Detector || by_detector) {
         let model = detect::locate_model(args.model.as_deref())?;
-        Some(LandmarkDetector::new(detect::load_predictor(&model)?, 1))
+        Some(
+            LandmarkDetector::new(detect::load_predictor(&model)?, 1)
+                .with_box_jitter(super::box_jitter(args.box_jitter)?),
+        )
     } else {
         None
     };

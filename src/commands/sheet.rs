@@ -163,7 +163,8 @@ pub fn run(args: SheetArgs) -> anyhow::Result<Outcome> {
         let result = match args.landmarks {
             Some(LandmarkChoice::Detector) => {
                 let model = detect::locate_model(args.model.as_deref())?;
-                let detector = LandmarkDetector::new(detect::load_predictor(&model)?, 1);
+                let detector = LandmarkDetector::new(detect::load_predictor(&model)?, 1)
+                    .with_box_jitter(detect::BoxJitter::STABLE);
                 let rig = DetectorRig::new(&avatar, generator, &detector);
                 report::run_from(generator, &classes, &spec, &mapper, LandmarkSource::Detector(&rig))?
             }

@@ -9,6 +9,7 @@
 //! this crate's pixel (i, j) covers [i, i+1), so a dlib point (x, y) is our (x + 0.5, y + 0.5).
 //! [`FaceBox`] keeps dlib's convention, so boxes read and written match dlib's.
 
+mod box_jitter;
 mod detector;
 mod fhog;
 mod filters;
@@ -27,6 +28,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec2;
 
+pub use box_jitter::BoxJitter;
 pub use detector::FaceDetector;
 pub use predictor::ShapePredictor;
 pub use serialize::FormatError;
@@ -157,6 +159,7 @@ pub struct LandmarkDetector {
     faces: FaceDetector,
     predictor: ShapePredictor,
     upsample: u32,
+    jitter: BoxJitter,
 }
 
 impl LandmarkDetector {
@@ -164,7 +167,21 @@ impl LandmarkDetector {
     /// examples use 1), then `predictor` in the best-scoring box.
     #[must_use]
     pub fn new(predictor: ShapePredictor, upsample: u32) -> Self {
-        Self { faces: FaceDetector::frontal(), predictor, upsample }
+        Self { faces: FaceDetector::frontal(), predictor, upsample, jitter: BoxJitter::NONE }
+    }
+
+    /// The same detector, its points averaged over `jitter`'s boxes around each face's box
+    /// ([`BoxJitter::NONE`], the default, gives dlib's own points).
+    #[must_use]
+    pub fn with_box_jitter(mut self, jitter: BoxJitter) -> Self {
+        self.jitter = jitter;
+        self
+    }
+
+    /// How the points are predicted in a box.
+    #[must_use]
+    pub fn box_jitter(&self) -> BoxJitter {
+        self.jitter
     }
 
     /// The face detector.
@@ -192,7 +209,7 @@ impl LandmarkDetector {
     #[must_use]
     pub fn landmarks_in(&self, image: &image::RgbImage, face: FaceBox) -> Landmarks {
         let grey = GreyImage::from_rgb(image);
-        let points = self.predictor.predict(&grey, face);
+        let points = self.jitter.predict(&self.predictor, &grey, face);
         to_landmarks(&points)
     }
 }

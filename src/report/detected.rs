@@ -77,6 +77,12 @@ impl<'a> DetectorRig<'a> {
         image::RgbImage::from_raw(camera.width_px, camera.height_px, rgb).expect("film size matches camera")
     }
 
+    /// How the detector predicts points in a face's box.
+    #[must_use]
+    pub fn box_jitter(&self) -> crate::detect::BoxJitter {
+        self.detector.box_jitter()
+    }
+
     /// The detected points of `params`' picture, or `None` when no face is found.
     #[must_use]
     pub fn detect(&self, scene: &mut Option<Scene>, params: &FaceParams) -> Option<Landmarks> {

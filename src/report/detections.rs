@@ -11,6 +11,7 @@ use super::sampling::{group_identity, lead_in_frames, sample_params, RoundTripEr
 use crate::avatar::observability::ObservabilityClass;
 use crate::blendshape::Blendshape;
 use crate::blendshape::Weights;
+use crate::detect::BoxJitter;
 use crate::face::FaceParams;
 use crate::landmarks::Landmarks;
 use crate::mapper::Calibration;
@@ -19,7 +20,7 @@ use crate::pose::HeadPose;
 /// The header's `format` field.
 pub const FORMAT: &str = "yanimoji round-trip detections";
 /// The layout this build reads and writes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// What the detector found on one round trip's pictures.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +29,8 @@ pub struct SavedDetections {
     pub key: SpecKey,
     /// The avatar's landmark-model fingerprint (`LandmarkModel::fingerprint`).
     pub avatar: String,
+    /// How the points were predicted in each face's box ([`BoxJitter`]).
+    pub box_jitter: BoxJitter,
     /// The detector's observability class per blendshape (seed order), as the run used them.
     pub classes: [ObservabilityClass; Blendshape::COUNT],
     /// Per identity group, its neutral lead-in picture's points (`None`: no face found).
@@ -78,6 +81,8 @@ struct Header {
     format: String,
     version: u32,
     avatar: String,
+    /// [`BoxJitter::steps`].
+    box_jitter: u32,
     spec: SpecKey,
     classes: String,
 }
@@ -102,12 +107,14 @@ impl SavedDetections {
     pub fn new(
         spec: &RoundTripSpec,
         avatar: String,
+        box_jitter: BoxJitter,
         classes: [ObservabilityClass; Blendshape::COUNT],
     ) -> Self {
         let groups = spec.count.div_ceil(spec.samples_per_identity.max(1));
         Self {
             key: SpecKey::of(spec),
             avatar,
+            box_jitter,
             classes,
             lead_ins: vec![None; groups],
             samples: vec![None; spec.count],
@@ -223,6 +230,7 @@ impl SavedDetections {
             format: FORMAT.to_owned(),
             version: VERSION,
             avatar: self.avatar.clone(),
+            box_jitter: self.box_jitter.steps(),
             spec: self.key,
             classes: self.classes.iter().map(|c| c.letter()).collect(),
         };
@@ -299,9 +307,17 @@ impl SavedDetections {
                 .map(|(i, s)| s.ok_or_else(|| format!("{what} {i} is missing")))
                 .collect::<Result<Vec<_>, _>>()
         };
+        if header.box_jitter > BoxJitter::MAX_STEPS {
+            return Err(format!(
+                "line 1: box_jitter {}; at most {}",
+                header.box_jitter,
+                BoxJitter::MAX_STEPS
+            ));
+        }
         Ok(Self {
             key,
             avatar: header.avatar,
+            box_jitter: BoxJitter::new(header.box_jitter),
             classes,
             lead_ins: complete(lead_ins, "lead-in")?,
             samples: complete(samples, "sample")?,
@@ -323,7 +339,12 @@ mod tests {
 
     #[test]
     fn the_text_reads_back_and_names_what_is_wrong() {
-        let mut saved = SavedDetections::new(&spec(), "fnv1a64:0".into(), [ObservabilityClass::Moderate; 51]);
+        let mut saved = SavedDetections::new(
+            &spec(),
+            "fnv1a64:0".into(),
+            BoxJitter::STABLE,
+            [ObservabilityClass::Moderate; 51],
+        );
         saved.lead_ins[0] = Some(points(0.25));
         saved.samples[1] = Some(points(0.5));
         let text = saved.to_json_lines();

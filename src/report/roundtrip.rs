@@ -316,7 +316,13 @@ pub fn run_from(
         .collect();
     let results = results?;
     let detections = detecting.then(|| {
-        let mut saved = SavedDetections::new(spec, generator.model().landmarks().fingerprint(), *classes);
+        let box_jitter = match source {
+            LandmarkSource::Detector(rig) => rig.box_jitter(),
+            LandmarkSource::Saved(saved, _) => saved.box_jitter,
+            LandmarkSource::Anchors => unreachable!("detecting"),
+        };
+        let mut saved =
+            SavedDetections::new(spec, generator.model().landmarks().fingerprint(), box_jitter, *classes);
         for (g, r) in results.iter().enumerate() {
             saved.lead_ins[g] = r.lead_in_points;
             for &(i, points) in &r.sample_points {

@@ -45,10 +45,11 @@ pub struct SolveSettings {
 impl SolveSettings {
     /// The settings for a detector's points with its profile: a stronger lasso and the profile's
     /// error modes, chosen by cross-validation on the fitting round trips (fit on one, scored on
-    /// the other; see the README's "Through the detector").
+    /// the other; see the README's "Through the detector"): the weakest lasso whose skill there
+    /// is not below the all-zero predictor's.
     #[must_use]
     pub fn detected() -> Self {
-        Self { lasso_px2: 40.0, error_modes: 40, ..Self::default() }
+        Self { lasso_px2: 35.0, error_modes: 40, ..Self::default() }
     }
 }
 
