@@ -63,6 +63,28 @@ fn one_image_gives_a_synth_layout_line_pts_and_a_plot() {
     let x0 = f["landmarks"][0][0].as_f64().unwrap() as f32;
     assert!((back.point(0).x - x0).abs() < 1e-3);
 
+    // With --box-jitter 0 the points are dlib's own, which the default's mean stays near.
+    let own = dir.join("own.jsonl");
+    let run =
+        yanimoji(&["detect", image.to_str().unwrap(), "--box-jitter", "0", "--out", own.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let o = &lines(&own)[0];
+    assert_eq!(o["box"], f["box"]);
+    let face = image::open(&image).unwrap().to_rgb8();
+    let model = yanimoji::detect::locate_model(None).unwrap();
+    let plain = yanimoji::LandmarkDetector::new(yanimoji::detect::load_predictor(&model).unwrap(), 1);
+    let found = plain.detect(&face).unwrap();
+    let distance = |a: &serde_json::Value, i: usize, p: glam::Vec2| {
+        (glam::Vec2::new(a[i][0].as_f64().unwrap() as f32, a[i][1].as_f64().unwrap() as f32) - p).length()
+    };
+    let (mut same, mut near) = (0.0f32, 0.0f32);
+    for i in 0..68 {
+        same = same.max(distance(&o["landmarks"], i, found.landmarks.point(i)));
+        near += distance(&f["landmarks"], i, found.landmarks.point(i)) / 68.0;
+    }
+    assert!(same < 1e-3, "--box-jitter 0 is {same} px from dlib's prediction");
+    assert!((0.05..3.0).contains(&near), "the jittered mean is {near} px from dlib's points");
+
     // A given box skips detection and is echoed.
     let boxed = dir.join("boxed.jsonl");
     let run = yanimoji(&[
@@ -158,5 +180,6 @@ fn bad_input_exits_2_naming_the_file_and_writes_nothing() {
     );
     fails(&["detect", image, "--box", "10,10,5,5", "--out", o], "--box");
     fails(&["detect", image, "--fps", "0", "--out", o], "--fps");
+    fails(&["detect", image, "--box-jitter", "5", "--out", o], "--box-jitter 5: at most 4");
     std::fs::remove_dir_all(&dir).unwrap();
 }

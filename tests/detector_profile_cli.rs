@@ -95,6 +95,52 @@ fn saved_detections_of_another_round_trip_are_refused_naming_the_file() {
 }
 
 #[test]
+fn saved_detections_are_replayed_only_with_the_box_jitter_they_were_made_with() {
+    let spec = ["--count", "200", "--seed", "101", "--max-yaw", "25", "--max-pitch", "25"];
+    let file = saved(101);
+    let mut args = vec!["roundtrip", "--detections", file.as_str()];
+    args.extend(spec);
+    args.extend(["--box-jitter", "0"]);
+    let out = yanimoji(&args);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("seed101.jsonl: saved with --box-jitter 1; this run asks for 0"), "{err}");
+    // fit-detector refuses files made with different jitters.
+    let text = std::fs::read_to_string(saved(102)).unwrap();
+    let other = temp("jitter0.jsonl");
+    std::fs::write(&other, text.replacen("\"box_jitter\":1", "\"box_jitter\":0", 1)).unwrap();
+    let profile = temp("mixed-profile.json");
+    let out = yanimoji(&[
+        "fit-detector",
+        "--detections",
+        &saved(101),
+        "--detections",
+        other.to_str().unwrap(),
+        "--out",
+        profile.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("jitter0.jsonl")
+            && err.contains("detections made with --box-jitter 0, the files before it with 1"),
+        "{err}"
+    );
+    assert!(!profile.exists());
+    std::fs::write(&other, text.replacen("\"box_jitter\":1", "\"box_jitter\":9", 1)).unwrap();
+    let out = yanimoji(&[
+        "fit-detector",
+        "--detections",
+        other.to_str().unwrap(),
+        "--out",
+        profile.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("box_jitter 9; at most 4"));
+    std::fs::remove_file(&other).unwrap();
+}
+
+#[test]
 fn map_with_the_shipped_profile_saves_a_calibration_that_only_a_profiled_run_accepts() {
     let (seq, weights, calibration) = (temp("seq.jsonl"), temp("w.jsonl"), temp("cal.json"));
     let out = yanimoji(&["synth", "--frames", "45", "--seed", "3", "--out", seq.to_str().unwrap()]);

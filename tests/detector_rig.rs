@@ -21,6 +21,7 @@ fn detector() -> &'static LandmarkDetector {
     DETECTOR.get_or_init(|| {
         let model = detect::locate_model(None).unwrap_or_else(|e| panic!("{e}"));
         LandmarkDetector::new(detect::load_predictor(&model).unwrap_or_else(|e| panic!("{e}")), 1)
+            .with_box_jitter(detect::BoxJitter::STABLE)
     })
 }
 
