@@ -1,5 +1,6 @@
 //! Small dense linear algebra for fitting a detector profile: a symmetric eigen-decomposition
-//! (cyclic Jacobi) for its error modes and a Cholesky solve for its per-landmark least squares.
+//! (cyclic Jacobi) for its error modes, and its per-landmark least squares through the solver's
+//! Cholesky.
 
 /// Eigenvalues and eigenvectors (columns of the row-major `n × n` result) of a symmetric matrix,
 /// by cyclic Jacobi rotations.
@@ -48,36 +49,12 @@ pub(super) fn jacobi_eigen(mut a: Vec<f64>, n: usize) -> (Vec<f64>, Vec<f64>) {
     ((0..n).map(|i| a[i * n + i]).collect(), v)
 }
 
-/// Solves the symmetric positive-definite `a · x = b` (Cholesky, row-major `n × n`).
+/// Solves the symmetric positive-definite `a · x = b` (row-major `n × n`) by the solver's own
+/// Cholesky; the fits' ridges keep `a` positive definite, and a system that is not gives zeros.
 pub(super) fn solve_dense(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Vec<f64> {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        let d = d.max(1e-300).sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
+    if crate::mapper::solve::cholesky::solve_in_place(&mut a, &mut b, n) {
+        b
+    } else {
+        vec![0.0; n]
     }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    b
 }

@@ -4,7 +4,7 @@
 mod basis;
 mod calibrate;
 mod calibration;
-mod cholesky;
+pub(crate) mod cholesky;
 mod detector;
 mod estimate;
 mod face_basis;
