@@ -41,7 +41,8 @@ pub struct DetectArgs {
     /// Average the predictor over (2K+1)³ boxes around each face's box, shifted and scaled by up
     /// to K steps of 1/90 of its side: on smooth skin dlib's points jump by about a pixel for
     /// changes the eye cannot see, and the mean keeps what the face decides. 0 gives dlib's own
-    /// points; 1 (27 predictions) is what the shipped detector profile was fitted on.
+    /// points; 1 (54 predictions, the mirror image's included) is what the shipped detector profile
+    /// was fitted on.
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub box_jitter: u32,
     /// Frames per second of a folder (for `t`).

@@ -165,7 +165,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             bail!("{flag} must be a finite number ≥ 0, got {v}");
         }
     }
-    super::box_jitter(args.box_jitter)?;
+    let box_jitter = super::box_jitter(args.box_jitter)?;
     let mut inputs = vec![("--avatar", args.avatar.as_path())];
     inputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
     inputs.extend(args.model.as_deref().map(|p| ("--model", p)));
@@ -216,7 +216,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
             let saved = SavedDetections::from_json_lines(&text)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             ensure!(
-                saved.box_jitter.steps() == args.box_jitter,
+                saved.box_jitter == box_jitter,
                 "{}: saved with --box-jitter {}; this run asks for {} (give the same)",
                 path.display(),
                 saved.box_jitter.steps(),
@@ -229,10 +229,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     let by_detector = args.classes.unwrap_or(landmarks) == LandmarkChoice::Detector;
     let detector = if saved.is_none() && (landmarks == LandmarkChoice::Detector || by_detector) {
         let model = detect::locate_model(args.model.as_deref())?;
-        Some(
-            LandmarkDetector::new(detect::load_predictor(&model)?, 1)
-                .with_box_jitter(super::box_jitter(args.box_jitter)?),
-        )
+        Some(LandmarkDetector::new(detect::load_predictor(&model)?, 1).with_box_jitter(box_jitter))
     } else {
         None
     };
