@@ -1,6 +1,7 @@
-//! Generator throughput: single-frame samples per second on one core, anchored and silhouette
-//! contour, on the bundled avatar when it is present and on the synthetic test head (an
-//! 18k-vertex ellipsoid) always. Targets: ≥ 100k/s anchored, ≥ 5k/s silhouette.
+//! Generator throughput: single-frame samples per second on one core, anchored, silhouette and
+//! outline contours, on the bundled avatar when it is present and on the synthetic test head (an
+//! 18k-vertex ellipsoid) always. Targets: ≥ 100k/s anchored, ≥ 5k/s silhouette
+//! (and outline, the same search).
 
 #[path = "../tests/face_support/mod.rs"]
 mod face_support;
@@ -15,7 +16,7 @@ use yanimoji::HeadPose;
 fn samples(c: &mut Criterion, name: &str, generator: &Generator) {
     let mut group = c.benchmark_group(name);
     group.throughput(Throughput::Elements(1));
-    for contour in [Contour::Anchored, Contour::Silhouette] {
+    for contour in [Contour::Anchored, Contour::Silhouette, Contour::Outline] {
         let mut k = 0u64;
         group.bench_function(format!("{contour:?}"), |b| {
             b.iter(|| {

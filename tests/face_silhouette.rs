@@ -270,6 +270,30 @@ fn silhouette_points_glide_with_the_pose() {
 }
 
 #[test]
+fn silhouette_and_outline_points_glide_from_frontal_to_turned() {
+    // Across the turn where the near cheek's outline gives way to the face's back border.
+    let at = |yaw: f32, contour: Contour| {
+        landmarks(
+            &FaceParams { pose: HeadPose::from_degrees(yaw, 3.0, 0.0), ..FaceParams::default() },
+            contour,
+        )
+    };
+    let mut largest = 0.0_f32;
+    for contour in [Contour::Silhouette, Contour::Outline] {
+        let frames: Vec<Landmarks> = (0..=120).map(|k| at(0.25 * k as f32, contour)).collect();
+        for pair in frames.windows(2) {
+            for j in 0..17 {
+                largest = largest.max(pair[0].point(j).distance(pair[1].point(j)));
+            }
+        }
+    }
+    // An outline rising from inside an anchor is taken once within 3 px of it (the search's
+    // margin), a step of up to 3 px; the spread shares it out. A lost crossing, or the back border
+    // giving out where it meets the outer radius, hopped 9–20 px (the silhouette 19 px at 26.5°).
+    assert!(largest < 3.5, "a jaw point hops {largest} px for 0.25° of yaw");
+}
+
+#[test]
 fn same_parameters_same_points_on_any_thread_and_after_other_samples() {
     let params = |yaw: f32| FaceParams {
         weights: Preset::Fear.weights(),
@@ -285,45 +309,97 @@ fn same_parameters_same_points_on_any_thread_and_after_other_samples() {
     assert_eq!(elsewhere.join().unwrap(), first);
 }
 
+/// Whether `outline`'s points `first + 1 .. last` lie on the polyline through `silhouette`'s
+/// points `first ..= last` at k/8 of its length, with both ends equal, all within `tolerance_px`:
+/// the problems found.
+fn spread_along(
+    silhouette: &Landmarks,
+    outline: &Landmarks,
+    (first, last): (usize, usize),
+    tolerance_px: f32,
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    for j in [first, last] {
+        if outline.point(j).distance(silhouette.point(j)) > tolerance_px {
+            problems.push(format!("end {j} moved"));
+        }
+    }
+    // Each point's distance along the silhouette's polyline, which must be k/8 of it.
+    let line: Vec<Vec2> = (first..=last).map(|j| silhouette.point(j)).collect();
+    let length: f32 = line.windows(2).map(|w| w[0].distance(w[1])).sum();
+    let along = |p: Vec2| {
+        let mut walked = 0.0;
+        let mut best = (f32::MAX, 0.0);
+        for w in line.windows(2) {
+            let seg = w[1] - w[0];
+            let t = ((p - w[0]).dot(seg) / seg.length_squared().max(1e-12)).clamp(0.0, 1.0);
+            let off = (w[0] + seg * t).distance(p);
+            if off < best.0 {
+                best = (off, walked + t * seg.length());
+            }
+            walked += seg.length();
+        }
+        best
+    };
+    for k in 1..8 {
+        let (off, at) = along(outline.point(first + k));
+        if off > tolerance_px.max(1e-3) {
+            problems.push(format!("point {} is {off} px off the silhouette's line", first + k));
+        }
+        if (at - length * k as f32 / 8.0).abs() > tolerance_px.max(1e-2) {
+            problems.push(format!("point {} at {at} of {length}", first + k));
+        }
+    }
+    problems
+}
+
 #[test]
-fn the_outline_contour_is_the_silhouette_spread_evenly() {
-    for (yaw, pitch) in [(0.0, 0.0), (25.0, 5.0), (-30.0, -10.0)] {
+fn the_outline_contour_is_the_silhouette_spread_evenly_where_the_face_has_an_outline() {
+    let frontal = FaceParams::default();
+    let (silhouette, outline) =
+        (landmarks(&frontal, Contour::Silhouette), landmarks(&frontal, Contour::Outline));
+    // Frontal, the face's back border lies just past the outline beside the eyes (within 0.2 px).
+    for half in [(0, 8), (8, 16)] {
+        let problems = spread_along(&silhouette, &outline, half, 0.5);
+        assert!(problems.is_empty(), "frontal {half:?}: {problems:?}");
+    }
+    for (yaw, pitch) in [(25.0, 5.0), (-30.0, -10.0), (30.0, 0.0), (-15.0, 10.0)] {
         let params = FaceParams { pose: HeadPose::from_degrees(yaw, pitch, 0.0), ..FaceParams::default() };
         let (silhouette, outline) =
             (landmarks(&params, Contour::Silhouette), landmarks(&params, Contour::Outline));
-        for j in [0, 8, 16] {
-            assert_eq!(outline.point(j), silhouette.point(j), "yaw {yaw}: end {j} moved");
-        }
         for j in 17..68 {
             assert_eq!(outline.point(j), silhouette.point(j), "yaw {yaw}: {j} is not a jaw point");
         }
-        for (first, last) in [(0, 8), (8, 16)] {
-            // Each point's distance along the silhouette's polyline, which must be k/8 of it.
-            let line: Vec<Vec2> = (first..=last).map(|j| silhouette.point(j)).collect();
-            let length: f32 = line.windows(2).map(|w| w[0].distance(w[1])).sum();
-            let along = |p: Vec2| {
-                let mut walked = 0.0;
-                let mut best = (f32::MAX, 0.0);
-                for w in line.windows(2) {
-                    let seg = w[1] - w[0];
-                    let t = ((p - w[0]).dot(seg) / seg.length_squared().max(1e-12)).clamp(0.0, 1.0);
-                    let off = (w[0] + seg * t).distance(p);
-                    if off < best.0 {
-                        best = (off, walked + t * seg.length());
-                    }
-                    walked += seg.length();
-                }
-                best
-            };
-            for k in 1..8 {
-                let (off, at) = along(outline.point(first + k));
-                assert!(off < 1e-3, "yaw {yaw}: point {} is {off} px off the silhouette's line", first + k);
-                assert!(
-                    (at - length * k as f32 / 8.0).abs() < 1e-2,
-                    "yaw {yaw}: point {} at {at} of {length}",
-                    first + k
-                );
-            }
+        // The far side's outline is the silhouette's.
+        let far = if yaw > 0.0 { (8, 16) } else { (0, 8) };
+        let problems = spread_along(&silhouette, &outline, far, 0.0);
+        assert!(problems.is_empty(), "yaw {yaw}, pitch {pitch}, far side: {problems:?}");
+    }
+}
+
+#[test]
+fn on_the_near_side_the_outline_runs_on_past_the_kept_anchors_to_where_the_face_ends() {
+    let c_of = |params: &FaceParams| centre_px(params);
+    for yaw in [20.0_f32, 30.0, -20.0, -30.0] {
+        let params = FaceParams { pose: HeadPose::from_degrees(yaw, 0.0, 0.0), ..FaceParams::default() };
+        let (anchored, silhouette, outline) = (
+            landmarks(&params, Contour::Anchored),
+            landmarks(&params, Contour::Silhouette),
+            landmarks(&params, Contour::Outline),
+        );
+        let view = View::of(&params);
+        let c = c_of(&params);
+        // The upper near-side points, beside the eye and the cheekbone.
+        let near: [usize; 3] = if yaw > 0.0 { [0, 1, 2] } else { [16, 15, 14] };
+        for j in near {
+            assert_eq!(silhouette.point(j), anchored.point(j), "yaw {yaw}: the silhouette keeps anchor {j}");
+            let (kept, out) = ((anchored.point(j) - c).length(), (outline.point(j) - c).length());
+            assert!(out > kept + 4.0, "yaw {yaw}: point {j} at {out} px from the centre, its anchor {kept}");
+            assert!(view.depth(outline.point(j)).is_some(), "yaw {yaw}: point {j} is off the head");
         }
+        // The end point stays on its anchor's ray (the spread moves only 1–7 and 9–15).
+        let end = near[0];
+        let u = (anchored.point(end) - c).normalize();
+        assert!(u.perp_dot(outline.point(end) - c).abs() < 0.05, "yaw {yaw}: end {end} off its ray");
     }
 }

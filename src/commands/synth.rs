@@ -84,7 +84,8 @@ pub enum ContourChoice {
     Anchored,
     /// Jaw points on the visible outline of the posed head.
     Silhouette,
-    /// Jaw points on the visible outline, spread evenly along it (as iBUG 300-W annotates).
+    /// Jaw points on the face's outline as iBUG 300-W annotates it (the silhouette, and on the
+    /// near side of a turned head the face's end before the ear), spread evenly along it.
     Outline,
 }
 

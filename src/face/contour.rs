@@ -11,7 +11,9 @@
 //! [`REACH`] times its distance from c. So on the far side of a turned
 //! head the point goes past the hidden anchor to the cheek's outline, at the chin to the chin's
 //! edge in front of the neck; where the face runs on without an outline (under a chin tipped up,
-//! round the near cheek of a turned head towards the ear) the anchor is kept.
+//! round the near cheek of a turned head towards the ear) the anchor is kept. The `outline`
+//! contour takes, there, where the face ends as annotators draw it: a crossing of the patch's
+//! back border (the skin beyond it lies too deep, running on to the ear) counts as an outline.
 //!
 //! Every point stays on its own ray from c, so while the anchors' directions turn one way round c
 //! the jaw line cannot fold over itself, and a contour crossing of a triangle mesh moves
@@ -39,9 +41,12 @@ pub enum Contour {
     Anchored,
     /// On the visible outline of the posed head.
     Silhouette,
-    /// On the visible outline, spread evenly along it as iBUG 300-W annotates the jaw: the
-    /// silhouette's points 0, 8 and 16 kept, 1–7 and 9–15 moved along the line through the
-    /// silhouette's 17 points to equal steps of its length (see [`spread_evenly`]).
+    /// On the outline of the face as iBUG 300-W annotates the jaw, spread evenly along it. The
+    /// outline is the silhouette's, except that where the face runs on round the near cheek of a
+    /// turned head the point goes out to where the face ends in front of the ear (the face patch's
+    /// back border, a quarter of the face's depth behind the jaw line's ends) instead of keeping its anchor. Points 0, 8 and 16
+    /// stay; 1–7 and 9–15 move along the line through all 17 to equal steps of its length (see
+    /// [`spread_evenly`]).
     Outline,
 }
 
@@ -83,13 +88,18 @@ pub const REACH: f32 = 1.6;
 // leaves by is ambiguous; 1e-3 px is 30 f32 steps at 300 px, so crossings still order exactly.
 const NUDGE_PX: f32 = 1e-3;
 
+/// How far either side of a vertex (in pseudo-angle) its place among the sorted rays is counted:
+/// four nudges at 10 px from the face centre (the pseudo-angle turns at most √2 per unit of
+/// perpendicular offset over the L1 distance); every search window lies further out.
+const NEAR_RAY: f32 = 4.0 * NUDGE_PX / 10.0;
+
 /// Per-thread buffers of one sample (the patch has a few thousand vertices).
 #[derive(Default)]
 struct Scratch {
     positions: Vec<Vec3>,
     pixels: Vec<Vec2>,
     depths: Vec<f32>,
-    bins: Vec<u8>,
+    bins: Vec<[u8; 2]>,
     cuts: [Vec<Cut>; 17],
     order: Vec<u32>,
 }
@@ -159,7 +169,8 @@ impl FacePatch {
     }
 
     /// The silhouette jaw points in pixels, and for each the mesh vertex nearest its outline
-    /// crossing (`None` where the anchor is kept).
+    /// crossing (`None` where the anchor is kept). With `to_back_border` a crossing of the patch's
+    /// back border counts as an outline (the [`Contour::Outline`] rule).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn silhouette(
         &self,
@@ -169,6 +180,7 @@ impl FacePatch {
         camera: &Camera,
         camera_from_world: &Affine3A,
         anchors_px: &[Vec2; 68],
+        to_back_border: bool,
     ) -> ([Vec2; 17], [Option<u32>; 17]) {
         let mut points = *anchors_px.first_chunk::<17>().expect("68 ≥ 17");
         let mut chosen = [None; 17];
@@ -199,7 +211,14 @@ impl FacePatch {
                 let angle = pseudo_angle(axis, p - c);
                 // A branch-free count, not bisection: the whole sample went from 92 to 50 µs. The
                 // sum in u32 keeps the compiler's 4-wide compares in their lanes (u8 packed each).
-                sorted_angles.iter().map(|&a| u32::from(a < angle)).sum::<u32>() as u8
+                // Counted a hair either side of the vertex, so that a corner within the nudge of a
+                // ray (on the other side of the nudged ray the crossing test below uses, perhaps)
+                // has its triangles tested against that ray: passing over a triangle the ray
+                // enters lost the outline behind it.
+                let (below, above) = (angle - NEAR_RAY, angle + NEAR_RAY);
+                let lower = sorted_angles.iter().map(|&a| u32::from(a < below)).sum::<u32>();
+                let upper = sorted_angles.iter().map(|&a| u32::from(a < above)).sum::<u32>();
+                [lower as u8, upper as u8]
             }));
             for ray_cuts in cuts.iter_mut() {
                 ray_cuts.clear();
@@ -211,7 +230,8 @@ impl FacePatch {
             };
             for (i, t) in self.triangles.iter().enumerate() {
                 let [b0, b1, b2] = t.map(|v| bins[v as usize]);
-                let (first, last) = (b0.min(b1).min(b2) as usize, b0.max(b1).max(b2) as usize);
+                let first = b0[0].min(b1[0]).min(b2[0]) as usize;
+                let last = b0[1].max(b1[1]).max(b2[1]) as usize;
                 if first == last {
                     continue;
                 }
@@ -241,7 +261,11 @@ impl FacePatch {
                     let (entry, exit) =
                         if ends[0].0 <= ends[1].0 { (ends[0], ends[1]) } else { (ends[1], ends[0]) };
                     let across = self.neighbours[i][exit.2];
-                    let contour = across != BORDER && !faces_camera(&self.triangles[across as usize]);
+                    let contour = if across == BORDER {
+                        to_back_border && self.back_border[i] & (1 << exit.2) != 0
+                    } else {
+                        !faces_camera(&self.triangles[across as usize])
+                    };
                     cuts[j].push(Cut {
                         s_in_px: entry.0,
                         s_out_px: exit.0,

@@ -200,6 +200,7 @@ impl Generator {
                 &camera,
                 &camera.world_from_camera.inverse(),
                 &points,
+                params.contour == Contour::Outline,
             );
             let jaw = if params.contour == Contour::Outline { contour::spread_evenly(&jaw) } else { jaw };
             points[..17].copy_from_slice(&jaw);
@@ -232,6 +233,7 @@ impl Generator {
             &camera,
             &camera.world_from_camera.inverse(),
             &points,
+            false,
         );
         chosen
     }

@@ -66,6 +66,11 @@ pub(crate) struct FacePatch {
     pub(crate) triangles: Vec<[u32; 3]>,
     /// For triangle `t`, the triangle across edge `k` (`t[k]` → `t[(k + 1) % 3]`), or [`BORDER`].
     pub(crate) neighbours: Vec<[u32; 3]>,
+    /// For triangle `t`, bit `k` set when edge `k` is on the patch's back border: a border edge
+    /// with, across it in the mesh, skin left out for lying too deep (the side of the face running
+    /// on towards the ear), where the face as annotators see it ends on the near side of a turned
+    /// head.
+    pub(crate) back_border: Vec<u8>,
     /// Depth within which the surface beyond a contour crossing is the same surface running on
     /// (metres): [`FOLD_TOLERANCE`] of the face depth.
     pub(crate) tolerance_m: f32,
@@ -157,6 +162,7 @@ impl FacePatch {
             base: Vec::new(),
             triangles: Vec::new(),
             neighbours: Vec::new(),
+            back_border: Vec::new(),
             tolerance_m: FOLD_TOLERANCE * depth,
             per_sector: [0; 17],
             slot_of: [NO_SLOT; Blendshape::COUNT],
@@ -177,6 +183,11 @@ impl FacePatch {
         }
         patch.base = patch.vertex.iter().map(|&v| positions[v as usize]).collect();
         patch.neighbours = adjacency(&patch.base, &patch.triangles);
+        // Within the fold tolerance of the depth limit: where the limit meets the outer radius,
+        // skin left out for its radius still lies at the back of the face.
+        let too_deep =
+            |p: Vec3| p.z < interpolate(&depth_knots, phi(p)) - (BACK_DEPTH - FOLD_TOLERANCE) * depth;
+        patch.back_border = back_borders(positions, &mesh.triangles, &patch, too_deep);
         // Sector j: the angles between the midpoints to the neighbouring anchors' angles.
         let angles: Vec<f32> = (0..17).map(|j| phi(anchors[j])).collect();
         for t in &patch.triangles {
@@ -213,6 +224,52 @@ impl FacePatch {
             }
         }
     }
+}
+
+/// Each patch triangle's back-border edges as a bit mask (see [`FacePatch::back_border`]): border
+/// edges that some mesh triangle shares (vertices welded by position) with a vertex `too_deep`.
+fn back_borders(
+    positions: &[Vec3],
+    mesh_triangles: &[[u32; 3]],
+    patch: &FacePatch,
+    too_deep: impl Fn(Vec3) -> bool,
+) -> Vec<u8> {
+    let key = |p: Vec3| p.to_array().map(f32::to_bits);
+    let edge = |a: Vec3, b: Vec3| {
+        let (ka, kb) = (key(a), key(b));
+        if ka <= kb {
+            (ka, kb)
+        } else {
+            (kb, ka)
+        }
+    };
+    let mut deep_edges = std::collections::HashSet::new();
+    for t in mesh_triangles {
+        let Some(p) = t.iter().map(|&v| positions.get(v as usize).copied()).collect::<Option<Vec<Vec3>>>()
+        else {
+            continue;
+        };
+        for k in 0..3 {
+            if too_deep(p[(k + 2) % 3]) {
+                deep_edges.insert(edge(p[k], p[(k + 1) % 3]));
+            }
+        }
+    }
+    patch
+        .triangles
+        .iter()
+        .zip(&patch.neighbours)
+        .map(|(t, across)| {
+            (0..3).fold(0u8, |mask, k| {
+                let (a, b) = (patch.base[t[k] as usize], patch.base[t[(k + 1) % 3] as usize]);
+                if across[k] == BORDER && deep_edges.contains(&edge(a, b)) {
+                    mask | 1 << k
+                } else {
+                    mask
+                }
+            })
+        })
+        .collect()
 }
 
 /// Edge adjacency of `triangles`, welding vertices at identical positions (a mesh split along
@@ -262,6 +319,40 @@ mod tests {
         let n = adjacency(&p, &[[0, 1, 2], [4, 3, 5]]);
         assert_eq!(n[0], [BORDER, 1, BORDER]);
         assert_eq!(n[1], [BORDER, BORDER, 0]);
+    }
+
+    #[test]
+    fn back_borders_are_the_border_edges_next_to_skin_left_out_for_depth() {
+        // A strip of four triangles along x; the mesh goes on past both ends, to a vertex too
+        // deep beyond x = 2 and to one merely outside (not deep) before x = 0.
+        let p = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(2.0, 1.0, 0.0),
+            Vec3::new(3.0, 0.5, -1.0),
+            Vec3::new(-1.0, 0.5, 0.0),
+        ];
+        let strip = [[0, 2, 1], [1, 2, 3], [2, 4, 3], [3, 4, 5]];
+        let mut mesh = strip.to_vec();
+        mesh.extend([[4, 6, 5], [0, 1, 7]]);
+        let patch = FacePatch {
+            centre: Vec3::ZERO,
+            vertex: (0..6).collect(),
+            base: p[..6].to_vec(),
+            triangles: strip.to_vec(),
+            neighbours: adjacency(&p[..6], &strip),
+            back_border: Vec::new(),
+            tolerance_m: 0.0,
+            per_sector: [0; 17],
+            slot_of: [NO_SLOT; Blendshape::COUNT],
+            deltas: Vec::new(),
+        };
+        let masks = back_borders(&p, &mesh, &patch, |q| q.z < -0.5);
+        // Only the last triangle's edge 4 → 5 (its edge 1) faces the deep vertex.
+        assert_eq!(masks, vec![0, 0, 0, 0b010]);
     }
 
     #[test]
