@@ -11,7 +11,6 @@ use yanimoji::avatar;
 use yanimoji::face::Generator;
 use yanimoji::mapper::{Profile, SeedVariant};
 use yanimoji::output::{atomic, distinct};
-use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::fit_set::{self, FitSpec};
 
 use super::Outcome;
@@ -142,10 +141,7 @@ fn fit_on_detections(args: &FitArgs) -> anyhow::Result<Outcome> {
         ..FitSpec::default()
     };
     for path in &args.detections {
-        let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let saved = SavedDetections::from_json_lines(&text)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let saved = super::read_saved_detections(path)?;
         let more = saved.fit_frames().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         frames.groups.extend(more.groups);
         spec.max_yaw_deg = spec.max_yaw_deg.max(saved.key.max_yaw_deg);

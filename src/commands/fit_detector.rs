@@ -11,7 +11,6 @@ use clap::Args;
 use yanimoji::avatar;
 use yanimoji::face::Generator;
 use yanimoji::output::{atomic, distinct};
-use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::detector_fit::{fit_profile, FitRidges};
 
 use super::Outcome;
@@ -63,10 +62,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     let (mut lead_ins, mut samples, mut sources) = (Vec::new(), Vec::new(), Vec::new());
     let mut box_jitter = None;
     for path in &args.detections {
-        let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let saved = SavedDetections::from_json_lines(&text)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let saved = super::read_saved_detections(path)?;
         ensure!(
             saved.avatar == here,
             "{}: detections of another avatar (landmark model {}, {} is {here})",

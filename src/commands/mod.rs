@@ -42,6 +42,18 @@ pub(crate) fn say(out: &std::path::Path, line: &str) {
     }
 }
 
+/// A saved-detections file (`roundtrip --save-detections`), read within the text cap and parsed;
+/// errors name the file.
+pub(crate) fn read_saved_detections(
+    path: &std::path::Path,
+) -> anyhow::Result<yanimoji::report::detections::SavedDetections> {
+    use anyhow::Context;
+    let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    yanimoji::report::detections::SavedDetections::from_json_lines(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
 /// The `--box-jitter K` flag's setting, refused past the largest grid.
 pub(crate) fn box_jitter(steps: u32) -> anyhow::Result<yanimoji::detect::BoxJitter> {
     use yanimoji::detect::BoxJitter;

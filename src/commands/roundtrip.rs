@@ -14,7 +14,6 @@ use yanimoji::mapper::solve::{DetectorProfile, SolveSettings};
 use yanimoji::mapper::{MapperKind, Profile, SeedVariant};
 use yanimoji::output::{atomic, distinct};
 use yanimoji::report::detected::{detected_classes, detected_observability, DetectorRig};
-use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::{self, LandmarkSource, MapperConfig, RoundTripSpec};
 
 use super::synth::{ContourChoice, IdentityChoice};
@@ -211,10 +210,7 @@ pub fn run(args: RoundtripArgs) -> anyhow::Result<Outcome> {
     let mut classes = table.classes();
     let saved = match &args.detections {
         Some(path) => {
-            let text = yanimoji::input::bounded::read_text(path, yanimoji::input::bounded::Cap::Text)
-                .with_context(|| format!("{}: cannot read", path.display()))?;
-            let saved = SavedDetections::from_json_lines(&text)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            let saved = super::read_saved_detections(path)?;
             ensure!(
                 saved.box_jitter == box_jitter,
                 "{}: saved with --box-jitter {}; this run asks for {} (give the same)",

@@ -44,9 +44,9 @@ pub enum Contour {
     /// On the outline of the face as iBUG 300-W annotates the jaw, spread evenly along it. The
     /// outline is the silhouette's, except that where the face runs on round the near cheek of a
     /// turned head the point goes out to where the face ends in front of the ear (the face patch's
-    /// back border, a quarter of the face's depth behind the jaw line's ends) instead of keeping its anchor. Points 0, 8 and 16
-    /// stay; 1–7 and 9–15 move along the line through all 17 to equal steps of its length (see
-    /// [`spread_evenly`]).
+    /// back border, a quarter of the face's depth behind the jaw line's ends) instead of keeping
+    /// its anchor. Points 0, 8 and 16 stay; 1–7 and 9–15 move along the line through all 17 to
+    /// equal steps of its length (see [`spread_evenly`]).
     Outline,
 }
 

@@ -245,10 +245,10 @@ fn back_borders(
     };
     let mut deep_edges = std::collections::HashSet::new();
     for t in mesh_triangles {
-        let Some(p) = t.iter().map(|&v| positions.get(v as usize).copied()).collect::<Option<Vec<Vec3>>>()
-        else {
+        let [Some(a), Some(b), Some(c)] = t.map(|v| positions.get(v as usize).copied()) else {
             continue;
         };
+        let p = [a, b, c];
         for k in 0..3 {
             if too_deep(p[(k + 2) % 3]) {
                 deep_edges.insert(edge(p[k], p[(k + 1) % 3]));
