@@ -37,6 +37,12 @@ pub struct FitDetectorArgs {
     /// Ridge on each face's own offset, in observations.
     #[arg(long, default_value_t = FitRidges::default().face)]
     pub ridge_face: f64,
+    /// Ridge on the pose terms (how the offsets drift as the head turns), in observations.
+    #[arg(long, default_value_t = FitRidges::default().pose.unwrap_or(1.0))]
+    pub ridge_pose: f64,
+    /// Fit no pose terms: the offsets stay fixed in the head's frame (profiles before 2026-12-25).
+    #[arg(long)]
+    pub no_pose_terms: bool,
     /// Correlated error modes to keep.
     #[arg(long, default_value_t = FitRidges::default().modes)]
     pub modes: usize,
@@ -48,6 +54,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
         ("--ridge-neutral", args.ridge_neutral),
         ("--ridge-shapes", args.ridge_shapes),
         ("--ridge-face", args.ridge_face),
+        ("--ridge-pose", args.ridge_pose),
     ] {
         ensure!(v.is_finite() && v > 0.0, "{flag} {v}: must be a positive number");
     }
@@ -91,6 +98,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     let ridges = FitRidges {
         neutral: args.ridge_neutral,
         shapes: args.ridge_shapes,
+        pose: (!args.no_pose_terms).then_some(args.ridge_pose),
         face: args.ridge_face,
         modes: args.modes,
     };

@@ -1,9 +1,10 @@
 //! Fitting a [`DetectorProfile`]: detected points on renders with known truth, against the
 //! generator's anchors, by linear least squares per landmark. A detected point is modelled as the
 //! projection of the anchor moved, in the head's frame, by a neutral offset plus a correction per
-//! unit of each active weight, plus the face's own static offset (one per identity, fitted on its
-//! lead-in as calibration will): `d ≈ π(g) + A·(Δ + Σ_k w_k·E_k + o_face)`, `A` the projection's
-//! derivative wrt a model-space displacement.
+//! unit of each active weight, plus a drift with the pose, plus the face's own static offset (one
+//! per identity, fitted on its lead-in as calibration will):
+//! `d ≈ π(g) + A·(Δ + Σ_k w_k·E_k + Σ_j φ_j·P_j + o_face)`, `A` the projection's derivative wrt a
+//! model-space displacement, `φ` the pose features ([`pose_features`]).
 
 use glam::{DMat3, DVec2, DVec3, Vec3};
 
@@ -11,7 +12,7 @@ use super::dense::{jacobi_eigen, solve_dense};
 use crate::blendshape::Blendshape;
 use crate::face::{FaceParams, Generator};
 use crate::landmarks::Landmarks;
-use crate::mapper::solve::{DetectorProfile, ErrorMode};
+use crate::mapper::solve::{pose_features, DetectorProfile, ErrorMode, POSE_FEATURES};
 
 /// One render and what the detector found on it.
 #[derive(Clone, Copy, Debug)]
@@ -32,6 +33,8 @@ pub struct FitRidges {
     pub neutral: f64,
     /// On the shape corrections.
     pub shapes: f64,
+    /// On the pose terms; `None` fits none.
+    pub pose: Option<f64>,
     /// On each face's static offset (what makes the neutral offsets the faces' mean).
     pub face: f64,
     /// Correlated error modes kept (principal components of the residual).
@@ -40,7 +43,7 @@ pub struct FitRidges {
 
 impl Default for FitRidges {
     fn default() -> Self {
-        Self { neutral: 0.1, shapes: 2.0, face: 1.0, modes: 40 }
+        Self { neutral: 0.1, shapes: 2.0, pose: Some(1.0), face: 1.0, modes: 40 }
     }
 }
 
@@ -116,10 +119,15 @@ pub fn fit_profile(
     let lead_rows: Vec<Vec<Row>> = lead_ins.iter().map(|s| rows(generator, &s.params, &s.detected)).collect();
     let sample_rows: Vec<Vec<Row>> =
         samples.iter().map(|s| rows(generator, &s.params, &s.detected)).collect();
-    // Unknowns per landmark: Δ (3), E per shape (3 each), the faces' offsets (x, y each).
-    let n = 3 + 3 * shapes.len() + 2 * faces;
+    // Unknowns per landmark: Δ (3), E per shape (3 each), P per pose feature (3 each), the faces'
+    // offsets (x, y each).
+    let features = if ridges.pose.is_some() { POSE_FEATURES } else { 0 };
+    let pose_base = 3 + 3 * shapes.len();
+    let face_base = pose_base + 3 * features;
+    let n = face_base + 2 * faces;
     let mut neutral_m = [DVec3::ZERO; 68];
     let mut corrections = vec![[DVec3::ZERO; 68]; shapes.len()];
+    let mut pose_m = vec![[DVec3::ZERO; 68]; features];
     for i in 0..68 {
         let mut normal = vec![0.0; n * n];
         let mut rhs = vec![0.0; n];
@@ -134,31 +142,39 @@ pub fn fit_profile(
             }
         };
         let mut terms = Vec::new();
-        let mut fill =
-            |row: &Row, weights: Option<&crate::blendshape::Weights>, face: usize, add: &mut AddTerms<'_>| {
-                for k in 0..2 {
-                    let a = row.a[k];
-                    terms.clear();
-                    terms.extend((0..3).map(|j| (j, a[j])));
-                    if let Some(w) = weights {
-                        for (s, &shape) in shapes.iter().enumerate() {
-                            let x = f64::from(w[shape]);
-                            if x != 0.0 {
-                                terms.extend((0..3).map(|j| (3 + 3 * s + j, x * a[j])));
-                            }
+        let mut fill = |row: &Row, params: Option<&FaceParams>, face: usize, add: &mut AddTerms<'_>| {
+            let weights = params.map(|p| &p.weights);
+            let phi = params.map_or([0.0; POSE_FEATURES], |p| {
+                pose_features(f64::from(p.pose.yaw), f64::from(p.pose.pitch))
+            });
+            for k in 0..2 {
+                let a = row.a[k];
+                terms.clear();
+                terms.extend((0..3).map(|j| (j, a[j])));
+                if let Some(w) = weights {
+                    for (s, &shape) in shapes.iter().enumerate() {
+                        let x = f64::from(w[shape]);
+                        if x != 0.0 {
+                            terms.extend((0..3).map(|j| (3 + 3 * s + j, x * a[j])));
                         }
                     }
-                    let base = 3 + 3 * shapes.len() + 2 * face;
-                    terms.extend([(base, a.x), (base + 1, a.y)]);
-                    add(&terms, row.r[k]);
                 }
-            };
+                for (j, &f) in phi.iter().enumerate().take(features) {
+                    if f != 0.0 {
+                        terms.extend((0..3).map(|c| (pose_base + 3 * j + c, f * a[c])));
+                    }
+                }
+                let base = face_base + 2 * face;
+                terms.extend([(base, a.x), (base + 1, a.y)]);
+                add(&terms, row.r[k]);
+            }
+        };
         for (face, rows) in lead_rows.iter().enumerate() {
             fill(&rows[i], None, face, &mut add);
             information += rows[i].a[0].length_squared() + rows[i].a[1].length_squared();
         }
         for (sample, rows) in samples.iter().zip(&sample_rows) {
-            fill(&rows[i], Some(&sample.params.weights), sample.face, &mut add);
+            fill(&rows[i], Some(&sample.params), sample.face, &mut add);
             information += rows[i].a[0].length_squared() + rows[i].a[1].length_squared();
         }
         // One observation's information per coordinate and unknown.
@@ -166,8 +182,10 @@ pub fn fit_profile(
         for a in 0..n {
             let ridge = if a < 3 {
                 ridges.neutral
-            } else if a < 3 + 3 * shapes.len() {
+            } else if a < pose_base {
                 ridges.shapes
+            } else if a < face_base {
+                ridges.pose.unwrap_or(1.0)
             } else {
                 ridges.face
             };
@@ -178,20 +196,26 @@ pub fn fit_profile(
         for (s, c) in corrections.iter_mut().enumerate() {
             c[i] = DVec3::new(x[3 + 3 * s], x[4 + 3 * s], x[5 + 3 * s]);
         }
+        for (j, p) in pose_m.iter_mut().enumerate() {
+            let b = pose_base + 3 * j;
+            p[i] = DVec3::new(x[b], x[b + 1], x[b + 2]);
+        }
     }
     let mut profile = DetectorProfile {
         avatar: generator.model().landmarks().fingerprint(),
         detector: detector.to_owned(),
         fit: format!(
-            "{} samples of {} faces; ridges (sample equivalents): neutral {}, shapes {}, face {}",
+            "{} samples of {} faces; ridges (sample equivalents): neutral {}, shapes {}, pose {}, face {}",
             samples.len(),
             faces,
             ridges.neutral,
             ridges.shapes,
+            ridges.pose.map_or_else(|| "none (no pose terms)".to_owned(), |r| r.to_string()),
             ridges.face
         ),
         neutral_m,
         shapes: shapes.into_iter().zip(corrections).collect(),
+        pose_m,
         sigma_iod: [1.0; 68],
         modes: Vec::new(),
     };
@@ -275,6 +299,11 @@ pub fn residuals(
                 let mut moved = profile.neutral_m[i] + offset;
                 for (shape, correction) in &profile.shapes {
                     moved += correction[i] * f64::from(sample.params.weights[*shape]);
+                }
+                let pose = &sample.params.pose;
+                let phi = pose_features(f64::from(pose.yaw), f64::from(pose.pitch));
+                for (f, p) in phi.iter().zip(&profile.pose_m) {
+                    moved += p[i] * *f;
                 }
                 let iod = rows[i].iod.max(1e-9);
                 [
@@ -369,7 +398,7 @@ mod tests {
                 });
             }
         }
-        let ridges = FitRidges { neutral: 1e-4, shapes: 1e-3, face: 1e-3, modes: 0 };
+        let ridges = FitRidges { neutral: 1e-4, shapes: 1e-3, pose: None, face: 1e-3, modes: 0 };
         let profile = fit_profile(&generator, &lead_ins, &samples, ridges, "stand-in");
         // The faces' lateral offsets average to (0, 0.0005·k) around each landmark's own.
         for (i, (fitted, made)) in profile.neutral_m.iter().zip(&neutral).enumerate() {
@@ -383,5 +412,62 @@ mod tests {
         assert!(profile.sigma_iod.iter().all(|&s| s < 0.01), "{:?}", profile.sigma_iod);
         let back = DetectorProfile::from_json(&profile.to_json_string()).unwrap();
         assert!(back.neutral_m.iter().zip(&profile.neutral_m).all(|(a, b)| (*a - *b).length() < 1e-6));
+    }
+
+    #[test]
+    fn the_fit_recovers_a_drift_with_the_pose_that_a_fixed_offset_cannot_explain() {
+        let generator = bundled();
+        let none = [DVec3::ZERO; 68];
+        // The eyes and the nose slide sideways in the head's frame with sin(yaw), as dlib's do.
+        let drift: [DVec3; 68] = std::array::from_fn(|i| {
+            if (27..48).contains(&i) {
+                DVec3::new(0.006, 0.0, 0.0)
+            } else {
+                DVec3::ZERO
+            }
+        });
+        let (mut lead_ins, mut samples) = (Vec::new(), Vec::new());
+        for face in 0..3 {
+            let identity = Identity::random(23, face as u64);
+            let params = FaceParams { identity, ..FaceParams::default() };
+            lead_ins.push(DetectedSample {
+                params,
+                detected: detect(&generator, &params, &none, &none, 1),
+                face,
+            });
+            for k in 0..40_u64 {
+                let u = |j: u64| ((k * 7 + j * 13 + face as u64 * 5) % 17) as f32 / 8.0 - 1.0;
+                let pose = HeadPose::from_degrees(25.0 * u(0), 25.0 * u(1), 8.0 * u(2));
+                let params = FaceParams { identity, pose, ..FaceParams::default() };
+                let sideways = f64::from(pose.yaw).to_radians().sin();
+                let moved = drift.map(|d| d * sideways);
+                samples.push(DetectedSample {
+                    params,
+                    detected: detect(&generator, &params, &moved, &none, 1),
+                    face,
+                });
+            }
+        }
+        let ridges = FitRidges { neutral: 1e-4, shapes: 1e-3, pose: Some(1e-3), face: 1e-3, modes: 0 };
+        let profile = fit_profile(&generator, &lead_ins, &samples, ridges, "stand-in");
+        assert_eq!(profile.pose_m.len(), POSE_FEATURES);
+        for (i, (fitted, made)) in profile.pose_m[0].iter().zip(&drift).enumerate() {
+            assert!((*fitted - *made).length() < 3e-4, "landmark {i}: {fitted:?}");
+        }
+        let with = held_out_residual(&generator, &profile, &lead_ins, &samples);
+        let fixed =
+            fit_profile(&generator, &lead_ins, &samples, FitRidges { pose: None, ..ridges }, "stand-in");
+        assert!(fixed.pose_m.is_empty());
+        let without = held_out_residual(&generator, &fixed, &lead_ins, &samples);
+        // A drift of 6 mm · sin(yaw) is up to 0.03 IOD at 25°; a fixed offset (depth included)
+        // explains some of it and leaves 0.009 IOD RMS at the outer eye corner.
+        assert!(
+            without[36] > 0.005 && with[36] < 0.001,
+            "eye corner: {} without, {} with",
+            without[36],
+            with[36]
+        );
+        let back = DetectorProfile::from_json(&profile.to_json_string()).unwrap();
+        assert!(back.pose_m[0].iter().zip(&profile.pose_m[0]).all(|(a, b)| (*a - *b).length() < 1e-6));
     }
 }

@@ -133,7 +133,7 @@ fn lateral_offsets(
 ) -> [DVec3; 68] {
     let view = projector.view(basis, est);
     let model_from_camera = view.camera_from_model.transpose();
-    let anchors = basis.anchors(&est.x);
+    let anchors = basis.anchors_at(&est.x, est.rotation);
     std::array::from_fn(|i| {
         let camera = view.camera_from_model * (anchors[i] - basis.pivot) + view.origin;
         let (uv, slope) = projector.project_camera(camera);

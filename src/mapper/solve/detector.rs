@@ -1,8 +1,9 @@
 //! A detector profile: how a landmark detector sees an avatar, measured on renders. Per landmark,
 //! the offset of the point the detector finds from the avatar's anchor (in the head's frame, so it
 //! turns with the head: the detector's points behave like points at another depth), a correction of
-//! every blendshape's displacement (what the detector sees move, per unit weight), and the spread of
-//! what is left (the solver's per-landmark weights). Versioned JSON, shipped like the seed's profile.
+//! every blendshape's displacement (what the detector sees move, per unit weight), how the offset
+//! changes as the head turns (a quadratic in the pose), and the spread of what is left (the
+//! solver's per-landmark weights). Versioned JSON, shipped like the seed's profile.
 
 use std::path::Path;
 
@@ -13,8 +14,19 @@ use crate::blendshape::Blendshape;
 
 /// The file's `format` field.
 pub const FORMAT: &str = "yanimoji detector profile";
-/// The layout this build reads and writes.
-pub const VERSION: u32 = 1;
+/// The layout this build reads and writes (2: the pose terms).
+pub const VERSION: u32 = 2;
+
+/// How many pose features [`pose_features`] gives.
+pub const POSE_FEATURES: usize = 5;
+
+/// The pose features the offset's pose terms multiply: with `y = sin(yaw)`, `p = sin(pitch)`,
+/// `[y, p, y², p², y·p]`. All zero for a frontal face, so a frontal lead-in sees none of them.
+#[must_use]
+pub fn pose_features(yaw_deg: f64, pitch_deg: f64) -> [f64; POSE_FEATURES] {
+    let (y, p) = (yaw_deg.to_radians().sin(), pitch_deg.to_radians().sin());
+    [y, p, y * y, p * p, y * p]
+}
 
 /// The shipped profile: dlib's 68-point model on the bundled avatar (`yanimoji fit-detector`).
 const SHIPPED: &str = include_str!("../detector_profile.json");
@@ -41,6 +53,11 @@ pub struct DetectorProfile {
     pub neutral_m: [DVec3; 68],
     /// Per blendshape, the correction of its anchor displacement, metres per unit weight.
     pub shapes: Vec<(Blendshape, [DVec3; 68])>,
+    /// Per pose feature ([`pose_features`]), the change of the neutral offset per unit of it,
+    /// model space, metres: where the detector's points drift as the head turns (on the bundled
+    /// avatar dlib moves the eyes and the nose further along a turn than the anchors go). Empty,
+    /// or [`POSE_FEATURES`] long.
+    pub pose_m: Vec<[DVec3; 68]>,
     /// Per landmark, the standard deviation of the detector's point about the corrected model, in
     /// interocular distances (outer eye corners), less what [`DetectorProfile::modes`] explain.
     pub sigma_iod: [f64; 68],
@@ -77,6 +94,8 @@ struct File {
     neutral_um: Vec<[i64; 3]>,
     /// Per blendshape (seed name), per landmark `[x, y, z]`, micrometres per unit weight.
     shapes: Vec<(String, Vec<[i64; 3]>)>,
+    /// Per pose feature, per landmark `[x, y, z]`, micrometres per unit of the feature.
+    pose_um: Vec<Vec<[i64; 3]>>,
     /// Correlated errors: standard deviation (IODs) and per landmark `[x, y]` (unit vector).
     modes: Vec<(f64, Vec<[f64; 2]>)>,
 }
@@ -145,6 +164,16 @@ impl DetectorProfile {
                 Blendshape::from_name(name).ok_or_else(|| format!("shapes: unknown blendshape `{name}`"))?;
             shapes.push((shape, points(&format!("shapes.{name}"), list)?));
         }
+        if !(file.pose_um.is_empty() || file.pose_um.len() == POSE_FEATURES) {
+            return Err(format!(
+                "pose_um has {} features, not {POSE_FEATURES} (or none)",
+                file.pose_um.len()
+            ));
+        }
+        let mut pose_m = Vec::new();
+        for (k, list) in file.pose_um.iter().enumerate() {
+            pose_m.push(points(&format!("pose_um[{k}]"), list)?);
+        }
         let mut modes = Vec::new();
         for (k, (sd_iod, list)) in file.modes.iter().enumerate() {
             let vector: [DVec2; 68] = list
@@ -165,6 +194,7 @@ impl DetectorProfile {
             fit: file.fit,
             neutral_m: points("neutral_um", &file.neutral_um)?,
             shapes,
+            pose_m,
             sigma_iod,
             modes,
         })
@@ -178,9 +208,10 @@ impl DetectorProfile {
             version: VERSION,
             about: "How a landmark detector sees an avatar, measured on renders (yanimoji fit-detector): per \
                     landmark the detected point's offset from the anchor at rest (model space, the head's frame), \
-                    per blendshape the correction of the anchors' displacement per unit weight (both micrometres), \
-                    and the spread of what is left in interocular distances. --mapper solve uses it for detected \
-                    points."
+                    per blendshape the correction of the anchors' displacement per unit weight, per pose feature \
+                    [sin yaw, sin pitch, sin² yaw, sin² pitch, sin yaw · sin pitch] the offset's change per unit \
+                    (all micrometres), and the spread of what is left in interocular distances. --mapper solve \
+                    uses it for detected points."
                 .to_owned(),
             avatar: self.avatar.clone(),
             detector: self.detector.clone(),
@@ -192,6 +223,7 @@ impl DetectorProfile {
                 .iter()
                 .map(|(shape, d)| (shape.seed_name().to_owned(), d.iter().map(|&p| to_um(p)).collect()))
                 .collect(),
+            pose_um: self.pose_m.iter().map(|d| d.iter().map(|&p| to_um(p)).collect()).collect(),
             modes: self
                 .modes
                 .iter()
@@ -204,10 +236,11 @@ impl DetectorProfile {
         // One line per field, per shape: short enough to read and to diff.
         let shapes: Vec<String> = file.shapes.iter().map(|s| format!("    {}", json(s))).collect();
         let modes: Vec<String> = file.modes.iter().map(|m| format!("    {}", json(m))).collect();
+        let pose: Vec<String> = file.pose_um.iter().map(|d| format!("    {}", json(d))).collect();
         format!(
             "{{\n  \"format\": {},\n  \"version\": {},\n  \"about\": {},\n  \"avatar\": {},\n  \"detector\": {},\n  \
-             \"fit\": {},\n  \"sigma_iod\": {},\n  \"neutral_um\": {},\n  \"shapes\": [\n{}\n  ],\n  \"modes\": [\n{}\n  \
-             ]\n}}\n",
+             \"fit\": {},\n  \"sigma_iod\": {},\n  \"neutral_um\": {},\n  \"shapes\": [\n{}\n  ],\n  \"pose_um\": [\n{}\n  \
+             ],\n  \"modes\": [\n{}\n  ]\n}}\n",
             json(&file.format),
             file.version,
             json(&file.about),
@@ -217,6 +250,7 @@ impl DetectorProfile {
             json(&file.sigma_iod),
             json(&file.neutral_um),
             shapes.join(",\n"),
+            pose.join(",\n"),
             modes.join(",\n")
         )
     }
@@ -266,7 +300,7 @@ mod tests {
     #[test]
     fn a_profile_of_another_version_or_format_is_refused_by_name() {
         let text = DetectorProfile::shipped().to_json_string();
-        let other = text.replacen("\"version\": 1", "\"version\": 2", 1);
+        let other = text.replacen("\"version\": 2", "\"version\": 1", 1);
         assert!(DetectorProfile::from_json(&other).unwrap_err().contains("version"));
         assert!(DetectorProfile::from_json("{\"format\": \"x\"}")
             .unwrap_err()

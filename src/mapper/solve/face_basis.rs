@@ -107,10 +107,16 @@ pub(super) fn expression_basis(
         });
         shapes.push(shape);
     }
+    let mut pose_terms = Vec::new();
     if let Some(profile) = profile {
         columns.extend(error_mode_columns(&neutral, profile, settings));
+        pose_terms = profile
+            .pose_m
+            .iter()
+            .map(|term| std::array::from_fn(|i| dvec(jacobians[i] * term[i].as_vec3())))
+            .collect();
     }
-    (LinearBasis::new(neutral, columns, dvec(model.head_pivot())), shapes)
+    (LinearBasis::new(neutral, columns, dvec(model.head_pivot())).with_pose_terms(pose_terms), shapes)
 }
 
 /// Whether displacements `seen` (per unit weight, metres) are below the observability table's
@@ -122,7 +128,7 @@ fn unobservable(seen: &[Vec3; 68], iod_m: f32) -> bool {
 }
 
 pub(super) fn rigid_face(basis: &LinearBasis) -> LinearBasis {
-    LinearBasis::new(basis.neutral, Vec::new(), basis.pivot)
+    LinearBasis::new(basis.neutral, Vec::new(), basis.pivot).with_pose_terms(basis.pose_terms.clone())
 }
 
 /// No expression moves a rigid landmark by more than this per unit weight, metres.

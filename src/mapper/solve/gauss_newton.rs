@@ -32,7 +32,7 @@ pub(super) fn cost(
     weights: &[f64; 68],
     est: &Estimate,
 ) -> f64 {
-    let anchors = basis.anchors(&est.x);
+    let anchors = basis.anchors_at(&est.x, est.rotation);
     let view = projector.view(basis, est);
     let mut total = 0.0;
     for i in 0..68 {

@@ -18,7 +18,7 @@ mod solver;
 mod solver_tests;
 
 pub use calibration::{SolveCalibration, NOT_NEUTRAL_WEIGHT};
-pub use detector::{DetectorProfile, DetectorProfileError, ErrorMode};
+pub use detector::{pose_features, DetectorProfile, DetectorProfileError, ErrorMode, POSE_FEATURES};
 pub use saved::{image_camera, SolveFileError, FORMAT, VERSION};
 pub use settings::SolveSettings;
 pub use solver::Solve;
@@ -60,12 +60,20 @@ mod tests {
         LinearBasis::new(neutral, columns, DVec3::new(0.0, -0.05, -0.08))
     }
 
+    /// `basis` with pose terms: every anchor drifts a few millimetres per unit of each pose feature.
+    fn drifting(basis: LinearBasis) -> LinearBasis {
+        let terms = (0..super::POSE_FEATURES)
+            .map(|j| std::array::from_fn(|i| DVec3::new(0.004, -0.002, 0.003) * (((i + j) % 5) as f64 - 2.0)))
+            .collect();
+        basis.with_pose_terms(terms)
+    }
+
     fn camera() -> Camera {
         Camera::look_at(Vec3::new(0.0, 0.0, 0.6), Vec3::ZERO, Vec3::Y, 25.0, 640, 480)
     }
 
     fn observe(basis: &LinearBasis, truth: &Estimate, projector: &Projector) -> [DVec2; 68] {
-        let anchors = basis.anchors(&truth.x);
+        let anchors = basis.anchors_at(&truth.x, truth.rotation);
         let r = glam::DMat3::from_quat(truth.rotation);
         anchors.map(|a| projector.project(basis.pivot + r * (a - basis.pivot) + truth.translation))
     }
@@ -127,74 +135,80 @@ mod tests {
 
     #[test]
     fn the_gradient_matches_central_differences_of_the_cost() {
-        let mut basis = synthetic_basis();
-        for (k, c) in basis.columns.iter_mut().enumerate() {
-            c.ridge = 0.5 * k as f64;
-            c.l1 = if k % 2 == 0 { 3.0 } else { 0.0 };
-        }
-        let (projector, weights) = oblique_setup();
-        let truth = Estimate {
-            rotation: DQuat::from_euler(EulerRot::YXZ, 0.3, -0.15, 0.05),
-            translation: DVec3::new(0.01, -0.02, 0.03),
-            x: (0..10).map(|k| 0.1 + 0.08 * k as f64).collect(),
-        };
-        let observed = observe(&basis, &truth, &projector);
-        // Off the truth, every weight inside its bounds and above its prior (the lasso's kink).
-        let est = Estimate {
-            rotation: DQuat::from_euler(EulerRot::YXZ, 0.36, -0.09, 0.09),
-            translation: DVec3::new(0.016, -0.025, 0.02),
-            x: (0..10).map(|k| 0.15 + 0.07 * k as f64).collect(),
-        };
-        let mut work = Workspace::default();
-        normal::accumulate(&basis, &projector, &observed, &weights, &est, &mut work);
-        let cost = |e: &Estimate| gauss_newton::cost(&basis, &projector, &observed, &weights, e);
-        let largest = work.gradient.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
-        for j in 0..16 {
-            let h = 1e-6;
-            let numeric =
-                (cost(&moved(&projector, &est, j, h)) - cost(&moved(&projector, &est, j, -h))) / (2.0 * h);
-            // `gradient` is half the cost's derivative.
-            let analytic = 2.0 * work.gradient[j];
-            assert!(
-                (numeric - analytic).abs() <= 1e-5 * analytic.abs() + 1e-9 * largest,
-                "variable {j}: central difference {numeric}, analytic {analytic}"
-            );
+        // Without and with a detector profile's pose terms (anchors that drift as the head turns).
+        for with_pose_terms in [false, true] {
+            let mut basis = if with_pose_terms { drifting(synthetic_basis()) } else { synthetic_basis() };
+            for (k, c) in basis.columns.iter_mut().enumerate() {
+                c.ridge = 0.5 * k as f64;
+                c.l1 = if k % 2 == 0 { 3.0 } else { 0.0 };
+            }
+            let (projector, weights) = oblique_setup();
+            let truth = Estimate {
+                rotation: DQuat::from_euler(EulerRot::YXZ, 0.3, -0.15, 0.05),
+                translation: DVec3::new(0.01, -0.02, 0.03),
+                x: (0..10).map(|k| 0.1 + 0.08 * k as f64).collect(),
+            };
+            let observed = observe(&basis, &truth, &projector);
+            // Off the truth, every weight inside its bounds and above its prior (the lasso's kink).
+            let est = Estimate {
+                rotation: DQuat::from_euler(EulerRot::YXZ, 0.36, -0.09, 0.09),
+                translation: DVec3::new(0.016, -0.025, 0.02),
+                x: (0..10).map(|k| 0.15 + 0.07 * k as f64).collect(),
+            };
+            let mut work = Workspace::default();
+            normal::accumulate(&basis, &projector, &observed, &weights, &est, &mut work);
+            let cost = |e: &Estimate| gauss_newton::cost(&basis, &projector, &observed, &weights, e);
+            let largest = work.gradient.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
+            for j in 0..16 {
+                let h = 1e-6;
+                let numeric = (cost(&moved(&projector, &est, j, h)) - cost(&moved(&projector, &est, j, -h)))
+                    / (2.0 * h);
+                // `gradient` is half the cost's derivative.
+                let analytic = 2.0 * work.gradient[j];
+                assert!(
+                    (numeric - analytic).abs() <= 1e-5 * analytic.abs() + 1e-9 * largest,
+                    "variable {j}: central difference {numeric}, analytic {analytic}"
+                );
+            }
         }
     }
 
     #[test]
     fn the_gauss_newton_matrix_matches_second_differences_at_zero_residual() {
-        // Where every residual is zero, the cost's Hessian is exactly 2 (JᵀWJ + ridge).
-        let mut basis = synthetic_basis();
-        for (k, c) in basis.columns.iter_mut().enumerate() {
-            c.ridge = 0.5 * k as f64;
-        }
-        let (projector, weights) = oblique_setup();
-        let est = Estimate {
-            rotation: DQuat::from_euler(EulerRot::YXZ, -0.25, 0.2, -0.1),
-            translation: DVec3::new(-0.01, 0.015, 0.04),
-            x: (0..10).map(|k| 0.2 + 0.06 * k as f64).collect(),
-        };
-        let observed = observe(&basis, &est, &projector);
-        let mut work = Workspace::default();
-        normal::accumulate(&basis, &projector, &observed, &weights, &est, &mut work);
-        let cost = |e: &Estimate| gauss_newton::cost(&basis, &projector, &observed, &weights, e);
-        let step = |j: usize| if j < 6 { 1e-4 } else { 1e-3 };
-        for a in 0..16 {
-            for b in a..16 {
-                let (ha, hb) = (step(a), step(b));
-                let at = |sa: f64, sb: f64| {
-                    cost(&moved(&projector, &moved(&projector, &est, a, sa * ha), b, sb * hb))
-                };
-                let numeric =
-                    (at(1.0, 1.0) - at(1.0, -1.0) - at(-1.0, 1.0) + at(-1.0, -1.0)) / (4.0 * ha * hb);
-                let analytic = 2.0 * work.hessian_at(a, b);
-                // Entries scaled by their diagonals (|H_ab| ≤ √(H_aa·H_bb)).
-                let scale = 2.0 * (work.hessian_at(a, a) * work.hessian_at(b, b)).sqrt();
-                assert!(
-                    (numeric - analytic).abs() <= 1e-5 * scale,
-                    "H[{a}][{b}]: second difference {numeric}, analytic {analytic}"
-                );
+        // Without and with a detector profile's pose terms (anchors that drift as the head turns).
+        for with_pose_terms in [false, true] {
+            // Where every residual is zero, the cost's Hessian is exactly 2 (JᵀWJ + ridge).
+            let mut basis = if with_pose_terms { drifting(synthetic_basis()) } else { synthetic_basis() };
+            for (k, c) in basis.columns.iter_mut().enumerate() {
+                c.ridge = 0.5 * k as f64;
+            }
+            let (projector, weights) = oblique_setup();
+            let est = Estimate {
+                rotation: DQuat::from_euler(EulerRot::YXZ, -0.25, 0.2, -0.1),
+                translation: DVec3::new(-0.01, 0.015, 0.04),
+                x: (0..10).map(|k| 0.2 + 0.06 * k as f64).collect(),
+            };
+            let observed = observe(&basis, &est, &projector);
+            let mut work = Workspace::default();
+            normal::accumulate(&basis, &projector, &observed, &weights, &est, &mut work);
+            let cost = |e: &Estimate| gauss_newton::cost(&basis, &projector, &observed, &weights, e);
+            let step = |j: usize| if j < 6 { 1e-4 } else { 1e-3 };
+            for a in 0..16 {
+                for b in a..16 {
+                    let (ha, hb) = (step(a), step(b));
+                    let at = |sa: f64, sb: f64| {
+                        cost(&moved(&projector, &moved(&projector, &est, a, sa * ha), b, sb * hb))
+                    };
+                    let numeric =
+                        (at(1.0, 1.0) - at(1.0, -1.0) - at(-1.0, 1.0) + at(-1.0, -1.0)) / (4.0 * ha * hb);
+                    let analytic = 2.0 * work.hessian_at(a, b);
+                    // Entries scaled by their diagonals (|H_ab| ≤ √(H_aa·H_bb)).
+                    let scale = 2.0 * (work.hessian_at(a, a) * work.hessian_at(b, b)).sqrt();
+                    assert!(
+                        (numeric - analytic).abs() <= 1e-5 * scale,
+                        "H[{a}][{b}]: second difference {numeric}, analytic {analytic}"
+                    );
+                }
             }
         }
     }

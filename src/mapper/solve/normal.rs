@@ -82,7 +82,13 @@ pub(super) fn accumulate(
     work.model_rows.resize(68, [DVec3::ZERO; 2]);
     let view = projector.view(basis, est);
     let model_from_camera = view.camera_from_model.transpose();
-    let anchors = basis.anchors(&est.x);
+    let anchors = basis.anchors_at(&est.x, est.rotation);
+    // With pose terms the anchors also move as the head turns: ∂c/∂δ gains camera_from_model ·
+    // ∂drift/∂δ (δ in camera axes, so through world_from_camera).
+    let drift_slopes = (!basis.pose_terms.is_empty()).then(|| {
+        let world_from_camera = projector.world_from_camera();
+        basis.drift_jacobian(est.rotation).map(|d| view.camera_from_model * d * world_from_camera)
+    });
     let mut pose_gradient = [0.0; 6];
     for (i, &w) in weights.iter().enumerate() {
         if w == 0.0 {
@@ -93,10 +99,17 @@ pub(super) fn accumulate(
         let r = uv - observed[i];
         // In camera axes, ∂c/∂δ for c = exp([δ]×)·o + origin + τ at δ = 0 is −[o]×, so a row's
         // rotation entries are o × (∂u/∂c) and its translation entries ∂u/∂c itself (see `Slope`).
-        let rows = [
+        let mut rows = [
             [o.y * du_dz, o.z * across - o.x * du_dz, -o.y * across, across, 0.0, du_dz],
             [o.y * dv_dz + o.z * across, -o.x * dv_dz, -o.x * across, 0.0, -across, dv_dz],
         ];
+        if let Some(slopes) = &drift_slopes {
+            let m = slopes[i];
+            for (k, c) in [m.x_axis, m.y_axis, m.z_axis].into_iter().enumerate() {
+                rows[0][k] += across * c.x + du_dz * c.z;
+                rows[1][k] += -across * c.y + dv_dz * c.z;
+            }
+        }
         work.pose_rows[i] = rows;
         for (g, (&ru, &rv)) in pose_gradient.iter_mut().zip(rows[0].iter().zip(&rows[1])) {
             *g += w * (ru * r.x + rv * r.y);

@@ -49,7 +49,7 @@ impl SolveSettings {
     /// is not below the all-zero predictor's.
     #[must_use]
     pub fn detected() -> Self {
-        Self { lasso_px2: 35.0, error_modes: 40, ..Self::default() }
+        Self { lasso_px2: 30.0, error_modes: 40, ..Self::default() }
     }
 }
 

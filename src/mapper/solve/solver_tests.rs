@@ -235,3 +235,70 @@ fn a_shape_the_detector_does_not_see_move_is_held_at_zero_and_listed() {
     );
     assert_eq!(solve.solve_single(&pushed).weights[Blendshape::JawFwd], 0.0);
 }
+
+#[test]
+fn a_profile_with_pose_terms_follows_a_detector_whose_points_drift_as_the_head_turns() {
+    use glam::DVec3;
+    let generator = bundled();
+    let model = generator.model().landmarks().clone();
+    // A stand-in detector: the anchors, with the eyes and the nose moved sideways in the head's
+    // frame by 6 mm · sin(yaw).
+    let drift: [DVec3; 68] =
+        std::array::from_fn(
+            |i| if (27..48).contains(&i) { DVec3::new(0.006, 0.0, 0.0) } else { DVec3::ZERO },
+        );
+    let detect = |pose: HeadPose| {
+        let params = FaceParams { pose, ..FaceParams::default() };
+        let world = generator.posed_anchors(&params);
+        let sideways = f64::from(pose.yaw).to_radians().sin();
+        let points = std::array::from_fn(|i| {
+            let moved = world[i] + pose.rotation() * (drift[i] * sideways).as_vec3();
+            generator.camera().project(moved).unwrap()
+        });
+        Landmarks::new(points).unwrap()
+    };
+    let plain = super::DetectorProfile {
+        avatar: model.fingerprint(),
+        detector: "stand-in".to_owned(),
+        fit: "by hand".to_owned(),
+        neutral_m: [DVec3::ZERO; 68],
+        shapes: Vec::new(),
+        pose_m: Vec::new(),
+        sigma_iod: [0.01; 68],
+        modes: Vec::new(),
+    };
+    let mut drifting = plain.clone();
+    drifting.pose_m = vec![[DVec3::ZERO; 68]; super::POSE_FEATURES];
+    drifting.pose_m[0] = drift;
+    let lead_in: Vec<_> = (0..10).map(|_| detect(HeadPose::default())).collect();
+    let mut errors = Vec::new();
+    for profile in [plain, drifting] {
+        let mut solve = Solve::with_detector_profile(
+            model.clone(),
+            generator.camera(),
+            SolveSettings::detected(),
+            profile.into(),
+        )
+        .expect("the bundled avatar's profile");
+        solve.calibrate(&lead_in);
+        let (mut pose_error, mut largest_weight) = (0.0_f64, 0.0_f32);
+        for i in 0..20 {
+            let pose =
+                HeadPose::from_degrees(-25.0 + 2.5 * i as f32, 8.0 * ((i % 5) as f32 - 2.0) / 2.0, 0.0);
+            let out = solve.solve_single(&detect(pose));
+            pose_error += out.pose.rotation().angle_between(pose.rotation()).to_degrees() as f64 / 20.0;
+            largest_weight = Blendshape::ALL.iter().map(|&b| out.weights[b]).fold(largest_weight, f32::max);
+        }
+        errors.push((pose_error, largest_weight));
+    }
+    let ((plain_pose, plain_weight), (pose, weight)) = (errors[0], errors[1]);
+    assert!(
+        pose < 0.05 && weight < 0.02,
+        "with the pose terms: {pose}° of pose error, weights up to {weight}"
+    );
+    // Measured: 0.54° and weights up to 0.18 without them, 0.01° and 0 with them.
+    assert!(
+        plain_pose > 10.0 * pose && plain_weight > 0.1,
+        "without: {plain_pose}°, weights up to {plain_weight}"
+    );
+}
