@@ -49,7 +49,7 @@ fn morph(c: &mut Criterion) {
         bench_avatar(c, "bundled", &avatar);
     }
     let dir = avatar_support::temp_dir("bench-morph");
-    let path = avatar_support::grid_face(100, 51).write_glb(&dir, "grid.glb");
+    let path = avatar_support::grid_face(100, 51).write_glb(dir.path(), "grid.glb");
     let avatar = avatar::load(&path).expect("the synthetic grid loads");
     assert_eq!(avatar.topology().triangles.len(), 20_000);
     bench_avatar(c, "grid20k", &avatar);

@@ -139,15 +139,15 @@ fn check_take(glb: &Path, lines: &[(f32, Value, HeadPose)]) {
 #[test]
 fn a_mapped_take_and_a_synth_sequence_replay_their_weights_and_poses() {
     let dir = temp_dir("take");
-    let (seq, weights) = (dir.join("seq.jsonl"), dir.join("w.jsonl"));
+    let (seq, weights) = (dir.path().join("seq.jsonl"), dir.path().join("w.jsonl"));
     ok(&run(&["synth", "--frames", "45", "--fps", "30", "--seed", "5", "--out", seq.to_str().unwrap()]));
     ok(&run(&["map", "--in", seq.to_str().unwrap(), "--out", weights.to_str().unwrap()]));
-    let (mapped, truth) = (dir.join("mapped.glb"), dir.join("truth.glb"));
+    let (mapped, truth) = (dir.path().join("mapped.glb"), dir.path().join("truth.glb"));
     ok(&run(&["animate", "--in", weights.to_str().unwrap(), "--out", mapped.to_str().unwrap()]));
     ok(&run(&["animate", "--in", seq.to_str().unwrap(), "--out", truth.to_str().unwrap()]));
     check_take(&mapped, &input(&weights, "weights"));
     check_take(&truth, &input(&seq, "truth"));
-    let again = dir.join("again.glb");
+    let again = dir.path().join("again.glb");
     ok(&run(&["animate", "--in", weights.to_str().unwrap(), "--out", again.to_str().unwrap()]));
     assert_eq!(std::fs::read(&mapped).unwrap(), std::fs::read(&again).unwrap(), "deterministic");
 }
@@ -155,14 +155,14 @@ fn a_mapped_take_and_a_synth_sequence_replay_their_weights_and_poses() {
 #[test]
 fn bad_keyframes_exit_2_naming_the_line_and_write_nothing() {
     let dir = temp_dir("bad");
-    let out = dir.join("take.glb");
+    let out = dir.path().join("take.glb");
     for (text, expect) in [
         ("{\"t\":0.5,\"weights\":{}}\n{\"t\":0.25,\"weights\":{}}\n", ":2: t = 0.25 does not increase"),
         ("{\"t\":-1,\"weights\":{}}\n", ":1: t = -1"),
         ("{\"t\":0,\"pose\":{\"yaw\":1,\"pitch\":0,\"roll\":0}}\n", ":1: the line has neither"),
         ("{\"t\":0,\"weights\":{\"Nope\":1}}\n", "Nope"),
     ] {
-        let input = dir.join("in.jsonl");
+        let input = dir.path().join("in.jsonl");
         std::fs::write(&input, text).unwrap();
         let result = run(&["animate", "--in", input.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         let err = String::from_utf8_lossy(&result.stderr);

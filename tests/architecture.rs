@@ -211,14 +211,16 @@ fn no_file_imports_a_file_that_imports_it_back() {
 
 #[test]
 fn the_loop_finder_finds_a_planted_loop() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-architecture-{}", std::process::id()));
-    std::fs::create_dir_all(dir.join("a")).unwrap();
-    std::fs::write(dir.join("lib.rs"), "pub mod a;\n").unwrap();
-    std::fs::write(dir.join("a/mod.rs"), "mod x;\nmod y;\n").unwrap();
-    std::fs::write(dir.join("a/x.rs"), "use super::y::Y;\npub struct X;\n").unwrap();
-    std::fs::write(dir.join("a/y.rs"), "use crate::a::{x::X, self};\npub struct Y;\n").unwrap();
-    let found = loops(&import_graph(&dir));
-    std::fs::remove_dir_all(&dir).unwrap();
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-architecture-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    std::fs::create_dir_all(dir.path().join("a")).unwrap();
+    std::fs::write(dir.path().join("lib.rs"), "pub mod a;\n").unwrap();
+    std::fs::write(dir.path().join("a/mod.rs"), "mod x;\nmod y;\n").unwrap();
+    std::fs::write(dir.path().join("a/x.rs"), "use super::y::Y;\npub struct X;\n").unwrap();
+    std::fs::write(dir.path().join("a/y.rs"), "use crate::a::{x::X, self};\npub struct Y;\n").unwrap();
+    let found = loops(&import_graph(dir.path()));
     assert_eq!(found.len(), 1, "{found:?}");
     assert!(found[0].iter().any(|p| p.ends_with("a/x.rs")) && found[0].iter().any(|p| p.ends_with("a/y.rs")));
 }

@@ -35,48 +35,48 @@ fn triangle(edit: impl FnOnce(&mut GltfBuilder, usize)) -> GltfBuilder {
 #[test]
 fn missing_file_and_not_gltf() {
     let dir = temp_dir("bad-basic");
-    expect_error(&dir.join("nope.glb"), "cannot read the file");
-    std::fs::write(dir.join("junk.gltf"), b"hello, world").unwrap();
-    expect_error(&dir.join("junk.gltf"), "not valid glTF JSON");
+    expect_error(&dir.path().join("nope.glb"), "cannot read the file");
+    std::fs::write(dir.path().join("junk.gltf"), b"hello, world").unwrap();
+    expect_error(&dir.path().join("junk.gltf"), "not valid glTF JSON");
 }
 
 #[test]
 fn truncated_glb() {
     let dir = temp_dir("bad-truncated");
     let bytes = grid_face(3, 2).glb();
-    std::fs::write(dir.join("short.glb"), &bytes[..bytes.len() - 10]).unwrap();
-    expect_error(&dir.join("short.glb"), "truncated .glb");
-    std::fs::write(dir.join("header.glb"), &bytes[..7]).unwrap();
-    expect_error(&dir.join("header.glb"), "truncated .glb");
+    std::fs::write(dir.path().join("short.glb"), &bytes[..bytes.len() - 10]).unwrap();
+    expect_error(&dir.path().join("short.glb"), "truncated .glb");
+    std::fs::write(dir.path().join("header.glb"), &bytes[..7]).unwrap();
+    expect_error(&dir.path().join("header.glb"), "truncated .glb");
 }
 
 #[test]
 fn missing_buffer_file() {
     let dir = temp_dir("bad-buffer");
     let (text, _) = triangle(|_, _| {}).gltf_external("gone.bin");
-    std::fs::write(dir.join("lonely.gltf"), text).unwrap();
-    expect_error(&dir.join("lonely.gltf"), "cannot read external file");
-    expect_error(&dir.join("lonely.gltf"), "gone.bin");
+    std::fs::write(dir.path().join("lonely.gltf"), text).unwrap();
+    expect_error(&dir.path().join("lonely.gltf"), "cannot read external file");
+    expect_error(&dir.path().join("lonely.gltf"), "gone.bin");
 }
 
 #[test]
 fn short_buffer_file() {
     let dir = temp_dir("bad-short-buffer");
     let (text, bin) = triangle(|_, _| {}).gltf_external("short.bin");
-    std::fs::write(dir.join("short.gltf"), text).unwrap();
-    std::fs::write(dir.join("short.bin"), &bin[..bin.len() / 2]).unwrap();
-    expect_error(&dir.join("short.gltf"), "fewer than its byteLength");
+    std::fs::write(dir.path().join("short.gltf"), text).unwrap();
+    std::fs::write(dir.path().join("short.bin"), &bin[..bin.len() / 2]).unwrap();
+    expect_error(&dir.path().join("short.gltf"), "fewer than its byteLength");
 }
 
 #[test]
 fn accessor_out_of_range() {
     let dir = temp_dir("bad-accessor");
     let gltf = triangle(|g, _| g.json["accessors"][0]["count"] = json!(4));
-    expect_error(&gltf.write_glb(&dir, "count.glb"), "run past the end of bufferView");
+    expect_error(&gltf.write_glb(dir.path(), "count.glb"), "run past the end of bufferView");
     let gltf = triangle(|g, _| g.json["accessors"][0]["byteOffset"] = json!(8));
-    expect_error(&gltf.write_glb(&dir, "offset.glb"), "run past the end of bufferView");
+    expect_error(&gltf.write_glb(dir.path(), "offset.glb"), "run past the end of bufferView");
     let gltf = triangle(|g, _| g.json["bufferViews"][0]["byteLength"] = json!(4000));
-    expect_error(&gltf.write_glb(&dir, "view.glb"), "runs past the end of buffer");
+    expect_error(&gltf.write_glb(dir.path(), "view.glb"), "runs past the end of buffer");
 }
 
 #[test]
@@ -86,7 +86,7 @@ fn index_out_of_range() {
         let indices = g.indices(&[0, 1, 3], U16);
         g.json["meshes"][mesh]["primitives"][0]["indices"] = json!(indices);
     });
-    expect_error(&gltf.write_glb(&dir, "index.glb"), "index 2 is 3, out of range for 3 vertices");
+    expect_error(&gltf.write_glb(dir.path(), "index.glb"), "index 2 is 3, out of range for 3 vertices");
 }
 
 #[test]
@@ -99,7 +99,7 @@ fn nan_and_infinite_positions() {
         gltf.json["accessors"][position]["max"] = json!([1.0, 1.0, 0.0]);
         let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}}]}));
         gltf.root_node(json!({"mesh": mesh}));
-        expect_error(&gltf.write_glb(&dir, name), "POSITION accessor 0: element 1 is not finite");
+        expect_error(&gltf.write_glb(dir.path(), name), "POSITION accessor 0: element 1 is not finite");
     }
 }
 
@@ -117,7 +117,7 @@ fn morph_target_counts_differ_between_primitives() {
     );
     gltf.root_node(json!({"mesh": mesh}));
     expect_error(
-        &gltf.write_glb(&dir, "targets.glb"),
+        &gltf.write_glb(dir.path(), "targets.glb"),
         "mesh 0 (\"Face\"): primitive 0 has 2 morph targets but primitive 1 has 1",
     );
 }
@@ -127,8 +127,8 @@ fn points_and_lines_are_rejected_by_mesh_and_primitive() {
     let dir = temp_dir("bad-mode");
     for (name, mode) in [("points.glb", 0), ("lines.glb", 1)] {
         let gltf = triangle(|g, mesh| g.json["meshes"][mesh]["primitives"][0]["mode"] = json!(mode));
-        expect_error(&gltf.write_glb(&dir, name), "mesh 0 (\"Face\") primitive 0: mode");
-        expect_error(&dir.join(name), "is not a triangle mode");
+        expect_error(&gltf.write_glb(dir.path(), name), "mesh 0 (\"Face\") primitive 0: mode");
+        expect_error(&dir.path().join(name), "is not a triangle mode");
     }
 }
 
@@ -143,11 +143,11 @@ fn names_and_weights_that_do_not_match_the_targets() {
         })
     };
     let gltf = with_target(&|g, mesh| g.json["meshes"][mesh]["extras"] = json!({"targetNames": ["a", "b"]}));
-    expect_error(&gltf.write_glb(&dir, "names.glb"), "targetNames has 2 names for 1 morph targets");
+    expect_error(&gltf.write_glb(dir.path(), "names.glb"), "targetNames has 2 names for 1 morph targets");
     let gltf = with_target(&|g, mesh| g.json["meshes"][mesh]["weights"] = json!([0.5, 0.5]));
-    expect_error(&gltf.write_glb(&dir, "mesh-weights.glb"), "weights has 2 values for 1 morph targets");
+    expect_error(&gltf.write_glb(dir.path(), "mesh-weights.glb"), "weights has 2 values for 1 morph targets");
     let gltf = with_target(&|g, _| g.json["nodes"][0]["weights"] = json!([0.5, 0.5, 0.1]));
-    expect_error(&gltf.write_glb(&dir, "node-weights.glb"), "node 0: weights has 3 values");
+    expect_error(&gltf.write_glb(dir.path(), "node-weights.glb"), "node 0: weights has 3 values");
 }
 
 #[test]
@@ -172,11 +172,11 @@ fn bad_landmark_anchors() {
     for (name, edit, problem) in cases {
         let mut gltf = grid_face(3, 2);
         edit(&mut gltf.json["meshes"][0]["extras"]["landmarks"]);
-        expect_error(&gltf.write_glb(&dir, name), problem);
+        expect_error(&gltf.write_glb(dir.path(), name), problem);
     }
     let mut gltf = grid_face(3, 2);
     gltf.json["meshes"][0]["extras"]["headPivot"] = json!([0.0, 1.0]);
-    expect_error(&gltf.write_glb(&dir, "pivot.glb"), "headPivot");
+    expect_error(&gltf.write_glb(dir.path(), "pivot.glb"), "headPivot");
 }
 
 #[test]
@@ -186,7 +186,7 @@ fn sparse_index_out_of_range() {
         let delta = g.sparse_vec3s(3, None, &[7], &[[0.0, 0.0, 1.0]]);
         g.json["meshes"][mesh]["primitives"][0]["targets"] = json!([{"POSITION": delta}]);
     });
-    expect_error(&gltf.write_glb(&dir, "sparse.glb"), "sparse index 7 is out of range");
+    expect_error(&gltf.write_glb(dir.path(), "sparse.glb"), "sparse index 7 is out of range");
 }
 
 #[test]
@@ -196,7 +196,7 @@ fn node_cycles_and_shared_children() {
         g.json["nodes"][0]["children"] = json!([1]);
         g.push("nodes", json!({"children": [0]}));
     });
-    expect_error(&gltf.write_glb(&dir, "cycle.glb"), "node 0 is reached twice");
+    expect_error(&gltf.write_glb(dir.path(), "cycle.glb"), "node 0 is reached twice");
 }
 
 #[test]
@@ -206,12 +206,18 @@ fn camera_without_its_projection() {
         g.push("cameras", json!({"type": "perspective", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}));
         g.root_node(json!({"camera": 0}));
     });
-    expect_error(&gltf.write_glb(&dir, "camera.glb"), "camera 0: its type's projection object is missing");
+    expect_error(
+        &gltf.write_glb(dir.path(), "camera.glb"),
+        "camera 0: its type's projection object is missing",
+    );
     let gltf = triangle(|g, _| {
         g.push("cameras", json!({"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.01}}));
         g.root_node(json!({"camera": 0, "scale": [1.0, 1.0, 0.0]}));
     });
-    expect_error(&gltf.write_glb(&dir, "flat-camera.glb"), "camera 0: its node's transform is singular");
+    expect_error(
+        &gltf.write_glb(dir.path(), "flat-camera.glb"),
+        "camera 0: its node's transform is singular",
+    );
 }
 
 #[test]
@@ -221,13 +227,13 @@ fn non_affine_matrix_and_no_scene() {
         g.json["nodes"][0]["matrix"] =
             json!([1.0, 0.0, 0.0, 0.5, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
     });
-    expect_error(&gltf.write_glb(&dir, "matrix.glb"), "node 0: matrix's last row");
+    expect_error(&gltf.write_glb(dir.path(), "matrix.glb"), "node 0: matrix's last row");
     let gltf = triangle(|g, _| {
         let root = g.json.as_object_mut().unwrap();
         root.remove("scene");
         root.remove("scenes");
     });
-    expect_error(&gltf.write_glb(&dir, "noscene.glb"), "no scene");
+    expect_error(&gltf.write_glb(dir.path(), "noscene.glb"), "no scene");
 }
 
 /// A one-triangle .gltf whose buffer lives at `uri`.
@@ -241,29 +247,29 @@ fn with_buffer_uri(dir: &Path, name: &str, uri: &str) -> std::path::PathBuf {
 #[test]
 fn uris_outside_the_gltf_folder_are_refused() {
     let dir = temp_dir("bad-uri-escape");
-    let inner = dir.join("inner");
+    let inner = dir.path().join("inner");
     std::fs::create_dir_all(&inner).unwrap();
     let (_, bin) = triangle(|_, _| {}).gltf_external("x.bin");
-    std::fs::write(dir.join("outside.bin"), &bin).unwrap();
+    std::fs::write(dir.path().join("outside.bin"), &bin).unwrap();
     expect_error(&with_buffer_uri(&inner, "up.gltf", "../outside.bin"), "leaves the glTF's folder");
     expect_error(&with_buffer_uri(&inner, "abs.gltf", "/dev/zero"), "absolute path");
-    let outside = dir.join("outside.bin").display().to_string();
+    let outside = dir.path().join("outside.bin").display().to_string();
     expect_error(&with_buffer_uri(&inner, "file.gltf", &format!("file://{outside}")), "absolute path");
 }
 
 #[test]
 fn special_files_are_refused_without_blocking() {
     let dir = temp_dir("bad-special");
-    let fifo = dir.join("pipe.bin");
+    let fifo = dir.path().join("pipe.bin");
     assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     // Reading the FIFO would block forever; it must be refused from its metadata.
-    expect_error(&with_buffer_uri(&dir, "fifo.gltf", "pipe.bin"), "FIFO");
-    let avatar_fifo = dir.join("avatar.glb");
+    expect_error(&with_buffer_uri(dir.path(), "fifo.gltf", "pipe.bin"), "FIFO");
+    let avatar_fifo = dir.path().join("avatar.glb");
     assert!(std::process::Command::new("mkfifo").arg(&avatar_fifo).status().unwrap().success());
     expect_error(&avatar_fifo, "not a regular file");
     if Path::new("/dev/zero").exists() {
-        std::os::unix::fs::symlink("/dev/zero", dir.join("zero.bin")).unwrap();
-        expect_error(&with_buffer_uri(&dir, "zero.gltf", "zero.bin"), "character device");
+        std::os::unix::fs::symlink("/dev/zero", dir.path().join("zero.bin")).unwrap();
+        expect_error(&with_buffer_uri(dir.path(), "zero.gltf", "zero.bin"), "character device");
     }
 }
 
@@ -298,7 +304,7 @@ fn a_texture_declaring_too_many_texels_is_refused_before_decoding() {
         g.push("materials", json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}));
         g.json["meshes"][0]["primitives"][0]["material"] = json!(0);
     });
-    expect_error(&gltf.write_glb(&dir, "bomb.glb"), "11000");
+    expect_error(&gltf.write_glb(dir.path(), "bomb.glb"), "11000");
 }
 
 #[test]
@@ -309,5 +315,5 @@ fn too_many_instances_are_refused() {
             g.root_node(json!({"mesh": mesh}));
         }
     });
-    expect_error(&gltf.write_glb(&dir, "stacked.glb"), "more than the 16384 accepted");
+    expect_error(&gltf.write_glb(dir.path(), "stacked.glb"), "more than the 16384 accepted");
 }

@@ -76,7 +76,7 @@ fn damage(path: &Path, original: &[u8], stride: usize) -> (usize, usize) {
 fn a_damaged_glb_never_panics() {
     let dir = temp_dir("corrupt-glb");
     let bytes = sample().glb();
-    let (loaded, failed) = damage(&dir.join("damaged.glb"), &bytes, 7);
+    let (loaded, failed) = damage(&dir.path().join("damaged.glb"), &bytes, 7);
     // Flips inside vertex data load fine; header, JSON and index damage must fail. Both happen.
     assert!(loaded > 0 && failed > 0, "loaded {loaded}, failed {failed}");
 }
@@ -85,6 +85,6 @@ fn a_damaged_glb_never_panics() {
 fn a_damaged_gltf_json_never_panics() {
     let dir = temp_dir("corrupt-gltf");
     let bytes = sample().gltf_embedded();
-    let (loaded, failed) = damage(&dir.join("damaged.gltf"), &bytes, 13);
+    let (loaded, failed) = damage(&dir.path().join("damaged.gltf"), &bytes, 13);
     assert!(loaded > 0 && failed > 0, "loaded {loaded}, failed {failed}");
 }

@@ -42,7 +42,7 @@ fn face() -> avatar_support::GltfBuilder {
 #[test]
 fn observability_is_anchor_displacement_per_interocular_distance() {
     let dir = temp_dir("observability");
-    let avatar = avatar::load(&face().write_glb(&dir, "face.glb")).unwrap();
+    let avatar = avatar::load(&face().write_glb(dir.path(), "face.glb")).unwrap();
     let table = observability(&avatar).unwrap();
     assert!((table.interocular_distance_m - 1.0).abs() < 1e-6);
     let labels: Vec<&str> = table.rows.iter().map(|r| r.label.as_str()).collect();
@@ -61,7 +61,7 @@ fn observability_is_anchor_displacement_per_interocular_distance() {
 #[test]
 fn info_json_lists_triangles_targets_anchors_and_the_table() {
     let dir = temp_dir("info-json");
-    let path = face().write_glb(&dir, "face.glb");
+    let path = face().write_glb(dir.path(), "face.glb");
     let output = Command::new(env!("CARGO_BIN_EXE_yanimoji"))
         .args(["avatar", "info", "--json"])
         .arg(&path)
@@ -87,7 +87,7 @@ fn info_json_lists_triangles_targets_anchors_and_the_table() {
 #[test]
 fn info_on_a_bad_file_exits_2_and_names_it() {
     let dir = temp_dir("info-bad");
-    let path = dir.join("broken.glb");
+    let path = dir.path().join("broken.glb");
     std::fs::write(&path, b"glTF\x02\0\0\0\xff\xff\0\0").unwrap();
     let output =
         Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(["avatar", "info"]).arg(&path).output().unwrap();

@@ -44,7 +44,7 @@ fn sparse_targets_with_and_without_a_base_view() {
     let t1 = gltf.sparse_vec3s(3, Some(&[[1.0, 0.0, 0.0]; 3]), &[0], &[[0.0, 4.0, 0.0]]);
     let mesh = triangle_mesh(&mut gltf, vec![json!({"POSITION": t0}), json!({"POSITION": t1})], json!(null));
     gltf.root_node(json!({"mesh": mesh}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "sparse.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "sparse.glb")).unwrap();
     let weights = MorphWeights { by_index: vec![(0, 0.5), (1, 0.25)], ..Default::default() };
     // p = p0 + 0.5 Δ0 + 0.25 Δ1.
     assert_positions(
@@ -67,7 +67,7 @@ fn u8_u16_u32_and_absent_indices_give_the_same_triangles() {
             json!({"primitives": [{"attributes": {"POSITION": position}, "indices": indices}]}),
         );
         gltf.root_node(json!({"mesh": mesh}));
-        let avatar = avatar::load(&gltf.write_glb(&dir, &format!("indices{component}.glb"))).unwrap();
+        let avatar = avatar::load(&gltf.write_glb(dir.path(), &format!("indices{component}.glb"))).unwrap();
         triangles.push(avatar.topology().triangles.clone());
     }
     assert_eq!(triangles[0], vec![[0, 1, 2], [0, 2, 3]]);
@@ -78,7 +78,7 @@ fn u8_u16_u32_and_absent_indices_give_the_same_triangles() {
     let position = gltf.vec3s(&TRIANGLE);
     let mesh = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}}]}));
     gltf.root_node(json!({"mesh": mesh}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "none.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "none.glb")).unwrap();
     assert_eq!(avatar.topology().triangles, vec![[0, 1, 2]]);
 }
 
@@ -93,7 +93,7 @@ fn strips_and_fans_follow_the_spec_formulas() {
     let fan = gltf.push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "mode": 6}]}));
     gltf.root_node(json!({"mesh": strip}));
     gltf.root_node(json!({"mesh": fan}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "strips.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "strips.glb")).unwrap();
     // Strip (glTF §3.7.2.1): {v_i, v_(i+1+i%2), v_(i+2-i%2)}; fan: {v_(i+1), v_(i+2), v_0}; the
     // fan's vertices are offset by the strip's five.
     assert_eq!(
@@ -117,7 +117,7 @@ fn nested_trs_and_matrix_nodes_place_morphed_vertices() {
     }));
     // Column-major: scale 3, translation (10, 0, 0).
     gltf.root_node(json!({"mesh": mesh, "matrix": [3.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0, 10.0, 0.0, 0.0, 1.0]}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "nodes.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "nodes.glb")).unwrap();
     let posed = avatar.morph(&Weights::NEUTRAL.with(Blendshape::JawOpen, 1.0).into());
     // Child: p + (0,1,0) + (1,0,0); parent: ×2, then Rz(90°) (x, y) → (−y, x), then + (1, 2, 3).
     // (0,0,0) → (1,1,0) → (2,2,0) → (−2,2,0) → (−1,4,3); (1,0,0) → (2,1,0) → (4,2,0) → (−2,4,0) → (−1,6,3);
@@ -148,7 +148,7 @@ fn normals_use_the_inverse_transpose_and_mirrors_keep_ccw_winding() {
         .push("meshes", json!({"primitives": [{"attributes": {"POSITION": position, "NORMAL": normal}}]}));
     gltf.root_node(json!({"mesh": mesh, "scale": [1.0, 2.0, 1.0]}));
     gltf.root_node(json!({"mesh": mesh, "scale": [-1.0, 1.0, 1.0]}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "normals.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "normals.glb")).unwrap();
     let posed = avatar.morph(&MorphWeights::default());
     // diag(1, 2, 1)⁻ᵀ = diag(1, ½, 1): (1, 1, 0) → (1, ½, 0) ∝ (2, 1, 0)/√5.
     assert!(close(posed.normals[0], Vec3::new(2.0, 1.0, 0.0) / 5f32.sqrt()), "{}", posed.normals[0]);
@@ -166,7 +166,7 @@ fn missing_normals_are_smooth_and_area_weighted() {
     let mesh = gltf
         .push("meshes", json!({"primitives": [{"attributes": {"POSITION": position}, "indices": indices}]}));
     gltf.root_node(json!({"mesh": mesh}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "computed.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "computed.glb")).unwrap();
     let n = avatar.morph(&MorphWeights::default()).normals;
     // Triangle A (0,1,2): cross (1,0,0)×(0,1,0) = (0,0,1). Triangle B (0,3,1): (0,0,−2)×(1,0,0) = (0,−2,0),
     // twice A's area. Shared vertices 0 and 1: (0,−2,1)/√5.
@@ -191,7 +191,7 @@ fn two_primitives_share_a_target_driven_by_an_arkit_name() {
             "extras": {"targetNames": ["jawOpen"]}}),
     );
     gltf.root_node(json!({"mesh": mesh}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "shared.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "shared.glb")).unwrap();
     assert_eq!(avatar.morph_targets()[0].blendshape, Some(Blendshape::JawOpen));
     let posed = avatar.morph(&Weights::NEUTRAL.with(Blendshape::JawOpen, 0.5).into());
     assert_positions(
@@ -220,7 +220,7 @@ fn node_weights_override_mesh_weights_and_explicit_weights_override_both() {
                "weights": [1.0, 1.0], "extras": {"targetNames": ["custom_a", "MouthSmile_L"]}}),
     );
     gltf.root_node(json!({"mesh": mesh, "weights": [0.25, 0.75]}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "weights.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "weights.glb")).unwrap();
     // Target 0 is unmapped: the node's 0.25 applies. Target 1 maps to MouthSmile_L: Weights drive it (0).
     let posed = avatar.morph(&MorphWeights::default());
     assert!(close(posed.positions[0], Vec3::new(0.25, 0.0, 0.0)), "{}", posed.positions[0]);
@@ -234,14 +234,14 @@ fn node_weights_override_mesh_weights_and_explicit_weights_override_both() {
 fn glb_embedded_and_external_buffers_load_alike() {
     let dir = temp_dir("containers");
     let gltf = grid_face(4, 3);
-    let glb = gltf.write_glb(&dir, "face.glb");
-    let embedded = dir.join("embedded.gltf");
+    let glb = gltf.write_glb(dir.path(), "face.glb");
+    let embedded = dir.path().join("embedded.gltf");
     std::fs::write(&embedded, gltf.gltf_embedded()).unwrap();
     let (text, bin) = gltf.gltf_external("face%20data.bin");
-    std::fs::create_dir_all(dir.join("ext")).unwrap();
-    let external = dir.join("ext/external.gltf");
+    std::fs::create_dir_all(dir.path().join("ext")).unwrap();
+    let external = dir.path().join("ext/external.gltf");
     std::fs::write(&external, text).unwrap();
-    std::fs::write(dir.join("ext/face data.bin"), bin).unwrap();
+    std::fs::write(dir.path().join("ext/face data.bin"), bin).unwrap();
     let weights: MorphWeights = Weights::NEUTRAL.with(Blendshape::EyeBlinkR, 0.5).into();
     let reference = avatar::load(&glb).unwrap();
     for path in [embedded, external] {
@@ -260,7 +260,7 @@ fn glb_embedded_and_external_buffers_load_alike() {
 #[test]
 fn landmark_anchors_follow_the_morphed_surface() {
     let dir = temp_dir("anchors");
-    let avatar = avatar::load(&grid_face(10, 5).write_glb(&dir, "face.glb")).unwrap();
+    let avatar = avatar::load(&grid_face(10, 5).write_glb(dir.path(), "face.glb")).unwrap();
     let anchors = avatar.landmark_anchors().expect("anchors");
     let weights = MorphWeights {
         blendshapes: Weights::NEUTRAL.with(Blendshape::EyeBlinkL, 0.7).with(Blendshape::EyeSquintR, -0.3),
@@ -318,7 +318,7 @@ fn colours_uvs_materials_textures_and_cameras() {
     gltf.root_node(json!({"mesh": mesh}));
     gltf.push("cameras", json!({"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.01}}));
     gltf.root_node(json!({"camera": 0, "name": "front", "translation": [0.0, 0.0, 2.0]}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "materials.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "materials.glb")).unwrap();
     let topology = avatar.topology();
     assert_eq!(topology.triangle_materials, vec![0, 1], "the default material is appended for primitive 1");
     assert_eq!(avatar.materials()[1], yanimoji::avatar::Material::default());
@@ -356,7 +356,7 @@ fn cameras_under_scaled_nodes_get_rigid_poses() {
         json!({"camera": 0, "translation": [0.02, 0.0, 0.0], "rotation": [0.0, half, 0.0, half], "scale": [1.0, 3.0, 0.5]}),
     );
     gltf.root_node(json!({"children": [camera_node], "scale": [100.0, 100.0, 100.0]}));
-    let avatar = avatar::load(&gltf.write_glb(&dir, "scaled-camera.glb")).unwrap();
+    let avatar = avatar::load(&gltf.write_glb(dir.path(), "scaled-camera.glb")).unwrap();
     let pose = avatar.cameras()[0].world_from_camera;
     let (scale, _, translation) = pose.to_scale_rotation_translation();
     assert!((scale - Vec3::ONE).abs().max_element() < 1e-5, "scale {scale}");

@@ -40,9 +40,11 @@ fn the_bundled_avatar_has_no_validator_errors_or_warnings() {
 
 #[test]
 fn an_animated_take_has_no_validator_errors_or_warnings() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-validator-take-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (seq, take) = (dir.join("seq.jsonl"), dir.join("take.glb"));
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-validator-take-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    let (seq, take) = (dir.path().join("seq.jsonl"), dir.path().join("take.glb"));
     let yanimoji = |args: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().unwrap();
         assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
@@ -52,5 +54,4 @@ fn an_animated_take_has_no_validator_errors_or_warnings() {
     if let Some(issues) = validate(&take) {
         assert!(issues.is_object());
     }
-    let _ = std::fs::remove_dir_all(dir);
 }

@@ -13,11 +13,12 @@ fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/detect").join(name)
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-detect-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder, removed with everything in it when the guard is dropped.
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("yanimoji-detect-{name}-{}-", std::process::id()))
+        .tempdir()
+        .unwrap()
 }
 
 fn stderr(out: &Output) -> String {
@@ -31,7 +32,7 @@ fn lines(path: &Path) -> Vec<serde_json::Value> {
 #[test]
 fn one_image_gives_a_synth_layout_line_pts_and_a_plot() {
     let dir = temp_dir("one");
-    let (out, plot) = (dir.join("face.jsonl"), dir.join("overlay.png"));
+    let (out, plot) = (dir.path().join("face.jsonl"), dir.path().join("overlay.png"));
     let image = fixture("render_03_anger.png");
     let run = yanimoji(&[
         "detect",
@@ -55,7 +56,7 @@ fn one_image_gives_a_synth_layout_line_pts_and_a_plot() {
     let overlay = image::open(&plot).unwrap();
     assert_eq!((overlay.width(), overlay.height()), (640, 480));
 
-    let pts = dir.join("face.pts");
+    let pts = dir.path().join("face.pts");
     let run =
         yanimoji(&["detect", image.to_str().unwrap(), "--format", "pts", "--out", pts.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
@@ -64,7 +65,7 @@ fn one_image_gives_a_synth_layout_line_pts_and_a_plot() {
     assert!((back.point(0).x - x0).abs() < 1e-3);
 
     // With --box-jitter 0 the points are dlib's own, which the default's mean stays near.
-    let own = dir.join("own.jsonl");
+    let own = dir.path().join("own.jsonl");
     let run =
         yanimoji(&["detect", image.to_str().unwrap(), "--box-jitter", "0", "--out", own.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
@@ -86,7 +87,7 @@ fn one_image_gives_a_synth_layout_line_pts_and_a_plot() {
     assert!((0.05..3.0).contains(&near), "the jittered mean is {near} px from dlib's points");
 
     // A given box skips detection and is echoed.
-    let boxed = dir.join("boxed.jsonl");
+    let boxed = dir.path().join("boxed.jsonl");
     let run = yanimoji(&[
         "detect",
         image.to_str().unwrap(),
@@ -99,13 +100,12 @@ fn one_image_gives_a_synth_layout_line_pts_and_a_plot() {
     let g = &lines(&boxed)[0];
     assert_eq!(g["box"], serde_json::json!([165, 108, 423, 366]));
     assert_eq!((g["box_source"].as_str(), g["score"].is_null()), (Some("given"), true));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_folder_is_a_sequence_that_map_reads_unchanged() {
     let dir = temp_dir("folder");
-    let frames = dir.join("frames");
+    let frames = dir.path().join("frames");
     std::fs::create_dir(&frames).unwrap();
     // A 1.2 s neutral lead-in at 30 fps, then a smile, then a frame with no face.
     for i in 0..36 {
@@ -115,7 +115,7 @@ fn a_folder_is_a_sequence_that_map_reads_unchanged() {
     image::RgbImage::from_pixel(640, 480, image::Rgb([90, 90, 100])).save(frames.join("f037.png")).unwrap();
     std::fs::write(frames.join("notes.txt"), "not an image").unwrap();
 
-    let out = dir.join("detected.jsonl");
+    let out = dir.path().join("detected.jsonl");
     let run = yanimoji(&["detect", frames.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
     assert!(
@@ -128,14 +128,14 @@ fn a_folder_is_a_sequence_that_map_reads_unchanged() {
     assert_eq!(detected[37]["box_source"], "tracked");
     assert!((detected[30]["t"].as_f64().unwrap() - 1.0).abs() < 1e-9);
 
-    let untracked = dir.join("untracked.jsonl");
+    let untracked = dir.path().join("untracked.jsonl");
     let run =
         yanimoji(&["detect", frames.to_str().unwrap(), "--no-track", "--out", untracked.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
     assert!(stderr(&run).contains("f037.png: no face found; the frame is skipped"), "{}", stderr(&run));
     assert_eq!(lines(&untracked).len(), 37);
 
-    let weights = dir.join("weights.jsonl");
+    let weights = dir.path().join("weights.jsonl");
     let run = yanimoji(&[
         "map",
         "--in",
@@ -147,13 +147,12 @@ fn a_folder_is_a_sequence_that_map_reads_unchanged() {
     ]);
     assert!(run.status.success(), "{}", stderr(&run));
     assert_eq!(std::fs::read_to_string(&weights).unwrap().lines().count(), 37);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn bad_input_exits_2_naming_the_file_and_writes_nothing() {
     let dir = temp_dir("bad");
-    let out = dir.join("out.jsonl");
+    let out = dir.path().join("out.jsonl");
     let o = out.to_str().unwrap();
     let fails = |args: &[&str], wanted: &str| {
         let run = yanimoji(args);
@@ -161,16 +160,19 @@ fn bad_input_exits_2_naming_the_file_and_writes_nothing() {
         assert!(stderr(&run).contains(wanted), "{args:?}: wanted {wanted:?} in {}", stderr(&run));
         assert!(!out.exists(), "{args:?} left an output file");
     };
-    let empty = dir.join("empty");
+    let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     fails(&["detect", empty.to_str().unwrap(), "--out", o], "holds no PNG or JPEG image");
-    let broken = dir.join("broken.png");
+    let broken = dir.path().join("broken.png");
     std::fs::write(&broken, b"\x89PNG\r\n\x1a\nnot really").unwrap();
     fails(&["detect", broken.to_str().unwrap(), "--out", o], "broken.png: cannot read the image");
-    let blank = dir.join("blank.png");
+    let blank = dir.path().join("blank.png");
     image::RgbImage::from_pixel(320, 240, image::Rgb([200, 200, 200])).save(&blank).unwrap();
     fails(&["detect", blank.to_str().unwrap(), "--out", o], "blank.png: no face found");
-    fails(&["detect", dir.join("nothing.png").to_str().unwrap(), "--out", o], "nothing.png: no such file");
+    fails(
+        &["detect", dir.path().join("nothing.png").to_str().unwrap(), "--out", o],
+        "nothing.png: no such file",
+    );
     let image = fixture("render_00_neutral.png");
     let image = image.to_str().unwrap();
     fails(&["detect", image, "--model", "/nonexistent/sp68.dat", "--out", o], "libdlib-data");
@@ -181,5 +183,4 @@ fn bad_input_exits_2_naming_the_file_and_writes_nothing() {
     fails(&["detect", image, "--box", "10,10,5,5", "--out", o], "--box");
     fails(&["detect", image, "--fps", "0", "--out", o], "--fps");
     fails(&["detect", image, "--box-jitter", "5", "--out", o], "--box-jitter 5: at most 4");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -3,7 +3,7 @@
 //! reproduces the shipped profile from the fitting seeds, and on the held-out seed the solver with
 //! it beats the solver without it. No rendering, no dlib model needed.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn yanimoji(args: &[&str]) -> Output {
@@ -16,12 +16,14 @@ fn saved(seed: u32) -> String {
     path.to_str().unwrap().to_owned()
 }
 
-fn temp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("yanimoji-profile-{name}-{}", std::process::id()))
+/// A scratch folder for a test's files, removed with everything in it when the guard is dropped.
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("yanimoji-profile-{}-", std::process::id())).tempdir().unwrap()
 }
 
 fn held_out(profile: &str) -> serde_json::Value {
-    let json = temp(&format!("held-out-{}", u8::from(profile == "none")));
+    let dir = scratch();
+    let json = dir.path().join(format!("held-out-{}", u8::from(profile == "none")));
     let out = yanimoji(&[
         "roundtrip",
         "--mapper",
@@ -43,13 +45,13 @@ fn held_out(profile: &str) -> serde_json::Value {
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let _ = std::fs::remove_file(json);
     report["summary"].clone()
 }
 
 #[test]
 fn fit_detector_on_the_fitting_seeds_reproduces_the_shipped_profile() {
-    let out_path = temp("fit.json");
+    let dir = scratch();
+    let out_path = dir.path().join("fit.json");
     let out = yanimoji(&[
         "fit-detector",
         "--detections",
@@ -61,7 +63,6 @@ fn fit_detector_on_the_fitting_seeds_reproduces_the_shipped_profile() {
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let fitted = std::fs::read_to_string(&out_path).unwrap();
-    let _ = std::fs::remove_file(&out_path);
     let shipped = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("src/mapper/detector_profile.json"),
     )
@@ -107,9 +108,10 @@ fn saved_detections_are_replayed_only_with_the_box_jitter_they_were_made_with() 
     assert!(err.contains("seed101.jsonl: saved with --box-jitter 1; this run asks for 0"), "{err}");
     // fit-detector refuses files made with different jitters.
     let text = std::fs::read_to_string(saved(102)).unwrap();
-    let other = temp("jitter0.jsonl");
+    let dir = scratch();
+    let other = dir.path().join("jitter0.jsonl");
     std::fs::write(&other, text.replacen("\"box_jitter\":1", "\"box_jitter\":0", 1)).unwrap();
-    let profile = temp("mixed-profile.json");
+    let profile = dir.path().join("mixed-profile.json");
     let out = yanimoji(&[
         "fit-detector",
         "--detections",
@@ -137,12 +139,13 @@ fn saved_detections_are_replayed_only_with_the_box_jitter_they_were_made_with() 
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("box_jitter 9; at most 4"));
-    std::fs::remove_file(&other).unwrap();
 }
 
 #[test]
 fn map_with_the_shipped_profile_saves_a_calibration_that_only_a_profiled_run_accepts() {
-    let (seq, weights, calibration) = (temp("seq.jsonl"), temp("w.jsonl"), temp("cal.json"));
+    let dir = scratch();
+    let (seq, weights, calibration) =
+        (dir.path().join("seq.jsonl"), dir.path().join("w.jsonl"), dir.path().join("cal.json"));
     let out = yanimoji(&["synth", "--frames", "45", "--seed", "3", "--out", seq.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let map = |extra: &[&str]| {
@@ -178,14 +181,12 @@ fn map_with_the_shipped_profile_saves_a_calibration_that_only_a_profiled_run_acc
         "shipped",
     ]);
     assert_eq!(out.status.code(), Some(2), "the seed mapper has no use for a detector profile");
-    for p in [seq, weights, calibration] {
-        let _ = std::fs::remove_file(p);
-    }
 }
 
 #[test]
 fn the_seed_profile_fits_on_saved_detections_and_the_round_trip_replays_with_it() {
-    let profile = temp("seed-profile.json");
+    let dir = scratch();
+    let profile = dir.path().join("seed-profile.json");
     let out = yanimoji(&[
         "fit",
         "--detections",
@@ -199,7 +200,7 @@ fn the_seed_profile_fits_on_saved_detections_and_the_round_trip_replays_with_it(
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("detected samples") && text.contains("20 zero-control lead-ins"), "{text}");
     let fitted = std::fs::read_to_string(&profile).unwrap();
-    let unfitted = temp("unfitted.json");
+    let unfitted = dir.path().join("unfitted.json");
     assert!(yanimoji(&["fit", "--unfitted", "--out", unfitted.to_str().unwrap()]).status.success());
     assert_ne!(fitted, std::fs::read_to_string(&unfitted).unwrap(), "the fit moved no parameter");
     let out = yanimoji(&[
@@ -221,7 +222,4 @@ fn the_seed_profile_fits_on_saved_detections_and_the_round_trip_replays_with_it(
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("S+M: mae_zero"));
-    for p in [profile, unfitted] {
-        let _ = std::fs::remove_file(p);
-    }
 }

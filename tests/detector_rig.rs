@@ -129,9 +129,11 @@ fn the_neutral_pose_sweep_measures_where_the_detector_puts_each_point() {
 
 #[test]
 fn saved_detections_carry_the_detectors_classes_whatever_groups_the_table() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-saved-classes-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let saved = dir.join("saved.jsonl");
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-saved-classes-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    let saved = dir.path().join("saved.jsonl");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_yanimoji"))
         .args(["roundtrip", "--landmarks", "detector", "--classes", "anchors", "--count", "1", "--seed", "3"])
         .arg("--save-detections")
@@ -148,5 +150,4 @@ fn saved_detections_carry_the_detectors_classes_whatever_groups_the_table() {
     let gaze = Blendshape::EyeInL.index();
     assert_ne!(classes[gaze], 'U', "the header holds the anchors' classes: {}", header["classes"]);
     assert_eq!(classes[Blendshape::JawOpen.index()], 'S');
-    std::fs::remove_dir_all(&dir).unwrap();
 }

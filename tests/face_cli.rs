@@ -1,7 +1,7 @@
 //! `yanimoji synth` end to end: bad input exits 2 and writes nothing; good input writes the
 //! documented JSON Lines, single-frame formats and plots, byte-identically for a seed.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn synth(args: &[&str]) -> Output {
@@ -13,11 +13,12 @@ fn synth(args: &[&str]) -> Output {
         .unwrap()
 }
 
-fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-face-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder, removed with everything in it when the guard is dropped.
+fn scratch(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("yanimoji-face-cli-{tag}-{}-", std::process::id()))
+        .tempdir()
+        .unwrap()
 }
 
 fn path_str(p: &Path) -> &str {
@@ -27,8 +28,8 @@ fn path_str(p: &Path) -> &str {
 #[test]
 fn bad_input_exits_2_and_leaves_no_file() {
     let dir = scratch("bad");
-    let out = dir.join("out.jsonl");
-    let plot = dir.join("plot.png");
+    let out = dir.path().join("out.jsonl");
+    let plot = dir.path().join("plot.png");
     let cases: &[&[&str]] = &[
         &["--preset", "grin"],
         &["--weights", "NotAShape=1"],
@@ -52,14 +53,14 @@ fn bad_input_exits_2_and_leaves_no_file() {
         assert!(!stderr.contains("panicked"), "{case:?}: {stderr}");
         assert!(!out.exists() && !plot.exists(), "{case:?} left a file");
     }
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no temporary files either");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no temporary files either");
 }
 
 #[test]
 fn jsonl_has_one_documented_record_per_frame_and_is_byte_identical_per_seed() {
     let dir = scratch("jsonl");
     let run = |name: &str, seed: &str| {
-        let out = dir.join(name);
+        let out = dir.path().join(name);
         let args =
             ["--frames", "45", "--fps", "30", "--seed", seed, "--noise-px", "0.5", "--identity", "random"];
         let mut args = args.to_vec();
@@ -93,8 +94,8 @@ fn jsonl_has_one_documented_record_per_frame_and_is_byte_identical_per_seed() {
 #[test]
 fn single_frame_formats_and_plots() {
     let dir = scratch("formats");
-    let pts = dir.join("smile.pts");
-    let plot = dir.join("smile.png");
+    let pts = dir.path().join("smile.pts");
+    let plot = dir.path().join("smile.png");
     let result =
         synth(&["--preset", "smile", "--format", "pts", "--out", path_str(&pts), "--plot", path_str(&plot)]);
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));

@@ -12,18 +12,21 @@ use yanimoji::{Blendshape, HeadPose, Weights};
 
 use face_support::glb;
 
-fn written(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-face-glb-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("head.glb");
+/// The head written to `head.glb` in a scratch folder, and that folder's guard: the folder is
+/// removed with everything in it when the guard is dropped, so keep it while the file is used.
+fn written(tag: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-face-glb-{tag}-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    let path = dir.path().join("head.glb");
     glb::write(&path);
-    path
+    (dir, path)
 }
 
 #[test]
 fn from_avatar_matches_the_model_built_from_its_parts() {
-    let path = written("model");
+    let (_dir, path) = written("model");
     let avatar = yanimoji::avatar::load(&path).unwrap();
     let from_file = Generator::from_avatar(&avatar).unwrap();
     // The same head by hand: anchors at the chosen vertices, deltas from the same fields.
@@ -71,7 +74,7 @@ fn from_avatar_matches_the_model_built_from_its_parts() {
 
 #[test]
 fn synth_writes_jsonl_pts_and_plots_deterministically() {
-    let path = written("cli");
+    let (_dir, path) = written("cli");
     let dir = path.parent().unwrap();
     let run = |args: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_yanimoji"))
@@ -119,7 +122,7 @@ fn synth_writes_jsonl_pts_and_plots_deterministically() {
 #[test]
 fn the_renderer_sees_each_landmark_where_the_generator_put_it() {
     use yanimoji::render::{Ray, Scene};
-    let path = written("render");
+    let (_dir, path) = written("render");
     let avatar = yanimoji::avatar::load(&path).unwrap();
     let g = Generator::from_avatar(&avatar).unwrap();
     let params = FaceParams {

@@ -20,24 +20,23 @@ fn stderr(out: &Output) -> String {
 #[test]
 fn ignored_format_flags_warn() {
     let dir = temp_dir("flag-warnings");
-    let exr = dir.join("x.exr");
+    let exr = dir.path().join("x.exr");
     let out = yanimoji(&["render", "--size", "8x8", "--tonemap", "filmic", "--out", exr.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("warning: --tonemap filmic is ignored for .exr"), "{}", stderr(&out));
-    let png = dir.join("x.png");
+    let png = dir.path().join("x.png");
     let out = yanimoji(&["render", "--size", "8x8", "--exr-float", "--out", png.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("warning: --exr-float is ignored for PNG"), "{}", stderr(&out));
     // Used as meant: no warning.
     let out = yanimoji(&["render", "--size", "8x8", "--exr-float", "--out", exr.to_str().unwrap()]);
     assert!(out.status.success() && !stderr(&out).contains("warning"), "{}", stderr(&out));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_weight_given_twice_is_an_error() {
     let dir = temp_dir("flag-duplicates");
-    let png = dir.join("x.png");
+    let png = dir.path().join("x.png");
     for (weights, expect) in [
         ("JawOpen=0.2,JawOpen=0.9", "JawOpen"),
         ("jawOpen=0.2,JawOpen=0.9", "give each blendshape once"),
@@ -51,6 +50,5 @@ fn a_weight_given_twice_is_an_error() {
     let out = yanimoji(&["synth", "--weights", "JawOpen=0.2,JawOpen=0.9", "--out", "-"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(out.stdout.is_empty());
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing written");
-    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
 }

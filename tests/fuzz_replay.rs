@@ -3,8 +3,38 @@
 //! on the stable toolchain: none may panic, and each finding must now be refused or read cleanly.
 
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 
 use yanimoji::fuzz_api;
+
+/// The folder `fuzz_api` writes its scratch files in (for readers that take a path) and leaves
+/// behind, as the fuzz targets need: `$TMPDIR/yanimoji-fuzz-PID`.
+fn fuzz_api_scratch() -> PathBuf {
+    std::env::temp_dir().join(format!("yanimoji-fuzz-{}", std::process::id()))
+}
+
+/// Held by each test here that calls into `fuzz_api`: the tests share its scratch folder, so the
+/// last of them to finish (pass or fail) removes it.
+struct FuzzApiScratch;
+
+static FUZZ_API_USERS: Mutex<usize> = Mutex::new(0);
+
+impl FuzzApiScratch {
+    fn hold() -> Self {
+        *FUZZ_API_USERS.lock().unwrap_or_else(PoisonError::into_inner) += 1;
+        Self
+    }
+}
+
+impl Drop for FuzzApiScratch {
+    fn drop(&mut self) {
+        let mut users = FUZZ_API_USERS.lock().unwrap_or_else(PoisonError::into_inner);
+        *users -= 1;
+        if *users == 0 {
+            let _ = std::fs::remove_dir_all(fuzz_api_scratch());
+        }
+    }
+}
 
 /// A fuzz target's calls, as in `fuzz/fuzz_targets/<target>.rs`.
 fn target(name: &str) -> fn(&[u8]) {
@@ -82,12 +112,14 @@ fn replay(kind: &str) -> usize {
 
 #[test]
 fn every_regression_replays_without_a_panic() {
+    let _scratch = FuzzApiScratch::hold();
     // The findings stay: an empty directory would mean they were lost.
     assert!(replay("regressions") > 0, "fuzz/regressions is empty");
 }
 
 #[test]
 fn the_minimised_corpus_replays_without_a_panic() {
+    let _scratch = FuzzApiScratch::hold();
     assert!(replay("corpus") > 0, "fuzz/corpus is empty");
 }
 
@@ -124,12 +156,15 @@ fn an_exr_declaring_a_huge_image_is_refused_from_its_header() {
     // allocated in full before reading any data (out of memory under the fuzzer's 2 GB).
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions/compare_images");
     let bytes = std::fs::read(root.join("oom-exr-declared-size")).unwrap();
+    let _scratch = FuzzApiScratch::hold();
     assert!(!fuzz_api::compare_images(&bytes));
-    let dir = std::env::temp_dir().join(format!("yanimoji-fuzz-replay-exr-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let exr = dir.join("huge.exr");
+    assert!(fuzz_api_scratch().is_dir(), "fuzz_api writes where FuzzApiScratch cleans up");
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-fuzz-replay-exr-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    let exr = dir.path().join("huge.exr");
     std::fs::write(&exr, &bytes[1..]).unwrap();
     let e = yanimoji::compare::Raster::read(&exr).unwrap_err().to_string();
     assert!(e.contains("huge.exr") && e.contains("cap"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -43,7 +43,7 @@ fn perturbations_get_the_expected_verdicts() {
     let dir = common::temp_dir("perturb");
     let neutral = case("neutral_front");
     let golden = Raster::read(&neutral.golden_path(&root().join("golden"))).unwrap();
-    let fresh = render(&neutral, &dir);
+    let fresh = render(&neutral, dir.path());
     assert_eq!(verdict(&golden, &fresh), Verdict::Identical);
 
     let mut one_level = golden.clone();
@@ -87,16 +87,15 @@ fn perturbations_get_the_expected_verdicts() {
     let smile = case("preset_smile");
     let smile_golden = Raster::read(&smile.golden_path(&root().join("golden"))).unwrap();
     let ignored = Case { preset: None, weights: None, ..smile.clone() };
-    assert_eq!(verdict(&smile_golden, &render(&ignored, &dir)), Verdict::Different);
+    assert_eq!(verdict(&smile_golden, &render(&ignored, dir.path())), Verdict::Different);
 
     // A NaN pixel in the EXR case's beauty.
     let exr = case("aov_layers_jaw_open");
     let exr_golden = Raster::read(&exr.golden_path(&root().join("golden"))).unwrap();
-    let mut nan = render(&exr, &dir);
+    let mut nan = render(&exr, dir.path());
     assert_eq!(verdict(&exr_golden, &nan), Verdict::Identical);
     nan.channels.iter_mut().find(|(n, _)| n == "R").unwrap().1[100] = f32::NAN;
     assert_eq!(verdict(&exr_golden, &nan), Verdict::Different);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

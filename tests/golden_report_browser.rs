@@ -19,7 +19,7 @@ fn the_report_shows_its_images_in_chromium() {
         return;
     };
     let root = common::temp_dir("browser");
-    let (goldens, out) = (root.join("golden"), root.join("out"));
+    let (goldens, out) = (root.path().join("golden"), root.path().join("out"));
     std::fs::create_dir_all(&goldens).unwrap();
     let manifest: Manifest = toml::from_str("[[case]]\nname = \"disc\"\nsize = [32, 32]\n").unwrap();
     let cases = manifest.select(&[]).unwrap();
@@ -41,7 +41,7 @@ fn the_report_shows_its_images_in_chromium() {
             "--disable-sync",
             "--virtual-time-budget=5000",
         ])
-        .arg(format!("--user-data-dir={}", root.join("profile").display()))
+        .arg(format!("--user-data-dir={}", root.path().join("profile").display()))
         .arg("--dump-dom")
         .arg(format!("file://{}", page.display()))
         .output()
@@ -55,5 +55,4 @@ fn the_report_shows_its_images_in_chromium() {
     assert!(total.unwrap_or(0) >= 4, "report has its images: {total:?}\n{}", &dom[..dom.len().min(400)]);
     assert_eq!(loaded, total, "every image decoded in the browser");
     assert!(dom.contains("different"), "the verdict is shown");
-    std::fs::remove_dir_all(&root).unwrap();
 }

@@ -17,7 +17,7 @@ fn manifest() -> Manifest {
 #[test]
 fn check_bless_and_report() {
     let root = temp_dir("run");
-    let (goldens, out) = (root.join("golden"), root.join("out"));
+    let (goldens, out) = (root.path().join("golden"), root.path().join("out"));
     std::fs::create_dir_all(&goldens).unwrap();
     let m = manifest();
     let cases = m.select(&[]).unwrap();
@@ -28,9 +28,9 @@ fn check_bless_and_report() {
     assert!(first.cases.iter().all(|c| c.error.as_deref().unwrap_or("").contains("missing")));
 
     if std::env::var_os("CI").is_none() {
-        let blessed = golden::bless(&cases, &goldens, &root.join("scratch"), &same).unwrap();
+        let blessed = golden::bless(&cases, &goldens, &root.path().join("scratch"), &same).unwrap();
         assert!(matches!(blessed[0], Blessed::Created(_)));
-        let again = golden::bless(&cases, &goldens, &root.join("scratch"), &same).unwrap();
+        let again = golden::bless(&cases, &goldens, &root.path().join("scratch"), &same).unwrap();
         assert!(matches!(again[0], Blessed::Unchanged(_)));
 
         let ok = golden::check(&m, &cases, &goldens, &out, &same).unwrap();
@@ -50,10 +50,9 @@ fn check_bless_and_report() {
         std::fs::write(goldens.join("stray.png"), b"x").unwrap();
         let stray = golden::check(&m, &cases, &goldens, &out, &same).unwrap();
         assert_eq!(stray.unreferenced, vec![goldens.join("stray.png")]);
-        let updated = golden::bless(&cases[..1], &goldens, &root.join("scratch"), &darker).unwrap();
+        let updated = golden::bless(&cases[..1], &goldens, &root.path().join("scratch"), &darker).unwrap();
         assert!(matches!(updated[0], Blessed::Updated(_)));
     }
-    std::fs::remove_dir_all(&root).unwrap();
 }
 
 #[test]
@@ -63,9 +62,10 @@ fn blessing_is_refused_under_ci() {
     let cases = m.select(&[]).unwrap();
     // Run the refusal in a child process so the variable does not leak into other tests.
     if std::env::var_os("YANIMOJI_BLESS_CHILD").is_some() {
-        let err = golden::bless(&cases, &root, &root.join("scratch"), &producer(1.0)).unwrap_err();
+        let err =
+            golden::bless(&cases, root.path(), &root.path().join("scratch"), &producer(1.0)).unwrap_err();
         assert!(err.to_string().contains("CI"), "{err}");
-        assert!(!root.join("disc.png").exists());
+        assert!(!root.path().join("disc.png").exists());
         return;
     }
     let status = std::process::Command::new(std::env::current_exe().unwrap())
@@ -75,5 +75,4 @@ fn blessing_is_refused_under_ci() {
         .status()
         .unwrap();
     assert!(status.success());
-    std::fs::remove_dir_all(&root).unwrap();
 }

@@ -62,7 +62,7 @@ fn files_in(dir: &Path) -> Vec<PathBuf> {
 #[test]
 fn special_files_are_never_replaced() {
     let dir = temp_dir("hostile-special-out");
-    let fifo = dir.join("out.jsonl");
+    let fifo = dir.path().join("out.jsonl");
     mkfifo(&fifo);
     fails(&["synth", "--out", s(&fifo)], &["out.jsonl", "FIFO"]);
     assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
@@ -70,18 +70,21 @@ fn special_files_are_never_replaced() {
         fails(&["synth", "--out", "/dev/full"], &["/dev/full", "character device"]);
         assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
     }
-    assert_eq!(files_in(&dir), vec![fifo], "no temporary file left");
+    assert_eq!(files_in(dir.path()), vec![fifo], "no temporary file left");
 }
 
 #[test]
 fn special_input_files_are_refused_without_blocking() {
     let dir = temp_dir("hostile-special-in");
-    let fifo = dir.join("in.jsonl");
+    let fifo = dir.path().join("in.jsonl");
     mkfifo(&fifo);
-    let out = dir.join("out.jsonl");
+    let out = dir.path().join("out.jsonl");
     fails(&["map", "--in", s(&fifo), "--out", s(&out)], &["in.jsonl", "FIFO"]);
-    fails(&["render", "--weights-file", s(&fifo), "--out", s(&dir.join("r.png"))], &["in.jsonl", "FIFO"]);
-    fails(&["render", "--weights-file", "/dev/zero", "--out", s(&dir.join("r.png"))], &["/dev/zero"]);
+    fails(
+        &["render", "--weights-file", s(&fifo), "--out", s(&dir.path().join("r.png"))],
+        &["in.jsonl", "FIFO"],
+    );
+    fails(&["render", "--weights-file", "/dev/zero", "--out", s(&dir.path().join("r.png"))], &["/dev/zero"]);
     fails(&["synth", "--avatar", s(&fifo), "--out", s(&out)], &["in.jsonl", "not a regular file"]);
     assert!(!out.exists());
 }
@@ -89,89 +92,92 @@ fn special_input_files_are_refused_without_blocking() {
 #[test]
 fn numbers_beyond_f32_are_errors_not_panics() {
     let dir = temp_dir("hostile-f32");
-    let weights = dir.join("w.json");
+    let weights = dir.path().join("w.json");
     std::fs::write(&weights, r#"{"JawOpen": 1e39}"#).unwrap();
-    fails(&["render", "--weights-file", s(&weights), "--out", s(&dir.join("r.png"))], &["w.json", "JawOpen"]);
+    fails(
+        &["render", "--weights-file", s(&weights), "--out", s(&dir.path().join("r.png"))],
+        &["w.json", "JawOpen"],
+    );
     let points: Vec<[f64; 2]> =
         (0..68).map(|i| [100.0 + f64::from(i), if i == 7 { 1e39 } else { 200.0 }]).collect();
-    let face = dir.join("face.json");
+    let face = dir.path().join("face.json");
     std::fs::write(&face, serde_json::to_string(&points).unwrap()).unwrap();
-    let calibration = dir.join("c.json");
+    let calibration = dir.path().join("c.json");
     fails(
-        &["map", "--in", s(&face), "--out", s(&dir.join("o.jsonl")), "--calibration", s(&calibration)],
+        &["map", "--in", s(&face), "--out", s(&dir.path().join("o.jsonl")), "--calibration", s(&calibration)],
         &["face.json", "[7]", "finite"],
     );
-    assert_eq!(files_in(&dir), vec![dir.join("face.json"), weights]);
+    assert_eq!(files_in(dir.path()), vec![dir.path().join("face.json"), weights]);
 }
 
 #[test]
 fn a_json_object_that_names_a_key_twice_is_an_error_not_its_last_value() {
     let dir = temp_dir("hostile-duplicate-keys");
-    let weights = dir.join("w.json");
+    let weights = dir.path().join("w.json");
     std::fs::write(&weights, r#"{"JawOpen": 0.2, "JawOpen": 0.9}"#).unwrap();
     fails(
-        &["render", "--weights-file", s(&weights), "--out", s(&dir.join("r.png"))],
+        &["render", "--weights-file", s(&weights), "--out", s(&dir.path().join("r.png"))],
         &["w.json", "`JawOpen` appears twice"],
     );
-    let sequence = dir.join("seq.jsonl");
+    let sequence = dir.path().join("seq.jsonl");
     std::fs::write(&sequence, "{\"t\": 0, \"weights\": {\"JawOpen\": 0.2, \"JawOpen\": 0.9}}\n").unwrap();
     fails(
-        &["animate", "--in", s(&sequence), "--out", s(&dir.join("take.glb"))],
+        &["animate", "--in", s(&sequence), "--out", s(&dir.path().join("take.glb"))],
         &["seq.jsonl:1", "appears twice"],
     );
     let points: Vec<[f64; 2]> = (0..68).map(|i| [100.0 + f64::from(i), 200.0]).collect();
     let line =
         format!("{{\"t\": 0, \"t\": 1, \"landmarks\": {}}}\n", serde_json::to_string(&points).unwrap());
-    let frames = dir.join("frames.jsonl");
+    let frames = dir.path().join("frames.jsonl");
     std::fs::write(&frames, line).unwrap();
     fails(
-        &["map", "--in", s(&frames), "--out", s(&dir.join("o.jsonl"))],
+        &["map", "--in", s(&frames), "--out", s(&dir.path().join("o.jsonl"))],
         &["frames.jsonl", "`t` appears twice"],
     );
-    assert_eq!(files_in(&dir), vec![dir.join("frames.jsonl"), sequence, weights]);
+    assert_eq!(files_in(dir.path()), vec![dir.path().join("frames.jsonl"), sequence, weights]);
 }
 
 #[test]
 fn an_output_on_an_input_or_on_another_output_is_refused() {
     let dir = temp_dir("hostile-overlap");
-    let input = dir.join("x.jsonl");
+    let input = dir.path().join("x.jsonl");
     std::fs::write(&input, "precious\n").unwrap();
     fails(&["map", "--in", s(&input), "--out", s(&input)], &["--in", "--out", "same file"]);
-    let spelled = format!("{}/./x.jsonl", dir.display());
+    let spelled = format!("{}/./x.jsonl", dir.path().display());
     fails(&["map", "--in", s(&input), "--out", &spelled], &["same file"]);
-    let avatar = dir.join("a.glb");
+    let avatar = dir.path().join("a.glb");
     std::fs::write(&avatar, "not really an avatar").unwrap();
     fails(&["fit", "--avatar", s(&avatar), "--out", s(&avatar), "--unfitted"], &["--avatar", "--out"]);
-    let png = dir.join("p.png");
+    let png = dir.path().join("p.png");
     fails(&["synth", "--out", s(&png), "--plot", s(&png)], &["--out", "--plot"]);
-    let f = dir.join("f");
+    let f = dir.path().join("f");
     fails(&["roundtrip", "--count", "1", "--json", s(&f), "--csv", s(&f)], &["--json", "--csv"]);
     assert_eq!(std::fs::read_to_string(&input).unwrap(), "precious\n");
     assert_eq!(std::fs::read_to_string(&avatar).unwrap(), "not really an avatar");
-    assert_eq!(files_in(&dir), vec![avatar, input]);
+    assert_eq!(files_in(dir.path()), vec![avatar, input]);
 }
 
 #[test]
 fn a_command_writes_all_its_outputs_or_none() {
     let dir = temp_dir("hostile-partial");
-    let json = dir.join("r.json");
+    let json = dir.path().join("r.json");
     fails(
         &["roundtrip", "--count", "1", "--json", s(&json), "--csv", "/nonexistent/x.csv"],
         &["--csv", "/nonexistent"],
     );
-    let frames = dir.join("frames.jsonl");
+    let frames = dir.path().join("frames.jsonl");
     let (code, stderr) = run(&["synth", "--frames", "40", "--out", s(&frames)]);
     assert_eq!(code, 0, "{stderr}");
-    let weights = dir.join("w.jsonl");
+    let weights = dir.path().join("w.jsonl");
     fails(
         &["map", "--in", s(&frames), "--out", s(&weights), "--save-calibration", "/nonexistent/c.json"],
         &["--save-calibration", "/nonexistent"],
     );
     // A calibration that cannot be made (one frame) must not leave the weights behind either.
-    let one = dir.join("one.pts");
+    let one = dir.path().join("one.pts");
     let (code, stderr) = run(&["synth", "--format", "pts", "--out", s(&one)]);
     assert_eq!(code, 0, "{stderr}");
-    let calibration = dir.join("c.json");
+    let calibration = dir.path().join("c.json");
     fails(
         &[
             "map",
@@ -186,10 +192,10 @@ fn a_command_writes_all_its_outputs_or_none() {
         ],
         &["--save-calibration", "no calibration was made"],
     );
-    assert_eq!(files_in(&dir), vec![frames, one]);
+    assert_eq!(files_in(dir.path()), vec![frames, one]);
     // `-` is standard output for text (tests/stdout_outputs.rs); a binary output refuses it.
     fails(
-        &["synth", "--out", s(&dir.join("x.jsonl")), "--plot", "-"],
+        &["synth", "--out", s(&dir.path().join("x.jsonl")), "--plot", "-"],
         &["--plot -", "binary", "standard output"],
     );
 }
@@ -197,13 +203,13 @@ fn a_command_writes_all_its_outputs_or_none() {
 #[test]
 fn the_manifest_cannot_defeat_the_golden_gate() {
     let dir = temp_dir("hostile-manifest");
-    let golden = dir.join("golden");
+    let golden = dir.path().join("golden");
     std::fs::create_dir_all(&golden).unwrap();
     let manifest = golden.join("manifest.toml");
     let refused = |case: &str, expect: &str| {
         std::fs::write(&manifest, format!("[[case]]\n{case}\n")).unwrap();
         fails(
-            &["golden", "check", "--manifest", s(&manifest), "--out-dir", s(&dir.join("out"))],
+            &["golden", "check", "--manifest", s(&manifest), "--out-dir", s(&dir.path().join("out"))],
             &["manifest.toml", expect],
         );
     };
@@ -223,38 +229,44 @@ fn the_manifest_cannot_defeat_the_golden_gate() {
 #[test]
 fn sizes_and_counts_that_would_exhaust_memory_exit_2() {
     let dir = temp_dir("hostile-memory");
-    let out = dir.join("o.jsonl");
+    let out = dir.path().join("o.jsonl");
     fails(&["synth", "--frames", "2", "--fps", "1e-9", "--out", s(&out)], &["24 h"]);
     fails(&["synth", "--frames", "20000000", "--out", s(&out)], &["frames"]);
-    fails(&["render", "--size", "8192x8192", "--out", s(&dir.join("r.png"))], &["--size", "too large"]);
-    fails(&["sheet", "--tile", "8000x8000", "--out", s(&dir.join("s.png"))], &["--tile", "too large"]);
-    fails(&["sheet", "--tile", "1024x1024", "--out", s(&dir.join("s.png"))], &["51 tiles"]);
-    fails(&["fit", "--samples", "18446744073709551615", "--out", s(&dir.join("p.json"))], &["--samples"]);
+    fails(
+        &["render", "--size", "8192x8192", "--out", s(&dir.path().join("r.png"))],
+        &["--size", "too large"],
+    );
+    fails(&["sheet", "--tile", "8000x8000", "--out", s(&dir.path().join("s.png"))], &["--tile", "too large"]);
+    fails(&["sheet", "--tile", "1024x1024", "--out", s(&dir.path().join("s.png"))], &["51 tiles"]);
+    fails(
+        &["fit", "--samples", "18446744073709551615", "--out", s(&dir.path().join("p.json"))],
+        &["--samples"],
+    );
     fails(&["roundtrip", "--count", "4000000000"], &["--count"]);
     fails(&["roundtrip", "--count", "1", "--ridge-px2", "NaN"], &["--ridge-px2"]);
     fails(&["roundtrip", "--count", "1", "--lasso-px2", "inf"], &["--lasso-px2"]);
-    assert!(files_in(&dir).is_empty());
+    assert!(files_in(dir.path()).is_empty());
 }
 
 #[test]
 fn a_streamed_sequence_is_the_same_with_or_without_a_plot() {
     let dir = temp_dir("hostile-stream");
-    let (long, short) = (dir.join("long.jsonl"), dir.join("short.jsonl"));
+    let (long, short) = (dir.path().join("long.jsonl"), dir.path().join("short.jsonl"));
     let (code, stderr) = run(&["synth", "--frames", "90", "--out", s(&long)]);
     assert_eq!(code, 0, "{stderr}");
     let (code, stderr) =
-        run(&["synth", "--frames", "90", "--out", s(&short), "--plot", s(&dir.join("p.png"))]);
+        run(&["synth", "--frames", "90", "--out", s(&short), "--plot", s(&dir.path().join("p.png"))]);
     assert_eq!(code, 0, "{stderr}");
     let (a, b) = (std::fs::read_to_string(&long).unwrap(), std::fs::read_to_string(&short).unwrap());
     assert_eq!(a, b, "streamed output is deterministic");
     assert_eq!(a.lines().count(), 90);
-    assert!(dir.join("p.png").exists());
+    assert!(dir.path().join("p.png").exists());
 }
 
 #[test]
 fn render_takes_only_what_synth_takes() {
     let dir = temp_dir("hostile-render-values");
-    let png = dir.join("r.png");
+    let png = dir.path().join("r.png");
     fails(
         &["render", "--weights", "JawOpen=2", "--out", s(&png)],
         &["--weights", "JawOpen", "outside [0, 1]"],
@@ -263,19 +275,19 @@ fn render_takes_only_what_synth_takes() {
     fails(&["render", "--yaw", "NaN", "--out", s(&png)], &["--yaw"]);
     fails(&["render", "--roll", "inf", "--out", s(&png)], &["--roll"]);
     fails(&["render", "--pitch", "1e39", "--out", s(&png)], &["--pitch"]);
-    let sequence = dir.join("seq.jsonl");
+    let sequence = dir.path().join("seq.jsonl");
     std::fs::write(&sequence, "{\"weights\": {\"JawOpen\": 5}}\n").unwrap();
-    fails(&["render", "--sequence", s(&sequence), "--out", s(&dir)], &["seq.jsonl:1", "outside"]);
-    assert_eq!(files_in(&dir), vec![sequence]);
+    fails(&["render", "--sequence", s(&sequence), "--out", s(dir.path())], &["seq.jsonl:1", "outside"]);
+    assert_eq!(files_in(dir.path()), vec![sequence]);
 }
 
 #[test]
 fn an_os_error_is_printed_once() {
     let dir = temp_dir("hostile-twice");
-    let stderr = fails(&["synth", "--out", s(&dir)], &["is a directory"]);
+    let stderr = fails(&["synth", "--out", s(dir.path())], &["is a directory"]);
     assert_eq!(stderr.matches("is a directory").count(), 1, "{stderr}");
     let stderr = fails(
-        &["map", "--in", s(&dir.join("nope.jsonl")), "--out", s(&dir.join("o.jsonl"))],
+        &["map", "--in", s(&dir.path().join("nope.jsonl")), "--out", s(&dir.path().join("o.jsonl"))],
         &["nope.jsonl"],
     );
     assert_eq!(stderr.matches("No such file").count(), 1, "{stderr}");
@@ -299,7 +311,7 @@ fn run_limited(args: &[&str]) -> (i32, String) {
 #[test]
 fn memory_bounds_hold_under_a_1_gib_address_space() {
     let dir = temp_dir("hostile-rlimit");
-    let (code, stderr) = run_limited(&["synth", "--frames", "5", "--out", s(&dir.join("ok.jsonl"))]);
+    let (code, stderr) = run_limited(&["synth", "--frames", "5", "--out", s(&dir.path().join("ok.jsonl"))]);
     assert_eq!(code, 0, "an ordinary run fits in 1 GiB: {stderr}");
     for args in [
         vec!["synth", "--frames", "2", "--fps", "1e-9", "--out", "-"],

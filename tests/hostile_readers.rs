@@ -10,15 +10,15 @@ use yanimoji::golden::{validate, Manifest};
 use yanimoji::mapper::{Calibration, Profile};
 use yanimoji::{Landmarks, Weights};
 
-fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-hostile-readers-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder, removed with everything in it when the guard is dropped.
+fn scratch() -> tempfile::TempDir {
+    let prefix = format!("yanimoji-hostile-readers-{}-", std::process::id());
+    tempfile::Builder::new().prefix(&prefix).tempdir().unwrap()
 }
 
-/// Writes `bytes` to a fresh file for readers that take a path.
-fn file_with(name: &str, bytes: &[u8]) -> PathBuf {
-    let path = scratch().join(name);
+/// Writes `bytes` to a fresh file in `dir` for readers that take a path.
+fn file_with(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> PathBuf {
+    let path = dir.path().join(name);
     std::fs::write(&path, bytes).unwrap();
     path
 }
@@ -59,7 +59,8 @@ proptest! {
         let _ = Landmarks::from_pts(&text, path);
         let pts = format!("version: 1\nn_points: 68\n{{\n{}\n}}\n", String::from_utf8_lossy(&bytes));
         let _ = Landmarks::from_pts(&pts, path);
-        let _ = yanimoji::landmarks::read_file(&file_with("face.json", text.as_bytes()));
+        let dir = scratch();
+        let _ = yanimoji::landmarks::read_file(&file_with(&dir, "face.json", text.as_bytes()));
     }
 
     #[test]
@@ -86,8 +87,9 @@ proptest! {
                 )
             })
             .collect();
-        let _ = yanimoji::mapper::input::read(&file_with("seq.jsonl", text.as_bytes()), 30.0);
-        let _ = Calibration::load(&file_with("cal.json", text.as_bytes()));
+        let dir = scratch();
+        let _ = yanimoji::mapper::input::read(&file_with(&dir, "seq.jsonl", text.as_bytes()), 30.0);
+        let _ = Calibration::load(&file_with(&dir, "cal.json", text.as_bytes()));
         let _ = Profile::from_json_str(&text, Path::new("p.json"));
     }
 
@@ -105,17 +107,19 @@ proptest! {
                 let _ = validate::case(case);
             }
         }
-        let _ = Manifest::read(&file_with("manifest.toml", text.as_bytes()));
+        let dir = scratch();
+        let _ = Manifest::read(&file_with(&dir, "manifest.toml", text.as_bytes()));
     }
 
     #[test]
     fn model_readers_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..2000)) {
         let _ = yanimoji::detect::ShapePredictor::from_bytes(&bytes);
         let _ = yanimoji::detect::FaceDetector::from_bytes(&bytes);
+        let dir = scratch();
         let mut glb = b"glTF\x02\0\0\0".to_vec();
         glb.extend_from_slice(&bytes);
-        let _ = yanimoji::avatar::load(&file_with("fuzz.glb", &glb));
-        let _ = yanimoji::avatar::load(&file_with("fuzz.gltf", &bytes));
+        let _ = yanimoji::avatar::load(&file_with(&dir, "fuzz.glb", &glb));
+        let _ = yanimoji::avatar::load(&file_with(&dir, "fuzz.gltf", &bytes));
     }
 }
 
@@ -123,7 +127,8 @@ proptest! {
 fn the_bundled_avatar_survives_truncation_at_every_kilobyte() {
     let bytes =
         std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join(yanimoji::avatar::BUNDLED_PATH)).unwrap();
+    let dir = scratch();
     for end in (0..bytes.len()).step_by(1024) {
-        let _ = yanimoji::avatar::load(&file_with("cut.glb", &bytes[..end]));
+        let _ = yanimoji::avatar::load(&file_with(&dir, "cut.glb", &bytes[..end]));
     }
 }

@@ -24,17 +24,16 @@ fn completions_cover_every_shell_and_subcommand() {
 
 #[test]
 fn manpage_writes_one_page_per_command() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-man-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = yanimoji(&["manpage", "--out", dir.to_str().unwrap()]);
+    let dir =
+        tempfile::Builder::new().prefix(&format!("yanimoji-man-{}-", std::process::id())).tempdir().unwrap();
+    let out = yanimoji(&["manpage", "--out", dir.path().to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     for page in ["yanimoji.1", "yanimoji-detect.1", "yanimoji-render.1", "yanimoji-roundtrip.1"] {
-        let text = std::fs::read_to_string(dir.join(page)).unwrap();
+        let text = std::fs::read_to_string(dir.path().join(page)).unwrap();
         assert!(text.starts_with(".ie") || text.contains(".TH"), "{page} is not a man page");
     }
-    let detect = std::fs::read_to_string(dir.join("yanimoji-detect.1")).unwrap();
+    let detect = std::fs::read_to_string(dir.path().join("yanimoji-detect.1")).unwrap();
     assert!(detect.contains("upsample"), "the detect page documents its flags");
-    let missing = dir.join("missing");
+    let missing = dir.path().join("missing");
     assert_eq!(yanimoji(&["manpage", "--out", missing.to_str().unwrap()]).status.code(), Some(2));
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -53,8 +53,8 @@ fn radians(line: &Value, angle: &str) -> f64 {
 #[test]
 fn the_live_link_face_csv_says_what_the_jsonl_says() {
     let dir = temp_dir("csv");
-    let lines = jsonl(&dir);
-    let csv = mapped(&dir, "livelink-csv");
+    let lines = jsonl(dir.path());
+    let csv = mapped(dir.path(), "livelink-csv");
     let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(rows[0], livelink::header());
     assert_eq!(rows.len() - 1, lines.len());
@@ -86,8 +86,8 @@ fn the_live_link_face_csv_says_what_the_jsonl_says() {
 #[test]
 fn the_arkit_json_says_what_the_jsonl_says() {
     let dir = temp_dir("json");
-    let lines = jsonl(&dir);
-    let doc: Value = serde_json::from_str(&mapped(&dir, "arkit-json")).unwrap();
+    let lines = jsonl(dir.path());
+    let doc: Value = serde_json::from_str(&mapped(dir.path(), "arkit-json")).unwrap();
     assert_eq!(doc["format"], "yanimoji-arkit");
     assert_eq!(doc["angleUnit"], "radians");
     let frames = doc["frames"].as_array().unwrap();
@@ -110,9 +110,9 @@ fn the_arkit_json_says_what_the_jsonl_says() {
 #[test]
 fn a_timecode_rate_can_be_given_and_zero_is_refused() {
     let dir = temp_dir("fps");
-    let input = dir.join("seq.jsonl");
+    let input = dir.path().join("seq.jsonl");
     ok(&run(&["synth", "--frames", "40", "--fps", "30", "--seed", "3", "--out", input.to_str().unwrap()]));
-    let out = dir.join("take.csv");
+    let out = dir.path().join("take.csv");
     let args = |fps: &str| {
         run(&[
             "map",

@@ -87,10 +87,10 @@ fn assert_same_mapping(from_jsonl: &[Value], from_csv: &[Value]) {
 #[test]
 fn an_openface_csv_maps_as_the_same_landmarks_in_json_lines_do() {
     let dir = temp_dir("same");
-    let (input, rows) = synth_and_rows(&dir);
-    let csv = dir.join("openface.csv");
+    let (input, rows) = synth_and_rows(dir.path());
+    let csv = dir.path().join("openface.csv");
     std::fs::write(&csv, format!("{}\n{}\n", header(), rows.join("\n"))).unwrap();
-    let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
+    let (a, b) = (dir.path().join("a.jsonl"), dir.path().join("b.jsonl"));
     let out = map(&input, &a);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let out = map(&csv, &b);
@@ -107,9 +107,9 @@ fn an_openface_csv_maps_as_the_same_landmarks_in_json_lines_do() {
         "the sequence has expressions"
     );
     // Found by its header too, whatever the name.
-    let renamed = dir.join("openface.txt");
+    let renamed = dir.path().join("openface.txt");
     std::fs::copy(&csv, &renamed).unwrap();
-    let c = dir.join("c.jsonl");
+    let c = dir.path().join("c.jsonl");
     let out = map(&renamed, &c);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(std::fs::read(&b).unwrap(), std::fs::read(&c).unwrap());
@@ -118,15 +118,15 @@ fn an_openface_csv_maps_as_the_same_landmarks_in_json_lines_do() {
 #[test]
 fn a_row_openface_lost_is_skipped_with_a_warning() {
     let dir = temp_dir("lost");
-    let (_, rows) = synth_and_rows(&dir);
-    let clean = dir.join("clean.csv");
+    let (_, rows) = synth_and_rows(dir.path());
+    let clean = dir.path().join("clean.csv");
     std::fs::write(&clean, format!("{}\n{}\n", header(), rows.join("\n"))).unwrap();
     // A lost frame between frames 40 and 41 (t 1.3333 s and 1.3667 s): OpenFace writes zeros.
     let mut with_lost = rows.clone();
     with_lost.insert(40, row(999, "1.35", 0, &[[0.0, 0.0]; 68]));
-    let lost = dir.join("lost.csv");
+    let lost = dir.path().join("lost.csv");
     std::fs::write(&lost, format!("{}\n{}\n", header(), with_lost.join("\n"))).unwrap();
-    let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
+    let (a, b) = (dir.path().join("a.jsonl"), dir.path().join("b.jsonl"));
     assert_eq!(map(&clean, &a).status.code(), Some(0));
     let out = map(&lost, &b);
     let err = stderr(&out);
@@ -143,10 +143,10 @@ fn a_row_openface_lost_is_skipped_with_a_warning() {
 #[test]
 fn a_header_without_the_landmark_columns_is_an_error_naming_the_file() {
     let dir = temp_dir("header");
-    let csv = dir.join("pose_only.csv");
+    let csv = dir.path().join("pose_only.csv");
     std::fs::write(&csv, "frame, face_id, timestamp, confidence, success, pose_Rx\n1, 0, 0, 0.9, 1, 0.1\n")
         .unwrap();
-    let output = dir.join("out.jsonl");
+    let output = dir.path().join("out.jsonl");
     let out = map(&csv, &output);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");

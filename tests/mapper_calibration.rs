@@ -75,10 +75,12 @@ fn a_moving_lead_in_is_warned_about_as_data_and_jitter_is_not() {
 
 #[test]
 fn calibration_files_round_trip_and_bad_ones_are_named() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-mapper-calibration-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-mapper-calibration-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
     let c = face::calibration();
-    let path = dir.join("c.json");
+    let path = dir.path().join("c.json");
     std::fs::write(&path, c.to_json_string()).unwrap();
     assert_eq!(Calibration::load(&path).unwrap(), c);
     let text = c.to_json_string();
@@ -110,7 +112,6 @@ fn calibration_files_round_trip_and_bad_ones_are_named() {
     std::fs::write(&path, old.to_string()).unwrap();
     let e = Calibration::load(&path).unwrap_err().to_string();
     assert!(e.contains("c.json") && e.contains("missing"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

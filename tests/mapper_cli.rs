@@ -51,9 +51,9 @@ fn map_fails(dir: &Path, lines: &[String], expect_in_error: &str) {
 #[test]
 fn a_sequence_maps_every_frame_deterministically() {
     let dir = temp_dir("good");
-    let input = dir.join("in.jsonl");
+    let input = dir.path().join("in.jsonl");
     write_lines(&input, &sequence_lines(15));
-    let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
+    let (a, b) = (dir.path().join("a.jsonl"), dir.path().join("b.jsonl"));
     for out in [&a, &b] {
         let result = map(&input, out, &[]);
         assert_eq!(result.status.code(), Some(0), "{}", stderr(&result));
@@ -82,22 +82,21 @@ fn a_sequence_maps_every_frame_deterministically() {
         let r = map(&input, &a, &["--smooth", smooth]);
         assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_single_frame_needs_a_saved_calibration() {
     let dir = temp_dir("single");
-    let input = dir.join("in.jsonl");
+    let input = dir.path().join("in.jsonl");
     write_lines(&input, &sequence_lines(1));
-    let calibration = dir.join("calibration.json");
-    let seq_out = dir.join("seq.jsonl");
+    let calibration = dir.path().join("calibration.json");
+    let seq_out = dir.path().join("seq.jsonl");
     let r = map(&input, &seq_out, &["--save-calibration", calibration.to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let smile = face::project(&face::corner_image_right(&face::neutral(), 6.0, 3.0), 0.0, 0.0, 0.0);
-    let single = dir.join("face.json");
+    let single = dir.path().join("face.json");
     std::fs::write(&single, smile.to_face_recognition_json().to_string()).unwrap();
-    let out = dir.join("out.jsonl");
+    let out = dir.path().join("out.jsonl");
     let r = map(&single, &out, &[]);
     assert_eq!(r.status.code(), Some(2));
     assert!(stderr(&r).contains("--calibration"), "{}", stderr(&r));
@@ -108,7 +107,6 @@ fn a_single_frame_needs_a_saved_calibration() {
         serde_json::from_str(std::fs::read_to_string(&out).unwrap().trim()).unwrap();
     assert!(line["weights"]["MouthSmile_L"].as_f64().unwrap() > 0.3, "{line}");
     assert_eq!(line["weights"]["MouthSmile_R"], 0.0);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -118,8 +116,7 @@ fn a_frame_with_67_points_is_an_error_naming_the_line() {
     let mut short: serde_json::Value = serde_json::from_str(&lines[4]).unwrap();
     short["landmarks"].as_array_mut().unwrap().pop();
     lines[4] = short.to_string();
-    map_fails(&dir, &lines, "in.jsonl:5: landmarks: 67 points, expected 68");
-    std::fs::remove_dir_all(&dir).unwrap();
+    map_fails(dir.path(), &lines, "in.jsonl:5: landmarks: 67 points, expected 68");
 }
 
 #[test]
@@ -127,17 +124,16 @@ fn nan_and_infinite_coordinates_are_errors_naming_the_line() {
     let dir = temp_dir("nan");
     let mut lines = sequence_lines(10);
     lines[2] = lines[2].replacen("[[", "[[NaN,1.0],[", 1).replacen("],[", "],", 1);
-    map_fails(&dir, &lines, "in.jsonl:3:");
+    map_fails(dir.path(), &lines, "in.jsonl:3:");
     let mut lines = sequence_lines(10);
     lines[5] = lines[5].replacen("[[", "[[1e999,1.0],[", 1).replacen("],[", "],", 1);
-    map_fails(&dir, &lines, "in.jsonl:6: invalid JSON");
+    map_fails(dir.path(), &lines, "in.jsonl:6: invalid JSON");
     // What a writer makes of an infinite float: null.
     let mut lines = sequence_lines(10);
     let mut v: serde_json::Value = serde_json::from_str(&lines[6]).unwrap();
     v["landmarks"][12] = serde_json::json!([f64::INFINITY, 2.0]);
     lines[6] = v.to_string();
-    map_fails(&dir, &lines, "in.jsonl:7: landmarks[12]: not a pair of finite numbers");
-    std::fs::remove_dir_all(&dir).unwrap();
+    map_fails(dir.path(), &lines, "in.jsonl:7: landmarks[12]: not a pair of finite numbers");
 }
 
 #[test]
@@ -145,23 +141,21 @@ fn a_non_increasing_timestamp_in_the_lead_in_is_an_error() {
     let dir = temp_dir("time");
     let mut lines = sequence_lines(10);
     lines[9] = face::jsonl_line(9, 8.0 / 30.0, &face::frontal());
-    map_fails(&dir, &lines, "in.jsonl:10: timestamp");
-    std::fs::remove_dir_all(&dir).unwrap();
+    map_fails(dir.path(), &lines, "in.jsonl:10: timestamp");
 }
 
 #[test]
 fn a_sequence_shorter_than_the_calibration_window_is_an_error() {
     let dir = temp_dir("short");
     let lines: Vec<String> = sequence_lines(0).into_iter().take(29).collect();
-    map_fails(&dir, &lines, "shorter than the 1 s calibration window");
-    std::fs::remove_dir_all(&dir).unwrap();
+    map_fails(dir.path(), &lines, "shorter than the 1 s calibration window");
 }
 
 #[test]
 fn a_single_bad_frame_late_in_a_sequence_is_skipped_and_reported() {
     let dir = temp_dir("skip");
-    let input = dir.join("in.jsonl");
-    let output = dir.join("out.jsonl");
+    let input = dir.path().join("in.jsonl");
+    let output = dir.path().join("out.jsonl");
     let mut lines = sequence_lines(50);
     lines[60] = "{\"frame\": 60, \"t\": 2.0, \"landmarks\": [[1, 2]]}".into();
     write_lines(&input, &lines);
@@ -178,15 +172,14 @@ fn a_single_bad_frame_late_in_a_sequence_is_skipped_and_reported() {
         *line = "not json".into();
     }
     std::fs::remove_file(&output).unwrap();
-    map_fails(&dir, &lines, "frames are bad");
-    std::fs::remove_dir_all(&dir).unwrap();
+    map_fails(dir.path(), &lines, "frames are bad");
 }
 
 #[test]
 fn a_moving_lead_in_warns() {
     let dir = temp_dir("moving");
-    let input = dir.join("in.jsonl");
-    let output = dir.join("out.jsonl");
+    let input = dir.path().join("in.jsonl");
+    let output = dir.path().join("out.jsonl");
     let mut lines = sequence_lines(5);
     for (i, line) in lines.iter_mut().enumerate().take(30).skip(15) {
         // The chin drops 30 px for half the lead-in: a standard deviation of 15 px, 0.11 IOD.
@@ -201,18 +194,17 @@ fn a_moving_lead_in_warns() {
         err.contains("warning") && err.contains("lead-in is not still") && err.contains("landmark 8"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_pts_folder_is_a_sequence_and_a_bad_file_in_it_is_named() {
     let dir = temp_dir("pts");
-    let folder = dir.join("frames");
+    let folder = dir.path().join("frames");
     std::fs::create_dir_all(&folder).unwrap();
     for i in 0..31 {
         std::fs::write(folder.join(format!("frame{i:03}.pts")), face::frontal().to_pts()).unwrap();
     }
-    let output = dir.join("out.jsonl");
+    let output = dir.path().join("out.jsonl");
     let r = map(&folder, &output, &[]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let text = std::fs::read_to_string(&output).unwrap();
@@ -223,20 +215,19 @@ fn a_pts_folder_is_a_sequence_and_a_bad_file_in_it_is_named() {
     let err = stderr(&r);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("frame005.pts") && err.contains("n_points is 67"), "{err}");
-    assert!(!dir.join("x").exists());
-    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(!dir.path().join("x").exists());
 }
 
 #[test]
 fn a_profile_file_is_used_and_a_bad_one_is_named() {
     let dir = temp_dir("profile");
-    let input = dir.join("in.jsonl");
+    let input = dir.path().join("in.jsonl");
     write_lines(&input, &sequence_lines(3));
     let mut profile = yanimoji::mapper::Profile::default();
     profile.bias = 0.25;
-    let good = dir.join("profile.json");
+    let good = dir.path().join("profile.json");
     std::fs::write(&good, profile.to_json_string()).unwrap();
-    let output = dir.join("out.jsonl");
+    let output = dir.path().join("out.jsonl");
     let r = map(&input, &output, &["--profile", good.to_str().unwrap(), "--smooth", "none"]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     let first: serde_json::Value =
@@ -247,14 +238,13 @@ fn a_profile_file_is_used_and_a_bad_one_is_named() {
     // Our extension rules are rule outputs too; with --seed-strict they are held.
     assert_eq!(first["weights"]["Puff"], 0.25);
     std::fs::remove_file(&output).unwrap();
-    let bad = dir.join("bad.json");
+    let bad = dir.path().join("bad.json");
     std::fs::write(&bad, profile.to_json_string().replace("\"amplifier\": 1.0", "\"amplifier\": -1.0"))
         .unwrap();
     let r = map(&input, &output, &["--profile", bad.to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(2));
     assert!(stderr(&r).contains("bad.json") && stderr(&r).contains("amplifier"), "{}", stderr(&r));
     assert!(!output.exists());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -262,7 +252,7 @@ fn seed_strict_turns_the_pose_compensation_off() {
     // A turning head: the lead-in faces the camera, then the head turns 20° while the face stays
     // neutral. The compensation keeps it neutral; the seed as written reads expressions.
     let dir = temp_dir("strict");
-    let input = dir.join("in.jsonl");
+    let input = dir.path().join("in.jsonl");
     let lines: Vec<String> = (0..40)
         .map(|i| {
             let yaw = if i < 30 { 0.0 } else { 20.0 };
@@ -271,7 +261,7 @@ fn seed_strict_turns_the_pose_compensation_off() {
         .collect();
     write_lines(&input, &lines);
     let largest = |options: &[&str]| {
-        let out = dir.join("out.jsonl");
+        let out = dir.path().join("out.jsonl");
         let r = map(&input, &out, options);
         assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
         let text = std::fs::read_to_string(&out).unwrap();
@@ -294,5 +284,4 @@ fn seed_strict_turns_the_pose_compensation_off() {
     );
     let r = run(&["roundtrip", "--mapper", "seed", "--seed-strict", "--count", "20", "--max-yaw", "0"]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    std::fs::remove_dir_all(&dir).unwrap();
 }

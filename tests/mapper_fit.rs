@@ -177,15 +177,16 @@ fn run(args: &[&str]) -> Output {
 
 #[test]
 fn bad_input_to_fit_exits_2_and_writes_nothing() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-fit-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("p.json");
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-fit-cli-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    let out = dir.path().join("p.json");
     let out_s = out.to_str().unwrap();
     let avatar = avatar_path();
     let avatar_s = avatar.to_str().unwrap();
-    let missing = dir.join("missing.glb");
-    let unwritable = dir.join("no-such-dir/p.json");
+    let missing = dir.path().join("missing.glb");
+    let unwritable = dir.path().join("no-such-dir/p.json");
     let cases: [(Vec<&str>, &str); 5] = [
         (vec!["fit", "--samples", "0", "--avatar", avatar_s, "--out", out_s], "--samples"),
         (vec!["fit", "--frontal-share", "1.5", "--avatar", avatar_s, "--out", out_s], "--frontal-share"),
@@ -210,7 +211,6 @@ fn bad_input_to_fit_exits_2_and_writes_nothing() {
     let result = run(&["fit", "--unfitted", "--out", out_s]);
     assert_eq!(result.status.code(), Some(0));
     assert_eq!(Profile::load(&out).unwrap(), Profile::default());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

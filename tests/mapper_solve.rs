@@ -17,7 +17,7 @@ fn yanimoji(args: &[&str]) -> std::process::Output {
 #[test]
 fn solve_recovers_a_generated_sequence() {
     let dir = common::temp_dir("solve");
-    let (frames, mapped) = (dir.join("frames.jsonl"), dir.join("mapped.jsonl"));
+    let (frames, mapped) = (dir.path().join("frames.jsonl"), dir.path().join("mapped.jsonl"));
     let synth = yanimoji(&[
         "synth",
         "--frames",
@@ -61,7 +61,6 @@ fn solve_recovers_a_generated_sequence() {
     assert!(active > 10, "the sequence has expressions to recover ({active})");
     assert!(weight_error / n < 0.02, "mean weight error {}", weight_error / n);
     assert!(pose_error / n < 0.5, "mean pose error {}°", pose_error / n);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn stderr(out: &std::process::Output) -> String {
@@ -96,7 +95,7 @@ fn through_the_detector_the_calibrated_lead_in_maps_to_neutral() {
     // whose detected points sit several pixels off its anchors.
     let dir = common::temp_dir("solve-detected-lead-in");
     let detected = std::fs::read_to_string("tests/fixtures/detect/render_00_neutral.jsonl").unwrap();
-    let (frames, mapped) = (dir.join("lead_in.jsonl"), dir.join("mapped.jsonl"));
+    let (frames, mapped) = (dir.path().join("lead_in.jsonl"), dir.path().join("mapped.jsonl"));
     std::fs::write(&frames, still_sequence(detected.lines().next().unwrap(), 45)).unwrap();
     let run = yanimoji(&[
         "map",
@@ -113,14 +112,13 @@ fn through_the_detector_the_calibrated_lead_in_maps_to_neutral() {
     for line in &lines {
         assert!(max_weight(line) <= 0.05, "{line}");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_saved_calibration_maps_single_frames_as_the_calibrating_run_did() {
     let dir = common::temp_dir("solve-saved");
     let (frames, mapped, calibration) =
-        (dir.join("frames.jsonl"), dir.join("mapped.jsonl"), dir.join("me.json"));
+        (dir.path().join("frames.jsonl"), dir.path().join("mapped.jsonl"), dir.path().join("me.json"));
     let synth = yanimoji(&[
         "synth",
         "--frames",
@@ -143,9 +141,9 @@ fn a_saved_calibration_maps_single_frames_as_the_calibrating_run_did() {
     }
     let (truth, in_run) = (read_lines(&frames), read_lines(&mapped));
     for k in (30..90).step_by(10) {
-        let single = dir.join(format!("frame{k}.json"));
+        let single = dir.path().join(format!("frame{k}.json"));
         std::fs::write(&single, truth[k]["landmarks"].to_string()).unwrap();
-        let out = dir.join(format!("frame{k}.out.jsonl"));
+        let out = dir.path().join(format!("frame{k}.out.jsonl"));
         let run = yanimoji(&[
             "map",
             "--in",
@@ -171,10 +169,10 @@ fn a_saved_calibration_maps_single_frames_as_the_calibrating_run_did() {
         }
     }
     // The file is refused, naming it, by the other mapper and for another avatar or version.
-    let other = dir.join("other.json");
+    let other = dir.path().join("other.json");
     let text = std::fs::read_to_string(&calibration).unwrap();
     let fingerprint = saved["avatar"].as_str().unwrap();
-    let out = dir.join("refused.jsonl");
+    let out = dir.path().join("refused.jsonl");
     let cases = [
         (text.clone(), "seed", "a solver calibration (saved by --mapper solve)"),
         (text.replace(fingerprint, "fnv1a64:0000000000000000"), "solve", "made for another avatar"),
@@ -198,7 +196,6 @@ fn a_saved_calibration_maps_single_frames_as_the_calibrating_run_did() {
         assert!(message.contains(other.to_str().unwrap()) && message.contains(wanted), "{message}");
         assert!(!out.exists());
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -236,7 +233,7 @@ fn any_camera_a_1920x1080_detection_with_a_1400_px_focal_length_maps_to_its_pose
         })
         .collect();
     let dir = common::temp_dir("solve-camera");
-    let (frames, mapped) = (dir.join("hd.jsonl"), dir.join("mapped.jsonl"));
+    let (frames, mapped) = (dir.path().join("hd.jsonl"), dir.path().join("mapped.jsonl"));
     std::fs::write(&frames, &lines).unwrap();
     let (f, m) = (frames.to_str().unwrap(), mapped.to_str().unwrap());
     let error = |args: &[&str]| {
@@ -261,7 +258,6 @@ fn any_camera_a_1920x1080_detection_with_a_1400_px_focal_length_maps_to_its_pose
         "{}",
         stderr(&run)
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -271,7 +267,7 @@ fn a_detection_of_frames_of_differing_image_sizes_is_an_error() {
     let mut lines: Vec<String> =
         still_sequence(detected.lines().next().unwrap(), 40).lines().map(str::to_owned).collect();
     lines[35] = lines[35].replace("\"width\":640", "\"width\":1280");
-    let (frames, mapped) = (dir.join("mixed.jsonl"), dir.join("mapped.jsonl"));
+    let (frames, mapped) = (dir.path().join("mixed.jsonl"), dir.path().join("mapped.jsonl"));
     std::fs::write(&frames, lines.join("\n") + "\n").unwrap();
     for mapper in ["solve", "seed"] {
         let run = yanimoji(&[
@@ -291,5 +287,4 @@ fn a_detection_of_frames_of_differing_image_sizes_is_an_error() {
         assert!(stderr(&run).contains(&wanted), "{}", stderr(&run));
         assert!(!mapped.exists());
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -40,10 +40,10 @@ fn triangle_with_buffer_at(dir: &Path, uri: &str, bin: &Path) -> std::path::Path
 #[test]
 fn outside_uris_need_the_flag() {
     let dir = temp_dir("outside-uris");
-    let outside = dir.join("outside.bin");
+    let outside = dir.path().join("outside.bin");
     let absolute = outside.to_str().unwrap().to_owned();
     for uri in ["../outside.bin", absolute.as_str()] {
-        let gltf = triangle_with_buffer_at(&dir, uri, &outside);
+        let gltf = triangle_with_buffer_at(dir.path(), uri, &outside);
         let gltf = gltf.to_str().unwrap();
         let refused = yanimoji(&["avatar", "info", gltf]);
         assert_eq!(refused.status.code(), Some(2), "{uri}");
@@ -55,5 +55,4 @@ fn outside_uris_need_the_flag() {
         let allowed = yanimoji(&["--allow-outside-uris", "avatar", "info", gltf]);
         assert!(allowed.status.success(), "{uri}: {}", String::from_utf8_lossy(&allowed.stderr));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -103,16 +103,16 @@ fn copy(from: &Path, to: &Path) {
 }
 
 /// A scratch directory with `clone/` (holding copies of `files` from the repository) and
-/// `bin/yanimoji`.
-fn scratch_clone_of(files: &[&str]) -> (PathBuf, PathBuf, PathBuf) {
+/// `bin/yanimoji`: its guard (the directory is removed when it is dropped), `clone` and `bin`.
+fn scratch_clone_of(files: &[&str]) -> (tempfile::TempDir, PathBuf, PathBuf) {
     let root = common::temp_dir(&format!("readme-{}", files.len()));
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let clone = root.join("clone");
+    let clone = root.path().join("clone");
     std::fs::create_dir_all(&clone).unwrap();
     for path in files {
         copy(&repo.join(path), &clone.join(path));
     }
-    let bin = root.join("bin");
+    let bin = root.path().join("bin");
     std::fs::create_dir_all(&bin).unwrap();
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_yanimoji"), bin.join("yanimoji")).unwrap();
     (root, clone, bin)
@@ -179,6 +179,7 @@ fn every_readme_shell_example_runs_in_order_on_a_fresh_clone() {
         };
         let start = Instant::now();
         if let Err(failure) = run_block(block, &script, &clone, &path) {
+            let _ = root.keep(); // Left for a look at what the block did.
             panic!("{failure}; scratch clone left in {}", clone.display());
         }
         eprintln!(
@@ -193,7 +194,6 @@ fn every_readme_shell_example_runs_in_order_on_a_fresh_clone() {
     assert_eq!(skipped, expected, "exactly the listed cargo blocks are skipped, once each");
     assert_eq!(ran + skipped.len(), blocks.len());
     eprintln!("{ran} blocks ran, {} skipped, in {:.1} s", skipped.len(), started.elapsed().as_secs_f64());
-    std::fs::remove_dir_all(&root).unwrap();
 }
 
 #[test]
@@ -212,7 +212,7 @@ fn blocks_are_found_named_and_rewritten() {
 
 #[test]
 fn a_failing_block_is_named_with_its_stderr() {
-    let (root, clone, bin) = scratch_clone_of(&[]);
+    let (_root, clone, bin) = scratch_clone_of(&[]);
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
     let cases = [
         ("yanimoji map --in missing.jsonl --out w.jsonl\n", "missing.jsonl"), // its stderr
@@ -234,5 +234,4 @@ fn a_failing_block_is_named_with_its_stderr() {
         assert!(failure.starts_with(&format!("README.md line 7: block `{first}`")), "{failure}");
         assert!(failure.contains(expected), "{failure}");
     }
-    std::fs::remove_dir_all(&root).unwrap();
 }

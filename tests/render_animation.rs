@@ -64,11 +64,11 @@ fn apng_frames(path: &Path) -> (u32, Vec<(Vec<u8>, f64)>) {
 #[test]
 fn the_apng_holds_every_frame_with_each_frames_own_pixels() {
     let dir = temp_dir("apng");
-    let frames_dir = dir.join("frames");
+    let frames_dir = dir.path().join("frames");
     std::fs::create_dir_all(&frames_dir).unwrap();
-    let apng = dir.join("preview.png");
+    let apng = dir.path().join("preview.png");
     ok(&render_sequence(
-        &dir,
+        dir.path(),
         &["--out", frames_dir.to_str().unwrap(), "--animation", apng.to_str().unwrap()],
     ));
     let (count, frames) = apng_frames(&apng);
@@ -79,25 +79,25 @@ fn the_apng_holds_every_frame_with_each_frames_own_pixels() {
         assert!((delay - 0.1).abs() < 1e-9, "10 fps from the lines' t: {delay}");
     }
     assert_ne!(frames[0].0, frames[3].0, "the frames differ");
-    let single = dir.join("single.png");
+    let single = dir.path().join("single.png");
     let mut args = vec!["render", "--weights", "JawOpen=0", "--yaw", "0", "--out", single.to_str().unwrap()];
     args.extend(SMALL);
     ok(&run(&args));
     assert_eq!(frames[0].0, rgb_of_png(&single), "the first frame is the single-frame render");
     // Without --out, only the animation is written.
-    let alone = dir.join("alone.apng");
-    ok(&render_sequence(&dir, &["--animation", alone.to_str().unwrap()]));
+    let alone = dir.path().join("alone.apng");
+    ok(&render_sequence(dir.path(), &["--animation", alone.to_str().unwrap()]));
     assert_eq!(std::fs::read(&alone).unwrap(), std::fs::read(&apng).unwrap(), "deterministic");
 }
 
 #[test]
 fn the_gif_holds_every_frame_within_its_palette() {
     let dir = temp_dir("gif");
-    let frames_dir = dir.join("frames");
+    let frames_dir = dir.path().join("frames");
     std::fs::create_dir_all(&frames_dir).unwrap();
-    let gif = dir.join("preview.gif");
+    let gif = dir.path().join("preview.gif");
     ok(&render_sequence(
-        &dir,
+        dir.path(),
         &["--out", frames_dir.to_str().unwrap(), "--animation", gif.to_str().unwrap()],
     ));
     let decoder =
@@ -129,9 +129,9 @@ fn the_gif_holds_every_frame_within_its_palette() {
 #[test]
 fn video_without_ffmpeg_says_how_to_install_it_before_rendering() {
     let dir = temp_dir("video");
-    let video = dir.join("take.mp4");
-    let seq = sequence(&dir);
-    let empty = dir.join("no-tools");
+    let video = dir.path().join("take.mp4");
+    let seq = sequence(dir.path());
+    let empty = dir.path().join("no-tools");
     std::fs::create_dir_all(&empty).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_yanimoji"))
         .args(["render", "--sequence", seq.to_str().unwrap(), "--video", video.to_str().unwrap()])
@@ -147,10 +147,10 @@ fn video_without_ffmpeg_says_how_to_install_it_before_rendering() {
         "--sequence",
         seq.to_str().unwrap(),
         "--animation",
-        dir.join("a.webp").to_str().unwrap(),
+        dir.path().join("a.webp").to_str().unwrap(),
     ]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains(".png, .apng or .gif"));
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(leftovers.len(), 2, "only the input and the empty PATH dir: {leftovers:?}");
 }

@@ -2,18 +2,17 @@
 //! of the APNG and of the GIF that `render --sequence --animation` writes. Needs Debian's
 //! `chromium`; `.ci/run` installs it (skipped, loudly, only outside CI).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 fn chromium() -> Option<&'static str> {
     ["/usr/bin/chromium", "/usr/bin/chromium-browser"].into_iter().find(|p| Path::new(p).exists())
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-animation-browser-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder, removed with everything in it when the guard is dropped.
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    let prefix = format!("yanimoji-animation-browser-{}-{name}-", std::process::id());
+    tempfile::Builder::new().prefix(&prefix).tempdir().unwrap()
 }
 
 /// A page that decodes each file with `ImageDecoder` and writes `NAME frames=N animated=B` lines.
@@ -47,7 +46,7 @@ fn chromium_sees_every_frame_of_the_apng_and_the_gif() {
         return;
     };
     let dir = temp_dir("frames");
-    let seq = dir.join("seq.jsonl");
+    let seq = dir.path().join("seq.jsonl");
     let lines: Vec<String> = (0..5)
         .map(|i| {
             format!(
@@ -63,12 +62,12 @@ fn chromium_sees_every_frame_of_the_apng_and_the_gif() {
         let out = Command::new(env!("CARGO_BIN_EXE_yanimoji"))
             .args(["render", "--sequence", seq.to_str().unwrap(), "--size", "40x32", "--spp", "1"])
             .arg("--animation")
-            .arg(dir.join(name))
+            .arg(dir.path().join(name))
             .output()
             .unwrap();
         assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     }
-    let page = dir.join("check.html");
+    let page = dir.path().join("check.html");
     std::fs::write(&page, PAGE).unwrap();
     let dom = Command::new(browser)
         .args([
@@ -83,7 +82,7 @@ fn chromium_sees_every_frame_of_the_apng_and_the_gif() {
             "--allow-file-access-from-files",
             "--virtual-time-budget=10000",
         ])
-        .arg(format!("--user-data-dir={}", dir.join("profile").display()))
+        .arg(format!("--user-data-dir={}", dir.path().join("profile").display()))
         .arg("--dump-dom")
         .arg(format!("file://{}", page.display()))
         .output()
@@ -99,5 +98,4 @@ fn chromium_sees_every_frame_of_the_apng_and_the_gif() {
         "GIF in Chromium: {}",
         &dom[..dom.len().min(300)]
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

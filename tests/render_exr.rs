@@ -15,10 +15,12 @@ fn every_layer_reads_back() {
     let camera = Camera::look_at(Vec3::new(0.0, 0.0, 1.5), Vec3::ZERO, Vec3::Y, 50.0, 20, 16);
     let film = render(&scene, &camera, &Settings { samples_per_pixel: 2, ..Settings::default() }, &|_, _| {})
         .unwrap();
-    let dir = std::env::temp_dir().join(format!("yanimoji-render-exr-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-render-exr-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
     for precision in [ExrPrecision::Half, ExrPrecision::Float] {
-        let path = dir.join(format!("{precision:?}.exr"));
+        let path = dir.path().join(format!("{precision:?}.exr"));
         exr::write(&path, &film, precision).unwrap();
         let image = ::exr::prelude::read()
             .no_deep_data()
@@ -60,6 +62,5 @@ fn every_layer_reads_back() {
         );
         assert_eq!(is_half, precision == ExrPrecision::Half);
     }
-    assert!(exr::write(&dir.join("missing/x.exr"), &film, ExrPrecision::Half).is_err());
-    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(exr::write(&dir.path().join("missing/x.exr"), &film, ExrPrecision::Half).is_err());
 }

@@ -11,7 +11,7 @@ use yanimoji::{Blendshape, Weights};
 #[test]
 fn weight_one_equals_the_displaced_mesh() {
     let dir = render_support::temp_dir("morph");
-    let (morphing, baked) = (dir.join("morphing.glb"), dir.join("baked.glb"));
+    let (morphing, baked) = (dir.path().join("morphing.glb"), dir.path().join("baked.glb"));
     render_support::write_quad_glb(&morphing, render_support::QUAD, Some((render_support::DELTA, "JawOpen")));
     render_support::write_quad_glb(&baked, render_support::displaced_quad(), None);
     let camera = Camera::look_at(Vec3::new(0.3, 0.2, 2.5), Vec3::ZERO, Vec3::Y, 35.0, 40, 32);
@@ -30,5 +30,4 @@ fn weight_one_equals_the_displaced_mesh() {
     assert_eq!(by_name.depth, reference.depth);
     assert_eq!(by_index.beauty, reference.beauty, "weight 1 by index");
     assert_ne!(neutral.beauty, reference.beauty, "the morph is visible");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

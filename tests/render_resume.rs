@@ -44,7 +44,7 @@ fn names(dir: &Path) -> Vec<String> {
 #[test]
 fn a_killed_render_resumes_to_the_same_frames_and_leaves_no_partial_file() {
     let dir = temp_dir("kill");
-    let seq = dir.join("seq.jsonl");
+    let seq = dir.path().join("seq.jsonl");
     let lines: Vec<String> = (0..FRAMES)
         .map(|i| {
             format!(
@@ -56,7 +56,7 @@ fn a_killed_render_resumes_to_the_same_frames_and_leaves_no_partial_file() {
         })
         .collect();
     std::fs::write(&seq, lines.join("\n") + "\n").unwrap();
-    let (reference, resumed) = (dir.join("reference"), dir.join("resumed"));
+    let (reference, resumed) = (dir.path().join("reference"), dir.path().join("resumed"));
     std::fs::create_dir_all(&reference).unwrap();
     std::fs::create_dir_all(&resumed).unwrap();
     ok(&render(&seq, &reference, &[]).output().unwrap());

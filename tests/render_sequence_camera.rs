@@ -21,28 +21,32 @@ fn yanimoji(args: &[&str], dir: &std::path::Path) -> std::process::Output {
 
 #[test]
 fn a_synth_line_renders_with_its_camera_and_identity() {
-    let dir = std::env::temp_dir().join(format!("yanimoji-seq-camera-{}", std::process::id()));
-    std::fs::create_dir_all(dir.join("frames")).unwrap();
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("yanimoji-seq-camera-{}-", std::process::id()))
+        .tempdir()
+        .unwrap();
+    std::fs::create_dir_all(dir.path().join("frames")).unwrap();
     let synth = yanimoji(
         &["synth", "--preset", "smile", "--yaw", "20", "--pitch", "-8", "--roll", "4"]
             .into_iter()
             .chain(["--identity", "random", "--seed", "5", "--out", "s.jsonl"])
             .collect::<Vec<_>>(),
-        &dir,
+        dir.path(),
     );
     assert!(synth.status.success(), "{}", String::from_utf8_lossy(&synth.stderr));
     let avatar_path = bundled_support::avatar().source().display().to_string();
     let render = yanimoji(
         &["render", "--avatar", &avatar_path, "--sequence", "s.jsonl", "--spp", "1", "--out", "frames"],
-        &dir,
+        dir.path(),
     );
     assert!(render.status.success(), "{}", String::from_utf8_lossy(&render.stderr));
-    let image = image::open(dir.join("frames/frame_00000.png")).unwrap();
+    let image = image::open(dir.path().join("frames/frame_00000.png")).unwrap();
     assert_eq!((image.width(), image.height()), (640, 480), "the line's camera sets the size");
 
-    let line: serde_json::Value =
-        serde_json::from_str(std::fs::read_to_string(dir.join("s.jsonl")).unwrap().lines().next().unwrap())
-            .unwrap();
+    let line: serde_json::Value = serde_json::from_str(
+        std::fs::read_to_string(dir.path().join("s.jsonl")).unwrap().lines().next().unwrap(),
+    )
+    .unwrap();
     let identity: Identity = serde_json::from_value(line["identity"].clone()).unwrap();
     assert!(!identity.is_neutral(), "a random identity");
     let pose: HeadPose = serde_json::from_value(line["pose"].clone()).unwrap();
@@ -83,5 +87,4 @@ fn a_synth_line_renders_with_its_camera_and_identity() {
     let expected = png::encode(&film, Tonemap::None, png::Channels::Rgb).unwrap();
     let expected = image::load_from_memory(&expected).unwrap().to_rgb8();
     assert!(expected == image.to_rgb8(), "the command's frame differs from the scene the line describes");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

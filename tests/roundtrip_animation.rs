@@ -49,8 +49,8 @@ fn assert_three_panels(width: u32, height: u32) {
 #[test]
 fn the_apng_has_a_frame_per_line_three_panels_wide_and_is_deterministic() {
     let dir = temp_dir("apng");
-    let seq = synth(&dir);
-    let apng = dir.join("rt.png");
+    let seq = synth(dir.path());
+    let apng = dir.path().join("rt.png");
     let out = roundtrip(&seq, &apng, &["--mapper", "solve"]);
     ok(&out);
     assert!(String::from_utf8_lossy(&out.stderr).contains("40 frames through solve"));
@@ -75,7 +75,7 @@ fn the_apng_has_a_frame_per_line_three_panels_wide_and_is_deterministic() {
     assert_eq!(decoded, FRAMES);
     assert_ne!(first.unwrap(), last, "the face moves between the neutral start and the end");
 
-    let again = dir.join("again.png");
+    let again = dir.path().join("again.png");
     ok(&roundtrip(&seq, &again, &["--mapper", "solve"]));
     assert_eq!(std::fs::read(&apng).unwrap(), std::fs::read(&again).unwrap(), "byte-identical");
 }
@@ -83,8 +83,8 @@ fn the_apng_has_a_frame_per_line_three_panels_wide_and_is_deterministic() {
 #[test]
 fn the_gif_has_a_frame_per_line() {
     let dir = temp_dir("gif");
-    let seq = synth(&dir);
-    let gif = dir.join("rt.gif");
+    let seq = synth(dir.path());
+    let gif = dir.path().join("rt.gif");
     ok(&roundtrip(&seq, &gif, &["--mapper", "seed"]));
     let decoder =
         image::codecs::gif::GifDecoder::new(BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
@@ -97,7 +97,7 @@ fn the_gif_has_a_frame_per_line() {
 #[test]
 fn a_line_without_truth_is_an_error_naming_its_line_and_writes_nothing() {
     let dir = temp_dir("bad");
-    let seq = synth(&dir);
+    let seq = synth(dir.path());
     let text = std::fs::read_to_string(&seq).unwrap();
     let lines: Vec<String> = text
         .lines()
@@ -113,7 +113,7 @@ fn a_line_without_truth_is_an_error_naming_its_line_and_writes_nothing() {
         })
         .collect();
     std::fs::write(&seq, lines.join("\n") + "\n").unwrap();
-    let apng = dir.join("rt.png");
+    let apng = dir.path().join("rt.png");
     let out = roundtrip(&seq, &apng, &["--mapper", "solve"]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);

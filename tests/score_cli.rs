@@ -11,23 +11,25 @@ fn yanimoji(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().unwrap()
 }
 
-fn temp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("yanimoji-score-{name}-{}", std::process::id()))
+/// A scratch folder for a test's files, removed with everything in it when the guard is dropped.
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("yanimoji-score-{}-", std::process::id())).tempdir().unwrap()
 }
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// A 90-frame synth sequence (1 s lead-in, then events).
-fn truth() -> PathBuf {
-    let path = temp("truth.jsonl");
+/// A 90-frame synth sequence (1 s lead-in, then events), written in `dir`.
+fn truth(dir: &Path) -> PathBuf {
+    let path = dir.join("truth.jsonl");
     let out = yanimoji(&["synth", "--frames", "90", "--seed", "5", "--out", s(&path)]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     path
 }
 
-/// `map`-layout lines made from the truth file: its own truth (`perfect`) or all zeros.
+/// `map`-layout lines made from the truth file: its own truth (`perfect`) or all zeros, written
+/// next to it.
 fn answers(truth: &Path, perfect: bool, name: &str) -> PathBuf {
     let text = std::fs::read_to_string(truth).unwrap();
     let lines: Vec<String> = text
@@ -44,13 +46,14 @@ fn answers(truth: &Path, perfect: bool, name: &str) -> PathBuf {
                 .to_string()
         })
         .collect();
-    let path = temp(name);
+    let path = truth.with_file_name(name);
     std::fs::write(&path, lines.join("\n") + "\n").unwrap();
     path
 }
 
+/// `score --json` of `weights` against `truth`, the report written next to `weights`.
 fn summary(truth: &Path, weights: &Path) -> Value {
-    let json = temp(&format!("{}.json", weights.file_name().unwrap().to_string_lossy()));
+    let json = weights.with_file_name(format!("{}.json", weights.file_name().unwrap().to_string_lossy()));
     let out = yanimoji(&[
         "score",
         "--truth",
@@ -69,7 +72,8 @@ fn summary(truth: &Path, weights: &Path) -> Value {
 
 #[test]
 fn a_perfect_answer_scores_one_silence_zero_and_a_real_map_run_in_between() {
-    let truth = truth();
+    let dir = scratch();
+    let truth = truth(dir.path());
     let f = |v: &Value, k: &str| v[k].as_f64().unwrap();
     let perfect = summary(&truth, &answers(&truth, true, "perfect.jsonl"));
     assert!(f(&perfect, "mae_zero") > 0.0, "the sequence has expressions after its lead-in: {perfect}");
@@ -79,7 +83,7 @@ fn a_perfect_answer_scores_one_silence_zero_and_a_real_map_run_in_between() {
     let silent = summary(&truth, &answers(&truth, false, "silent.jsonl"));
     assert!(f(&silent, "skill").abs() < 1e-6, "{silent}");
     assert_eq!(f(&silent, "false_positive_rate"), 0.0);
-    let mapped = temp("mapped.jsonl");
+    let mapped = dir.path().join("mapped.jsonl");
     let out = yanimoji(&["map", "--in", s(&truth), "--out", s(&mapped), "--mapper", "solve"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let real = summary(&truth, &mapped);
@@ -88,8 +92,9 @@ fn a_perfect_answer_scores_one_silence_zero_and_a_real_map_run_in_between() {
 
 #[test]
 fn a_bad_line_or_no_common_frame_exits_2_naming_the_file() {
-    let truth = truth();
-    let bad = temp("bad.jsonl");
+    let dir = scratch();
+    let truth = truth(dir.path());
+    let bad = dir.path().join("bad.jsonl");
     std::fs::write(
         &bad,
         "{\"frame\":0,\"t\":0,\"weights\":{\"JawOpen\":1e39},\"pose\":{\"yaw\":0,\"pitch\":0,\"roll\":0}}\n",
@@ -99,7 +104,7 @@ fn a_bad_line_or_no_common_frame_exits_2_naming_the_file() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.jsonl") && err.contains(":1") && err.contains("JawOpen"), "{err}");
-    let unknown = temp("unknown.jsonl");
+    let unknown = dir.path().join("unknown.jsonl");
     std::fs::write(
         &unknown,
         "{\"frame\":0,\"t\":0,\"weights\":{\"Grin\":1},\"pose\":{\"yaw\":0,\"pitch\":0,\"roll\":0}}\n",
@@ -108,7 +113,7 @@ fn a_bad_line_or_no_common_frame_exits_2_naming_the_file() {
     let out = yanimoji(&["score", "--truth", s(&truth), "--weights", s(&unknown)]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown blendshape `Grin`"));
-    let far = temp("far.jsonl");
+    let far = dir.path().join("far.jsonl");
     std::fs::write(
         &far,
         "{\"frame\":9999,\"t\":0,\"weights\":{},\"pose\":{\"yaw\":0,\"pitch\":0,\"roll\":0}}\n",

@@ -2,15 +2,16 @@
 //! the interrupted output is left, neither the target nor a `.NAME.RANDOM.tmp`.
 
 use std::os::unix::process::ExitStatusExt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-signal-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder, removed with everything in it when the guard is dropped.
+fn scratch(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("yanimoji-signal-{tag}-{}-", std::process::id()))
+        .tempdir()
+        .unwrap()
 }
 
 fn temporaries(dir: &Path) -> Vec<String> {
@@ -25,7 +26,7 @@ fn temporaries(dir: &Path) -> Vec<String> {
 /// its temporary file exists, sends `signal` (a `kill` name), and checks what is left.
 fn interrupt(signal: &str, number: i32) {
     let dir = scratch(signal);
-    let target = dir.join("big.jsonl");
+    let target = dir.path().join("big.jsonl");
     let mut child = Command::new(env!("CARGO_BIN_EXE_yanimoji"))
         .args(["synth", "--frames", "2000000", "--out"])
         .arg(&target)
@@ -34,7 +35,7 @@ fn interrupt(signal: &str, number: i32) {
         .spawn()
         .unwrap();
     let start = Instant::now();
-    while temporaries(&dir).is_empty() {
+    while temporaries(dir.path()).is_empty() {
         assert!(start.elapsed() < Duration::from_secs(60), "no temporary file appeared");
         assert!(child.try_wait().unwrap().is_none(), "synth ended before the signal");
         std::thread::sleep(Duration::from_millis(20));
@@ -43,9 +44,8 @@ fn interrupt(signal: &str, number: i32) {
     assert!(sent.success());
     let status = child.wait().unwrap();
     assert_eq!(status.signal(), Some(number), "dies of the signal: {status:?}");
-    assert_eq!(temporaries(&dir), Vec::<String>::new(), "temporary file removed");
+    assert_eq!(temporaries(dir.path()), Vec::<String>::new(), "temporary file removed");
     assert!(!target.exists(), "no partial output under the target's name");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -248,11 +248,13 @@ mod tests {
 
     #[test]
     fn the_model_is_looked_for_in_order_and_the_error_names_every_place() {
-        let dir = std::env::temp_dir().join(format!("yanimoji-model-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let (a, b) = (dir.join("a.dat"), dir.join("b.dat"));
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("yanimoji-model-{}-", std::process::id()))
+            .tempdir()
+            .unwrap();
+        let (a, b) = (dir.path().join("a.dat"), dir.path().join("b.dat"));
         std::fs::write(&b, b"x").unwrap();
-        let missing = dir.join("missing.dat");
+        let missing = dir.path().join("missing.dat");
         assert_eq!(locate_model_in(Some(&b), Some(&a), &a).unwrap(), b);
         assert_eq!(locate_model_in(None, Some(&b), &a).unwrap(), b);
         assert_eq!(locate_model_in(None, None, &b).unwrap(), b);
@@ -262,7 +264,6 @@ mod tests {
         let err = locate_model_in(None, None, &missing).unwrap_err().to_string();
         assert!(err.contains("YANIMOJI_DLIB_MODEL (not given)") && err.contains("missing.dat"), "{err}");
         assert!(err.contains("libdlib-data"), "{err}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

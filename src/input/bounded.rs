@@ -109,38 +109,39 @@ mod tests {
 
     #[test]
     fn special_files_are_refused_without_reading() {
-        let dir = std::env::temp_dir().join(format!("yanimoji-bounded-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        let fifo = dir.join("pipe");
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("yanimoji-bounded-{}-", std::process::id()))
+            .tempdir()
+            .unwrap();
+        let fifo = dir.path().join("pipe");
         assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
         // Would block forever if it were opened.
         let e = read_bytes(&fifo, Cap::Text).unwrap_err().to_string();
         assert!(e.contains("FIFO"), "{e}");
-        let e = read_bytes(&dir, Cap::Text).unwrap_err().to_string();
+        let e = read_bytes(dir.path(), Cap::Text).unwrap_err().to_string();
         assert!(e.contains("directory"), "{e}");
         if Path::new("/dev/zero").exists() {
             let e = read_bytes(Path::new("/dev/zero"), Cap::Model).unwrap_err().to_string();
             assert!(e.contains("character device"), "{e}");
         }
-        let text = dir.join("bom.json");
+        let text = dir.path().join("bom.json");
         std::fs::write(&text, "\u{feff}[1]").unwrap();
         assert_eq!(read_text(&text, Cap::Text).unwrap(), "[1]");
         std::fs::write(&text, [0xff, 0xfe]).unwrap();
         assert!(read_text(&text, Cap::Text).unwrap_err().to_string().contains("UTF-8"));
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn a_file_over_the_cap_is_refused() {
-        let dir = std::env::temp_dir().join(format!("yanimoji-bounded-cap-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let big = dir.join("big.txt");
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("yanimoji-bounded-cap-{}-", std::process::id()))
+            .tempdir()
+            .unwrap();
+        let big = dir.path().join("big.txt");
         let file = std::fs::File::create(&big).unwrap();
         // Sparse: no disk space used.
         file.set_len(Cap::Text.bytes() + 1).unwrap();
         let e = read_bytes(&big, Cap::Text).unwrap_err().to_string();
         assert!(e.contains("cap"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

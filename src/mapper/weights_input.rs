@@ -150,12 +150,11 @@ mod tests {
     use super::*;
 
     fn lines(text: &str) -> Result<Vec<WeightsFrame>, WeightsInputError> {
-        let path =
-            std::env::temp_dir().join(format!("weights-input-{}-{}.jsonl", std::process::id(), text.len()));
-        std::fs::write(&path, text).unwrap();
-        let out = read(&path);
-        std::fs::remove_file(&path).unwrap();
-        out
+        // Removed when `file` is dropped, whatever `read` does.
+        let file =
+            tempfile::Builder::new().prefix("yanimoji-weights-input-").suffix(".jsonl").tempfile().unwrap();
+        std::fs::write(file.path(), text).unwrap();
+        read(file.path())
     }
 
     #[test]

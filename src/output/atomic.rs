@@ -271,17 +271,18 @@ mod tests {
 
     use super::*;
 
-    fn scratch(tag: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("yanimoji-atomic-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
+    /// A scratch folder, removed with everything in it when the guard is dropped.
+    fn scratch(tag: &str) -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix(&format!("yanimoji-atomic-{tag}-{}-", std::process::id()))
+            .tempdir()
+            .unwrap()
     }
 
     #[test]
     fn a_failed_write_leaves_nothing_behind() {
         let dir = scratch("failed");
-        let target = dir.join("out.txt");
+        let target = dir.path().join("out.txt");
         write(&target, b"first").unwrap();
         let failed = write_with(&target, |w| {
             w.write_all(b"half")?;
@@ -289,53 +290,50 @@ mod tests {
         });
         assert!(failed.is_err());
         assert_eq!(std::fs::read(&target).unwrap(), b"first");
-        let leftovers = std::fs::read_dir(&dir).unwrap().count();
+        let leftovers = std::fs::read_dir(dir.path()).unwrap().count();
         assert_eq!(leftovers, 1, "temporary file removed");
-        let missing = write(&dir.join("nope/out.txt"), b"x").unwrap_err().to_string();
+        let missing = write(&dir.path().join("nope/out.txt"), b"x").unwrap_err().to_string();
         assert!(missing.contains("does not exist"), "{missing}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn a_symlink_planted_at_the_old_temporary_name_is_not_written_through() {
         let dir = scratch("planted");
-        let victim = dir.join("victim.txt");
+        let victim = dir.path().join("victim.txt");
         std::fs::write(&victim, b"precious").unwrap();
         // The name the old writer used, predictable from the pid.
-        let planted = dir.join(format!(".out.txt.{}.tmp", std::process::id()));
+        let planted = dir.path().join(format!(".out.txt.{}.tmp", std::process::id()));
         std::os::unix::fs::symlink(&victim, &planted).unwrap();
-        let target = dir.join("out.txt");
+        let target = dir.path().join("out.txt");
         write(&target, b"new").unwrap();
         assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
         assert!(std::fs::symlink_metadata(&planted).unwrap().file_type().is_symlink());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn a_symlink_at_the_target_is_replaced_not_followed() {
         let dir = scratch("link");
-        let victim = dir.join("victim.txt");
+        let victim = dir.path().join("victim.txt");
         std::fs::write(&victim, b"precious").unwrap();
-        let target = dir.join("out.txt");
+        let target = dir.path().join("out.txt");
         std::os::unix::fs::symlink(&victim, &target).unwrap();
         write(&target, b"new").unwrap();
         assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
         assert!(std::fs::symlink_metadata(&target).unwrap().file_type().is_file());
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn special_files_and_directories_are_refused_and_stay_what_they_were() {
         let dir = scratch("special");
-        let fifo = dir.join("pipe");
+        let fifo = dir.path().join("pipe");
         let made = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
         assert!(made.success());
         let e = write(&fifo, b"x").unwrap_err().to_string();
         assert!(e.contains("FIFO") && e.contains("refusing"), "{e}");
         assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
-        let sub = dir.join("sub");
+        let sub = dir.path().join("sub");
         std::fs::create_dir(&sub).unwrap();
         let e = write(&sub, b"x").unwrap_err().to_string();
         assert!(e.contains("a directory"), "{e}");
@@ -344,22 +342,20 @@ mod tests {
             let e = check_target(Path::new("/dev/null")).unwrap_err().to_string();
             assert!(e.contains("character device"), "{e}");
         }
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2, "no temporary files left");
-        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporary files left");
     }
 
     #[test]
     fn write_all_writes_every_output_or_none() {
         let dir = scratch("all");
-        let (a, b) = (dir.join("a.json"), dir.join("missing/b.csv"));
+        let (a, b) = (dir.path().join("a.json"), dir.path().join("missing/b.csv"));
         let e = write_all(&[(&a, b"a"), (&b, b"b")]).unwrap_err().to_string();
         assert!(e.contains("does not exist"), "{e}");
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "a.json not written");
-        let c = dir.join("c.csv");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "a.json not written");
+        let c = dir.path().join("c.csv");
         write_all(&[(&a, b"a"), (&c, b"c")]).unwrap();
         assert_eq!(std::fs::read(&a).unwrap(), b"a");
         assert_eq!(std::fs::read(&c).unwrap(), b"c");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

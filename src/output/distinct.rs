@@ -131,8 +131,11 @@ mod tests {
 
     #[test]
     fn outputs_on_inputs_or_on_each_other_are_refused() {
-        let dir = std::env::temp_dir().join(format!("yanimoji-distinct-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!("yanimoji-distinct-{}-", std::process::id()))
+            .tempdir()
+            .unwrap();
+        let dir = tmp.path();
         std::fs::create_dir_all(dir.join("sub")).unwrap();
         let input = dir.join("in.jsonl");
         std::fs::write(&input, "x").unwrap();
@@ -157,6 +160,5 @@ mod tests {
         assert!(e.contains("--plot") && e.contains("binary"), "{e}");
         let e = check(&[], &[("--csv", &dir.join("missing/x.csv"))]).unwrap_err().to_string();
         assert!(e.contains("--csv") && e.contains("does not exist"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -80,9 +80,11 @@ mod tests {
 
     #[test]
     fn a_tracked_temporary_is_live_until_finished() {
-        let dir = std::env::temp_dir().join(format!("yanimoji-track-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let (temp, target) = (dir.join(".v.mp4.tmp"), dir.join("v.mp4"));
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("yanimoji-track-{}-", std::process::id()))
+            .tempdir()
+            .unwrap();
+        let (temp, target) = (dir.path().join(".v.mp4.tmp"), dir.path().join("v.mp4"));
         std::fs::write(&temp, b"frames").unwrap();
         track(&temp);
         assert!(live_temporaries().contains(&temp));
@@ -92,6 +94,5 @@ mod tests {
         track(&temp);
         finish_tracked(&temp, None).unwrap();
         assert!(!live_temporaries().contains(&temp) && !temp.exists());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

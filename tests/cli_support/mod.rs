@@ -2,19 +2,18 @@
 //! its success.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
 use std::process::{Command, Output};
 
-/// An empty folder for test `name`, unique to this test binary and process.
-pub fn temp_dir(name: &str) -> PathBuf {
+/// An empty folder for test `name`, named after this test binary, removed with everything in it
+/// when the returned guard is dropped, also when the test fails: keep the guard
+/// (`let dir = temp_dir(..);`) for as long as the folder is used, through `dir.path()`.
+pub fn temp_dir(name: &str) -> tempfile::TempDir {
     let binary = std::env::current_exe()
         .ok()
         .and_then(|exe| exe.file_stem().map(|s| s.to_string_lossy().into_owned()))
         .unwrap_or_else(|| "test".to_owned());
-    let dir = std::env::temp_dir().join(format!("yanimoji-{binary}-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    let prefix = format!("yanimoji-{binary}-{}-{name}-", std::process::id());
+    tempfile::Builder::new().prefix(&prefix).tempdir().unwrap()
 }
 
 /// `yanimoji ARGS`, its output captured.

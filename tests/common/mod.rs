@@ -1,16 +1,18 @@
 //! Helpers shared by the integration tests: scratch directories and stand-in image producers.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use yanimoji::golden::{self, Case, GoldenError};
 
-/// A fresh, empty scratch directory unique to this process and `tag`.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-test-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty scratch directory named after `tag`, removed with everything in it when the
+/// returned guard is dropped, also when the test fails: keep the guard (`let dir = temp_dir(..);`)
+/// for as long as the directory is used, through `dir.path()`.
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("yanimoji-test-{tag}-{}-", std::process::id()))
+        .tempdir()
+        .unwrap()
 }
 
 /// Draws a disc whose brightness depends on the case name and on `gain`.

@@ -1,14 +1,16 @@
 //! Helpers for the render tests: a tiny GLB writer for a quad with an optional morph target.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// A fresh scratch directory unique to this process and `tag`.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("yanimoji-render-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty scratch directory named after `tag`, removed with everything in it when the
+/// returned guard is dropped, also when the test fails: keep the guard (`let dir = temp_dir(..);`)
+/// for as long as the directory is used, through `dir.path()`.
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("yanimoji-render-{tag}-{}-", std::process::id()))
+        .tempdir()
+        .unwrap()
 }
 
 /// The quad's corners (a 1 m square in the z = 0 plane, facing +Z).

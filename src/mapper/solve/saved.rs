@@ -259,8 +259,9 @@ mod tests {
             .landmarks
     }
 
-    /// A solver calibrated on a lead-in whose points sit off the anchors, its file, and a scratch path.
-    fn calibrated(generator: &Generator, tag: &str) -> (Solve, String, std::path::PathBuf) {
+    /// A solver calibrated on a lead-in whose points sit off the anchors, its file, and a scratch
+    /// path (an empty file, removed when the `TempPath` is dropped).
+    fn calibrated(generator: &Generator, tag: &str) -> (Solve, String, tempfile::TempPath) {
         let lead_in: Vec<_> = (0..30)
             .map(|k| {
                 let l = face(generator, Weights::NEUTRAL, HeadPose::default(), k);
@@ -270,7 +271,9 @@ mod tests {
         let mut solve =
             Solve::new(generator.model().landmarks().clone(), generator.camera(), SolveSettings::default());
         solve.calibrate(&lead_in);
-        let path = std::env::temp_dir().join(format!("yanimoji-solve-{tag}-{}.json", std::process::id()));
+        let prefix = format!("yanimoji-solve-{tag}-{}-", std::process::id());
+        let path =
+            tempfile::Builder::new().prefix(&prefix).suffix(".json").tempfile().unwrap().into_temp_path();
         (solve.clone(), solve.calibration_json().unwrap(), path)
     }
 
@@ -306,7 +309,6 @@ mod tests {
                 assert!((a.pose.translation + glam::Vec3::from(offset) - b.pose.translation).length() < 1e-5);
             }
         }
-        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]
@@ -334,6 +336,5 @@ mod tests {
             assert!(error.starts_with(&path.display().to_string()) && error.contains(expected), "{error}");
             assert!(solve.calibration().is_none());
         }
-        std::fs::remove_file(&path).unwrap();
     }
 }
