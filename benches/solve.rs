@@ -1,6 +1,9 @@
 //! Speed of `mapper::Solve` on the bundled avatar: one frame fitted cold (from the calibrated
 //! pose, independent random frames) and warm (from the previous frame of a generated sequence),
-//! without and with the shipped detector profile (its 40 error modes add 40 dense columns).
+//! without and with the shipped detector profile (its 40 error modes add 40 dense columns), and
+//! warm through the profile on what dlib found on the renders of a sequence (the profile's real
+//! use: the generator's anchors do not drift as dlib's points do, so through the profile a quarter
+//! of their warm frames are re-solved cold).
 //! Target: ≥ 20k frames/s on one core, warm.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -61,6 +64,8 @@ fn bench(c: &mut Criterion) {
             generator.generate(&params).unwrap().landmarks
         })
         .collect();
+    let detected_sequence = detected_sequence();
+    let mut detected_solve = solvers[1].1.clone();
     for (suffix, mut solve) in solvers {
         solve.calibrate(&lead_in);
         let mut group = c.benchmark_group("solve");
@@ -81,6 +86,27 @@ fn bench(c: &mut Criterion) {
         });
         group.finish();
     }
+    let (lead_in, frames) = detected_sequence.split_at(30);
+    detected_solve.calibrate(&lead_in.iter().map(|f| f.landmarks).collect::<Vec<_>>());
+    let mut group = c.benchmark_group("solve");
+    group.throughput(Throughput::Elements(frames.len() as u64));
+    group.bench_function("warm_60_detected_sequence_frames_profile", |b| {
+        b.iter(|| {
+            detected_solve.reset();
+            frames.iter().map(|f| detected_solve.map(f.t_s, &f.landmarks).weights.as_array()[19]).sum::<f32>()
+        })
+    });
+    group.finish();
+}
+
+/// dlib's points on the renders of a 90-frame sequence (30 lead-in frames, then 60):
+/// `yanimoji synth --frames 90 --seed 306 --identity random --out seq.jsonl`,
+/// `yanimoji render --sequence seq.jsonl --out frames`, `yanimoji detect frames --out seed306.jsonl`.
+fn detected_sequence() -> Vec<yanimoji::mapper::input::Frame> {
+    let path = std::path::Path::new("tests/fixtures/detect/sequence/seed306.jsonl");
+    let sequence = yanimoji::mapper::input::read(path, 30.0).expect("the detected sequence reads");
+    assert_eq!(sequence.frames.len(), 90, "every frame had a face");
+    sequence.frames
 }
 
 criterion_group!(benches, bench);
