@@ -46,10 +46,12 @@ impl SolveSettings {
     /// The settings for a detector's points with its profile: a stronger lasso and the profile's
     /// error modes, chosen by cross-validation on the fitting round trips (fit on one, scored on
     /// the other; see the README's "Through the detector"): the weakest lasso whose skill there
-    /// is not below the all-zero predictor's.
+    /// is not below the all-zero predictor's. Five warm steps, not three: on dlib's points of a
+    /// rendered sequence three left 57 % of the warm frames unconverged and re-solved cold, five
+    /// none, with the same estimates and 1.6× the speed.
     #[must_use]
     pub fn detected() -> Self {
-        Self { lasso_px2: 30.0, error_modes: 40, ..Self::default() }
+        Self { lasso_px2: 30.0, error_modes: 40, warm_steps: 5, ..Self::default() }
     }
 }
 
