@@ -43,6 +43,8 @@ pub mod pose;
 pub mod render;
 pub mod report;
 pub mod sheet;
+#[cfg(test)]
+mod test_scratch;
 
 pub use avatar::{load as load_avatar, Avatar, MorphWeights, PosedMesh};
 pub use blendshape::{Blendshape, Weights};

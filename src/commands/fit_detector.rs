@@ -38,7 +38,7 @@ pub struct FitDetectorArgs {
     #[arg(long, default_value_t = FitRidges::default().face)]
     pub ridge_face: f64,
     /// Ridge on the pose terms (how the offsets drift as the head turns), in observations.
-    #[arg(long, default_value_t = FitRidges::default().pose.unwrap_or(1.0))]
+    #[arg(long, default_value_t = FitRidges::POSE)]
     pub ridge_pose: f64,
     /// Fit no pose terms: the offsets stay fixed in the head's frame (profiles before 2026-12-25).
     #[arg(long)]

@@ -248,10 +248,7 @@ mod tests {
 
     #[test]
     fn the_model_is_looked_for_in_order_and_the_error_names_every_place() {
-        let dir = tempfile::Builder::new()
-            .prefix(&format!("yanimoji-model-{}-", std::process::id()))
-            .tempdir()
-            .unwrap();
+        let dir = crate::test_scratch::scratch_dir("model");
         let (a, b) = (dir.path().join("a.dat"), dir.path().join("b.dat"));
         std::fs::write(&b, b"x").unwrap();
         let missing = dir.path().join("missing.dat");

@@ -109,10 +109,7 @@ mod tests {
 
     #[test]
     fn special_files_are_refused_without_reading() {
-        let dir = tempfile::Builder::new()
-            .prefix(&format!("yanimoji-bounded-{}-", std::process::id()))
-            .tempdir()
-            .unwrap();
+        let dir = crate::test_scratch::scratch_dir("bounded");
         let fifo = dir.path().join("pipe");
         assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
         // Would block forever if it were opened.
@@ -133,10 +130,7 @@ mod tests {
 
     #[test]
     fn a_file_over_the_cap_is_refused() {
-        let dir = tempfile::Builder::new()
-            .prefix(&format!("yanimoji-bounded-cap-{}-", std::process::id()))
-            .tempdir()
-            .unwrap();
+        let dir = crate::test_scratch::scratch_dir("bounded-cap");
         let big = dir.path().join("big.txt");
         let file = std::fs::File::create(&big).unwrap();
         // Sparse: no disk space used.

@@ -273,10 +273,7 @@ mod tests {
 
     /// A scratch folder, removed with everything in it when the guard is dropped.
     fn scratch(tag: &str) -> tempfile::TempDir {
-        tempfile::Builder::new()
-            .prefix(&format!("yanimoji-atomic-{tag}-{}-", std::process::id()))
-            .tempdir()
-            .unwrap()
+        crate::test_scratch::scratch_dir(&format!("atomic-{tag}"))
     }
 
     #[test]

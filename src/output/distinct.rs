@@ -131,10 +131,7 @@ mod tests {
 
     #[test]
     fn outputs_on_inputs_or_on_each_other_are_refused() {
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!("yanimoji-distinct-{}-", std::process::id()))
-            .tempdir()
-            .unwrap();
+        let tmp = crate::test_scratch::scratch_dir("distinct");
         let dir = tmp.path();
         std::fs::create_dir_all(dir.join("sub")).unwrap();
         let input = dir.join("in.jsonl");

@@ -80,10 +80,7 @@ mod tests {
 
     #[test]
     fn a_tracked_temporary_is_live_until_finished() {
-        let dir = tempfile::Builder::new()
-            .prefix(&format!("yanimoji-track-{}-", std::process::id()))
-            .tempdir()
-            .unwrap();
+        let dir = crate::test_scratch::scratch_dir("track");
         let (temp, target) = (dir.path().join(".v.mp4.tmp"), dir.path().join("v.mp4"));
         std::fs::write(&temp, b"frames").unwrap();
         track(&temp);

@@ -41,9 +41,15 @@ pub struct FitRidges {
     pub modes: usize,
 }
 
+impl FitRidges {
+    /// The default ridge on the pose terms (cross-validated between the fitting seeds against 0.1
+    /// and 10; README, "Through the detector").
+    pub const POSE: f64 = 1.0;
+}
+
 impl Default for FitRidges {
     fn default() -> Self {
-        Self { neutral: 0.1, shapes: 2.0, pose: Some(1.0), face: 1.0, modes: 40 }
+        Self { neutral: 0.1, shapes: 2.0, pose: Some(Self::POSE), face: 1.0, modes: 40 }
     }
 }
 
@@ -94,6 +100,11 @@ fn rows(generator: &Generator, params: &FaceParams, detected: &Landmarks) -> Vec
         .collect()
 }
 
+/// The pose features of a sample's true head pose.
+fn features_of(params: &FaceParams) -> [f64; POSE_FEATURES] {
+    pose_features(f64::from(params.pose.yaw), f64::from(params.pose.pitch))
+}
+
 /// The shapes the avatar's anchors show (the solver's basis).
 #[must_use]
 pub fn observable(generator: &Generator) -> Vec<Blendshape> {
@@ -121,7 +132,7 @@ pub fn fit_profile(
         samples.iter().map(|s| rows(generator, &s.params, &s.detected)).collect();
     // Unknowns per landmark: Δ (3), E per shape (3 each), P per pose feature (3 each), the faces'
     // offsets (x, y each).
-    let features = if ridges.pose.is_some() { POSE_FEATURES } else { 0 };
+    let (features, pose_ridge) = ridges.pose.map_or((0, 0.0), |r| (POSE_FEATURES, r));
     let pose_base = 3 + 3 * shapes.len();
     let face_base = pose_base + 3 * features;
     let n = face_base + 2 * faces;
@@ -144,9 +155,7 @@ pub fn fit_profile(
         let mut terms = Vec::new();
         let mut fill = |row: &Row, params: Option<&FaceParams>, face: usize, add: &mut AddTerms<'_>| {
             let weights = params.map(|p| &p.weights);
-            let phi = params.map_or([0.0; POSE_FEATURES], |p| {
-                pose_features(f64::from(p.pose.yaw), f64::from(p.pose.pitch))
-            });
+            let phi = params.map_or([0.0; POSE_FEATURES], features_of);
             for k in 0..2 {
                 let a = row.a[k];
                 terms.clear();
@@ -185,7 +194,7 @@ pub fn fit_profile(
             } else if a < pose_base {
                 ridges.shapes
             } else if a < face_base {
-                ridges.pose.unwrap_or(1.0)
+                pose_ridge
             } else {
                 ridges.face
             };
@@ -300,9 +309,7 @@ pub fn residuals(
                 for (shape, correction) in &profile.shapes {
                     moved += correction[i] * f64::from(sample.params.weights[*shape]);
                 }
-                let pose = &sample.params.pose;
-                let phi = pose_features(f64::from(pose.yaw), f64::from(pose.pitch));
-                for (f, p) in phi.iter().zip(&profile.pose_m) {
+                for (f, p) in features_of(&sample.params).iter().zip(&profile.pose_m) {
                     moved += p[i] * *f;
                 }
                 let iod = rows[i].iod.max(1e-9);

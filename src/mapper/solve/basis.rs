@@ -4,7 +4,7 @@
 
 use glam::{DMat3, DQuat, DVec3, EulerRot};
 
-use super::detector::pose_features;
+use super::detector::{pose_features, POSE_FEATURES};
 
 /// One unknown of the linear model: its displacement of every anchor per unit, its bounds and
 /// its ridge weight (in squared pixels per unit², added to the normal equations).
@@ -39,7 +39,6 @@ pub struct LinearBasis {
     /// Per pose feature ([`pose_features`]), a displacement of every anchor per unit of it
     /// (a detector profile's pose terms); empty without one.
     pub pose_terms: Vec<[DVec3; 68]>,
-
     /// For each landmark, the columns that move it and by how much per unit.
     pub(super) support: Vec<Vec<(usize, DVec3)>>,
     /// For each column, the landmarks it moves and by how much per unit (the same entries).
@@ -95,9 +94,7 @@ impl LinearBasis {
     #[must_use]
     pub fn drift(&self, rotation: DQuat) -> [DVec3; 68] {
         let mut drift = [DVec3::ZERO; 68];
-        let (yaw, pitch, _) = rotation.to_euler(EulerRot::YXZ);
-        let phi = pose_features(yaw.to_degrees(), pitch.to_degrees());
-        for (f, term) in phi.iter().zip(&self.pose_terms) {
+        for (f, term) in rotation_features(rotation).iter().zip(&self.pose_terms) {
             for (a, d) in drift.iter_mut().zip(term) {
                 *a += *d * *f;
             }
@@ -110,15 +107,11 @@ impl LinearBasis {
     #[must_use]
     pub fn drift_jacobian(&self, rotation: DQuat) -> [DMat3; 68] {
         const H: f64 = 1e-6;
-        let features = |q: DQuat| {
-            let (yaw, pitch, _) = q.to_euler(EulerRot::YXZ);
-            pose_features(yaw.to_degrees(), pitch.to_degrees())
-        };
-        let slopes: [[f64; 5]; 3] = std::array::from_fn(|k| {
+        let slopes: [[f64; POSE_FEATURES]; 3] = std::array::from_fn(|k| {
             let axis = DVec3::AXES[k] * H;
             let (up, down) = (
-                features(DQuat::from_scaled_axis(axis) * rotation),
-                features(DQuat::from_scaled_axis(-axis) * rotation),
+                rotation_features(DQuat::from_scaled_axis(axis) * rotation),
+                rotation_features(DQuat::from_scaled_axis(-axis) * rotation),
             );
             std::array::from_fn(|j| (up[j] - down[j]) / (2.0 * H))
         });
@@ -145,4 +138,11 @@ impl LinearBasis {
         }
         out
     }
+}
+
+/// The pose features of a head rotation (its yaw and pitch, as [`HeadPose`](crate::pose::HeadPose)
+/// reads them).
+fn rotation_features(rotation: DQuat) -> [f64; POSE_FEATURES] {
+    let (yaw, pitch, _) = rotation.to_euler(EulerRot::YXZ);
+    pose_features(yaw.to_degrees(), pitch.to_degrees())
 }
