@@ -10,6 +10,9 @@ fn yanimoji(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_yanimoji")).args(args).output().unwrap()
 }
 
+/// The seeds the shipped profile is fitted on; 104 is held out.
+const FITTING_SEEDS: [u32; 5] = [101, 102, 401, 402, 403];
+
 fn saved(seed: u32) -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join(format!("tests/fixtures/detect/roundtrip/seed{seed}.jsonl"));
@@ -52,15 +55,12 @@ fn held_out(profile: &str) -> serde_json::Value {
 fn fit_detector_on_the_fitting_seeds_reproduces_the_shipped_profile() {
     let dir = scratch();
     let out_path = dir.path().join("fit.json");
-    let out = yanimoji(&[
-        "fit-detector",
-        "--detections",
-        &saved(101),
-        "--detections",
-        &saved(102),
-        "--out",
-        out_path.to_str().unwrap(),
-    ]);
+    let mut args = vec!["fit-detector".to_owned()];
+    for seed in FITTING_SEEDS {
+        args.extend(["--detections".to_owned(), saved(seed)]);
+    }
+    args.extend(["--out".to_owned(), out_path.to_str().unwrap().to_owned()]);
+    let out = yanimoji(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let fitted = std::fs::read_to_string(&out_path).unwrap();
     let shipped = std::fs::read_to_string(
@@ -69,7 +69,7 @@ fn fit_detector_on_the_fitting_seeds_reproduces_the_shipped_profile() {
     .unwrap();
     assert!(
         fitted == shipped,
-        "src/mapper/detector_profile.json is not what fit-detector makes of seeds 101 and 102"
+        "src/mapper/detector_profile.json is not what fit-detector makes of seeds {FITTING_SEEDS:?}"
     );
 }
 

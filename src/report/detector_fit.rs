@@ -42,14 +42,14 @@ pub struct FitRidges {
 }
 
 impl FitRidges {
-    /// The default ridge on the pose terms (cross-validated between the fitting seeds against 0.1
-    /// and 10; README, "Through the detector").
-    pub const POSE: f64 = 1.0;
+    /// The default ridge on the pose terms (cross-validated, leaving one fitting seed out at a
+    /// time, against 0.3, 1, 10 and 30; README, "Through the detector").
+    pub const POSE: f64 = 3.0;
 }
 
 impl Default for FitRidges {
     fn default() -> Self {
-        Self { neutral: 0.1, shapes: 2.0, pose: Some(Self::POSE), face: 1.0, modes: 40 }
+        Self { neutral: 0.1, shapes: 5.0, pose: Some(Self::POSE), face: 1.0, modes: 40 }
     }
 }
 

@@ -14,8 +14,10 @@ use crate::landmarks::Landmarks;
 
 impl Solve {
     /// Calibrates on neutral frames: identity and pose by Gauss–Newton on their mean (the
-    /// identity under the generator's Gaussian prior), then the neutral offsets that take the
-    /// remaining residual, and rebuilds the expression basis on both.
+    /// identity under the generator's Gaussian prior; the rotation held facing the camera when
+    /// [`SolveSettings::lead_in_faces_camera`](super::SolveSettings::lead_in_faces_camera)), then
+    /// the neutral offsets that take the remaining residual, and rebuilds the expression basis on
+    /// both.
     ///
     /// # Panics
     /// Never: an empty `frames` calibrates on a zero frame.
@@ -30,7 +32,7 @@ impl Solve {
             &mean,
             &self.landmark_weights,
             &mut est,
-            Iterations { max_steps: 60, tolerance: 1e-9 },
+            Iterations { hold_rotation: self.settings.lead_in_faces_camera, ..Iterations::free(60, 1e-9) },
             &mut self.work,
         );
         let identity =
@@ -49,7 +51,10 @@ impl Solve {
             &mean,
             &self.landmark_weights,
             &mut read,
-            Iterations { max_steps: 30, tolerance: self.settings.tolerance },
+            Iterations {
+                hold_rotation: self.settings.lead_in_faces_camera,
+                ..Iterations::free(30, self.settings.tolerance)
+            },
             &mut self.work,
         );
         let expression = shapes.iter().zip(&read.x).map(|(&s, &x)| (s, x)).max_by(|a, b| a.1.total_cmp(&b.1));
@@ -151,6 +156,7 @@ mod tests {
     use crate::blendshape::Weights;
     use crate::face::{FaceParams, Generator};
     use crate::mapper::solve::SolveSettings;
+    use crate::pose::HeadPose;
 
     fn bundled() -> Generator {
         let avatar =
@@ -210,6 +216,41 @@ mod tests {
         assert!(calibration.not_neutral().is_none(), "{:?}", calibration.expression);
         let largest = calibration.neutral_offsets_m.iter().map(|o| o.length()).fold(0.0, f64::max);
         assert!(largest < 5e-4, "{largest} m");
+    }
+
+    #[test]
+    fn a_lead_in_taken_as_facing_the_camera_is_the_reference_pose_of_every_later_frame() {
+        // A stand-in detector that sees every head tipped 4° further down than it is. The neutral
+        // offsets lie in the lead-in's image plane, so they cannot carry all of a tipped face's
+        // shape: some of the 4° comes back as the head turns.
+        let generator = bundled();
+        let identity = Identity::random(4, 3);
+        let seen = |pose: HeadPose, k: u64| {
+            let tipped = HeadPose { pitch: pose.pitch + 4.0, ..pose };
+            generator.generate(&FaceParams { identity, pose: tipped, sample: k, ..FaceParams::default() })
+        };
+        let lead_in: Vec<_> = (0..10).map(|k| seen(HeadPose::FRONTAL, k).unwrap().landmarks).collect();
+        let poses = [(15.0, -10.0, 3.0), (-20.0, 8.0, -4.0), (5.0, 15.0, 0.0), (-10.0, -12.0, 6.0)]
+            .map(|(yaw, pitch, roll)| HeadPose::from_degrees(yaw, pitch, roll));
+        let read = |faces_camera: bool| {
+            let settings = SolveSettings { lead_in_faces_camera: faces_camera, ..SolveSettings::default() };
+            let mut solve = Solve::new(generator.model().landmarks().clone(), generator.camera(), settings);
+            let calibration = solve.calibrate(&lead_in);
+            let errors: Vec<f32> = poses
+                .iter()
+                .map(|&pose| {
+                    let out = solve.solve_single(&seen(pose, 99).unwrap().landmarks);
+                    out.pose.rotation_gap_rad(&pose).to_degrees()
+                })
+                .collect();
+            (calibration.pose(), errors)
+        };
+        let (estimated, free_errors) = read(false);
+        assert!((estimated.pitch - 4.0).abs() < 0.2, "{estimated:?}");
+        assert!(free_errors.iter().all(|&e| e > 3.5), "{free_errors:?}");
+        let (reference, errors) = read(true);
+        assert!(reference.rotation_gap_rad(&HeadPose::FRONTAL) < 1e-9, "{reference:?}");
+        assert!(errors.iter().all(|&e| e < 1.5), "{errors:?}");
     }
 
     #[test]

@@ -12,7 +12,7 @@ use glam::{DQuat, DVec2, DVec3};
 use super::basis::LinearBasis;
 pub use super::estimate::Estimate;
 pub use super::normal::Workspace;
-use super::normal::{accumulate, bounded_step};
+use super::normal::{accumulate, bounded_step, hold_rotation};
 pub use super::projector::Projector;
 
 /// Iteration limits and stopping rule.
@@ -22,6 +22,16 @@ pub struct Iterations {
     pub max_steps: u32,
     /// Stop when the step's largest variable change is below this.
     pub tolerance: f64,
+    /// Keep the rotation where the estimate starts and fit the rest.
+    pub hold_rotation: bool,
+}
+
+impl Iterations {
+    /// At most `max_steps` steps, stopping below `tolerance`, every variable free.
+    #[must_use]
+    pub fn free(max_steps: u32, tolerance: f64) -> Self {
+        Self { max_steps, tolerance, hold_rotation: false }
+    }
 }
 
 /// Squared reprojection error plus the ridge terms.
@@ -75,6 +85,9 @@ pub fn fit(
     for _ in 0..iterations.max_steps {
         if stale {
             accumulate(basis, projector, observed, weights, est, work);
+            if iterations.hold_rotation {
+                hold_rotation(work);
+            }
             stale = false;
         }
         if !bounded_step(basis, est, damping, work) {

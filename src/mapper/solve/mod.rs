@@ -90,15 +90,8 @@ mod tests {
         let observed = observe(&basis, &truth, &projector);
         let mut est = Estimate::initial(&basis);
         let mut work = Workspace::default();
-        let cost = fit(
-            &basis,
-            &projector,
-            &observed,
-            &[1.0; 68],
-            &mut est,
-            Iterations { max_steps: 50, tolerance: 1e-10 },
-            &mut work,
-        );
+        let cost =
+            fit(&basis, &projector, &observed, &[1.0; 68], &mut est, Iterations::free(50, 1e-10), &mut work);
         assert!(cost < 1e-8, "cost {cost}");
         for (got, want) in est.x.iter().zip(&truth.x) {
             assert!((got - want).abs() < 1e-4, "{:?} vs {:?}", est.x, truth.x);
@@ -228,7 +221,7 @@ mod tests {
             &observed,
             &[1.0; 68],
             &mut est,
-            Iterations { max_steps: 50, tolerance: 1e-10 },
+            Iterations::free(50, 1e-10),
             &mut Workspace::default(),
         );
         assert!(est.x.iter().all(|&x| (0.0..=1.0).contains(&x)), "{:?}", est.x);

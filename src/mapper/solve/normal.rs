@@ -202,6 +202,21 @@ pub(super) fn accumulate(
     }
 }
 
+/// Takes the rotation out of the normal equations built by [`accumulate`]: its rows and columns
+/// become the identity and its gradient zero, so the step leaves it where it is and solves for the
+/// rest exactly as if it were a constant.
+pub(super) fn hold_rotation(work: &mut Workspace) {
+    let m = work.active.len();
+    for s in 0..3 {
+        for t in 0..m {
+            work.hessian[s * m + t] = 0.0;
+            work.hessian[t * m + s] = 0.0;
+        }
+        work.hessian[s * m + s] = 1.0;
+        work.gradient[s] = 0.0;
+    }
+}
+
 /// Active-set rounds per step: each is one small Cholesky solve.
 const MAX_ROUNDS: usize = 16;
 

@@ -40,18 +40,32 @@ pub struct SolveSettings {
     /// With a detector profile: the ridge on a mode coefficient, px², divided by the mode's
     /// variance (IOD²).
     pub mode_ridge_px2: f64,
+    /// Calibration takes the lead-in's head as turned straight to the camera and fits the face
+    /// and its neutral offsets under that rotation, instead of estimating it. Through a detector
+    /// one neutral view cannot tell a few degrees of pitch from the face's proportions and the
+    /// detector's offsets, and every later frame inherits the lead-in's error; the seed measures
+    /// head rotation against the lead-in's (§2.3), so the lead-in is the reference pose.
+    pub lead_in_faces_camera: bool,
 }
 
 impl SolveSettings {
     /// The settings for a detector's points with its profile: a stronger lasso and the profile's
-    /// error modes, chosen by cross-validation on the fitting round trips (fit on one, scored on
-    /// the other; see the README's "Through the detector"): the weakest lasso whose skill there
-    /// is not below the all-zero predictor's. Five warm steps, not three: on dlib's points of a
-    /// rendered sequence three left 57 % of the warm frames unconverged and re-solved cold, five
-    /// none, with the same estimates and 1.6× the speed.
+    /// error modes, chosen by cross-validation on the fitting round trips (each fitting seed
+    /// scored with a profile fitted on the others; see the README's "Through the detector"): the
+    /// weakest lasso, in steps of 5 px², whose skill there is not below the all-zero predictor's.
+    /// The lead-in is the reference pose ([`SolveSettings::lead_in_faces_camera`]). Five warm
+    /// steps, not three: on dlib's points of a rendered sequence three left 57 % of the warm
+    /// frames unconverged and re-solved cold, five none, with the same estimates and 1.6× the
+    /// speed.
     #[must_use]
     pub fn detected() -> Self {
-        Self { lasso_px2: 30.0, error_modes: 40, warm_steps: 5, ..Self::default() }
+        Self {
+            lasso_px2: 15.0,
+            error_modes: 40,
+            warm_steps: 5,
+            lead_in_faces_camera: true,
+            ..Self::default()
+        }
     }
 }
 
@@ -70,6 +84,7 @@ impl Default for SolveSettings {
             jump_floor_px2: 5.0,
             error_modes: 12,
             mode_ridge_px2: 1.0,
+            lead_in_faces_camera: false,
         }
     }
 }

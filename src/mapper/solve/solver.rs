@@ -188,7 +188,7 @@ impl Solve {
             &observed,
             &self.landmark_weights,
             &mut start,
-            Iterations { max_steps: steps, tolerance: self.settings.tolerance },
+            Iterations::free(steps, self.settings.tolerance),
             &mut self.work,
         );
         let mut weights = Weights::NEUTRAL;
@@ -217,7 +217,7 @@ impl Solve {
             &observed,
             &self.rigid_weights,
             &mut pose,
-            Iterations { max_steps: self.settings.rigid_steps, tolerance: self.settings.tolerance },
+            Iterations::free(self.settings.rigid_steps, self.settings.tolerance),
             &mut self.work,
         );
         Estimate { rotation: pose.rotation, translation: pose.translation, x: self.calibrated.x.clone() }
