@@ -3,9 +3,12 @@
 /// How the solver weighs data against its priors.
 /// # Example
 /// ```
-/// // Points from a detector: a stronger lasso and the detector profile's error modes.
-/// let detected = yanimoji::SolveSettings::detected();
-/// assert!(detected.lasso_px2 > yanimoji::SolveSettings::default().lasso_px2);
+/// // Points from a detector: more of the detector profile's error modes, a lighter jaw line, and
+/// // the lead-in as the reference pose.
+/// let (detected, anchors) = (yanimoji::SolveSettings::detected(), yanimoji::SolveSettings::default());
+/// assert!(detected.error_modes > anchors.error_modes);
+/// assert!(detected.jaw_outline_weight < anchors.jaw_outline_weight);
+/// assert!(detected.lead_in_faces_camera && !anchors.lead_in_faces_camera);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveSettings {
@@ -49,10 +52,11 @@ pub struct SolveSettings {
 }
 
 impl SolveSettings {
-    /// The settings for a detector's points with its profile: a stronger lasso and the profile's
-    /// error modes, chosen by cross-validation on the fitting round trips (each fitting seed
-    /// scored with a profile fitted on the others; see the README's "Through the detector"): the
-    /// weakest lasso, in steps of 5 px², whose skill there is not below the all-zero predictor's.
+    /// The settings for a detector's points with its profile: the profile's error modes, the jaw
+    /// line at a tenth of its weight (dlib slides those points along the outline) and a lasso,
+    /// chosen by cross-validation on the fitting round trips (each fitting seed scored with a
+    /// profile fitted on the others; see the README's "Through the detector"): the weakest
+    /// lasso, in steps of 5 px², whose skill there is not below the all-zero predictor's.
     /// The lead-in is the reference pose ([`SolveSettings::lead_in_faces_camera`]). Five warm
     /// steps, not three: on dlib's points of a rendered sequence three left 57 % of the warm
     /// frames unconverged and re-solved cold, five none, with the same estimates and 1.6× the
@@ -60,7 +64,8 @@ impl SolveSettings {
     #[must_use]
     pub fn detected() -> Self {
         Self {
-            lasso_px2: 15.0,
+            lasso_px2: 10.0,
+            jaw_outline_weight: 0.1,
             error_modes: 40,
             warm_steps: 5,
             lead_in_faces_camera: true,
