@@ -85,6 +85,10 @@ fn on_the_held_out_seed_the_profile_removes_false_expressions_and_most_of_the_po
     assert!(f(&profiled, "skill") > 0.0, "{profiled}");
     assert!(f(&profiled, "false_positive_rate") < 0.02, "{profiled}");
     assert!(f(&profiled, "pose_mae_deg") < 0.5 * f(&without, "pose_mae_deg"), "{profiled} vs {without}");
+    // Issue 12's pose target, and half the active pairs read (0.27 before the lead-in became the
+    // reference pose, the profile was fitted on five seeds and the jaw line weighed less).
+    assert!(f(&profiled, "pose_mae_deg") <= 1.0, "{profiled}");
+    assert!(f(&profiled, "activation") > 0.45, "{profiled}");
 }
 
 #[test]
