@@ -92,6 +92,55 @@ fn on_the_held_out_seed_the_profile_removes_false_expressions_and_most_of_the_po
 }
 
 #[test]
+fn fit_detector_cross_validates_the_lasso_and_names_the_rules_choice() {
+    let dir = scratch();
+    let out_path = dir.path().join("cv.json");
+    let (a, b) = (saved(101), saved(102));
+    let out = yanimoji(&[
+        "fit-detector",
+        "--detections",
+        &a,
+        "--detections",
+        &b,
+        "--out",
+        out_path.to_str().unwrap(),
+        "--cross-validate",
+        "10,100000",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let row = |lasso: &str| -> Vec<f64> {
+        let line =
+            text.lines().find(|l| l.split_whitespace().next() == Some(lasso)).expect("a row per lasso");
+        line.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect()
+    };
+    // Columns: skill, mae_active, false_positive_rate, activation, pose.
+    let (light, heavy) = (row("10"), row("100000"));
+    assert!(light[3] > 0.2, "{text}");
+    assert!(heavy[2] == 0.0 && heavy[3] < 0.01, "a lasso of 100000 px² reads (nearly) nothing: {text}");
+    // Two fitting seeds are too few for lasso 10 (skill −0.19): the rule must not take it.
+    assert!(light[0] < 0.0, "{text}");
+    assert!(
+        text.contains("weakest lasso with skill >= 0: ") || text.contains("no lasso given has skill >= 0")
+    );
+    assert!(!text.contains("weakest lasso with skill >= 0: 10\n"), "{text}");
+    // The profile itself is the plain fit's.
+    assert!(std::fs::read_to_string(&out_path).unwrap().contains("\"version\": 2"));
+
+    let one = yanimoji(&[
+        "fit-detector",
+        "--detections",
+        &a,
+        "--out",
+        out_path.to_str().unwrap(),
+        "--cross-validate",
+        "10",
+    ]);
+    assert_eq!(one.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&one.stderr).contains("--cross-validate needs two"));
+}
+
+#[test]
 fn saved_detections_of_another_round_trip_are_refused_naming_the_file() {
     let out = yanimoji(&["roundtrip", "--detections", &saved(101), "--count", "200", "--seed", "7"]);
     assert_eq!(out.status.code(), Some(2));

@@ -10,7 +10,9 @@ use clap::Args;
 
 use yanimoji::avatar;
 use yanimoji::face::Generator;
+use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::output::{atomic, distinct};
+use yanimoji::report::detector_cv::{cross_validate, weakest_lasso_with_skill, CrossValidated};
 use yanimoji::report::detector_fit::{fit_profile, FitRidges};
 
 use super::Outcome;
@@ -46,6 +48,11 @@ pub struct FitDetectorArgs {
     /// Correlated error modes to keep.
     #[arg(long, default_value_t = FitRidges::default().modes)]
     pub modes: usize,
+    /// Also cross-validate the solver's lasso at these values (px², comma-separated): each file
+    /// replayed with a profile fitted on the others, the means printed, and the weakest lasso whose
+    /// skill is not below 0 named (how `SolveSettings::detected()`'s is chosen). Needs two files.
+    #[arg(long, value_delimiter = ',', value_name = "LASSOS")]
+    pub cross_validate: Vec<f64>,
 }
 
 /// Runs `fit-detector`.
@@ -62,11 +69,19 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     inputs.extend(args.detections.iter().map(|p| ("--detections", p.as_path())));
     distinct::check_text(&inputs, &[], &[("--out", args.out.as_path())])?;
     ensure!(args.modes <= 136, "--modes {}: 68 points have 136 coordinates", args.modes);
+    for &lasso in &args.cross_validate {
+        ensure!(lasso.is_finite() && lasso >= 0.0, "--cross-validate {lasso}: a lasso is a number >= 0");
+    }
+    ensure!(
+        args.cross_validate.is_empty() || args.detections.len() >= 2,
+        "--cross-validate needs two --detections files or more (each is scored with a profile fitted on the others)"
+    );
     let avatar = avatar::load(&args.avatar)?;
     let generator = Generator::from_avatar(&avatar)
         .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
     let here = generator.model().landmarks().fingerprint();
-    let (mut lead_ins, mut samples, mut sources) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut lead_ins, mut samples, mut sources, mut files) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut box_jitter = None;
     for path in &args.detections {
         let saved = super::read_saved_detections(path)?;
@@ -93,6 +108,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
             "seed {} count {} |yaw| <= {} |pitch| <= {} |roll| <= {}",
             k.seed, k.count, k.max_yaw_deg, k.max_pitch_deg, k.max_roll_deg
         ));
+        files.push(saved);
     }
     ensure!(!lead_ins.is_empty(), "no face was found on any lead-in picture: nothing to fit");
     let ridges = FitRidges {
@@ -109,6 +125,12 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
         jitter.steps(),
         jitter.predictions()
     );
+    let cross_validated = if args.cross_validate.is_empty() {
+        None
+    } else {
+        let settings = SolveSettings::detected();
+        Some(cross_validate(&generator, &files, ridges, &detector, settings, &args.cross_validate)?)
+    };
     let mut profile = fit_profile(&generator, &lead_ins, &samples, ridges, &detector);
     profile.fit = format!("{}; round trips: {}", profile.fit, sources.join("; "));
     atomic::write(&args.out, profile.to_json_string().as_bytes())?;
@@ -125,5 +147,32 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
             args.out.display()
         ),
     );
+    if let Some(rows) = cross_validated {
+        // Standard output may be the profile itself (`--out -`).
+        if atomic::is_stdout(&args.out) {
+            eprint!("{}", cross_validation_table(&rows));
+        } else {
+            print!("{}", cross_validation_table(&rows));
+        }
+    }
     Ok(Outcome::Ok)
+}
+
+/// The cross-validation's rows and the rule's choice, as text.
+fn cross_validation_table(rows: &[CrossValidated]) -> String {
+    let mut out = String::from(
+        "cross-validated (each file scored with a profile fitted on the others; means over files):\n  \
+         lasso_px2    skill  mae_active  false_positive_rate  activation  pose_mae_deg\n",
+    );
+    for r in rows {
+        out += &format!(
+            "  {:>9}  {:>7.3}  {:>10.3}  {:>19.3}  {:>10.3}  {:>12.3}\n",
+            r.lasso_px2, r.skill, r.mae_active, r.false_positive_rate, r.activation, r.pose_mae_deg
+        );
+    }
+    out += &match weakest_lasso_with_skill(rows) {
+        Some(lasso) => format!("weakest lasso with skill >= 0: {lasso}\n"),
+        None => "no lasso given has skill >= 0\n".to_owned(),
+    };
+    out
 }

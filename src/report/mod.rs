@@ -3,6 +3,7 @@
 mod dense;
 pub mod detected;
 pub mod detections;
+pub mod detector_cv;
 pub mod detector_fit;
 pub mod fit_set;
 pub mod plot;
