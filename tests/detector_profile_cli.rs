@@ -141,6 +141,42 @@ fn fit_detector_cross_validates_the_lasso_and_names_the_rules_choice() {
 }
 
 #[test]
+fn map_through_a_profile_warns_when_the_lead_in_taken_as_the_reference_pose_looks_turned() {
+    let dir = scratch();
+    let warned = |yaw: &str| -> bool {
+        let frames = dir.path().join(format!("yaw{yaw}.jsonl"));
+        let weights = dir.path().join(format!("yaw{yaw}-weights.jsonl"));
+        let synth = yanimoji(&[
+            "synth",
+            "--frames",
+            "45",
+            "--seed",
+            "3",
+            "--yaw",
+            yaw,
+            "--out",
+            frames.to_str().unwrap(),
+        ]);
+        assert!(synth.status.success(), "{}", String::from_utf8_lossy(&synth.stderr));
+        let out = yanimoji(&[
+            "map",
+            "--in",
+            frames.to_str().unwrap(),
+            "--mapper",
+            "solve",
+            "--detector-profile",
+            "shipped",
+            "--out",
+            weights.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).contains("looks turned from the camera")
+    };
+    assert!(warned("15"));
+    assert!(!warned("0"));
+}
+
+#[test]
 fn saved_detections_of_another_round_trip_are_refused_naming_the_file() {
     let out = yanimoji(&["roundtrip", "--detections", &saved(101), "--count", "200", "--seed", "7"]);
     assert_eq!(out.status.code(), Some(2));

@@ -146,6 +146,15 @@ fn calibrated_solver(args: &MapArgs, sequence: &Sequence) -> anyhow::Result<Solv
             let warning = CalibrationWarning::NotNeutral { shape, weight: weight as f32 };
             eprintln!("warning: {}: {warning}", args.input.display());
         }
+        if solve.settings().lead_in_faces_camera {
+            let turn = solve.estimated_lead_in_pose(&lead_in);
+            let limit = yanimoji::mapper::calibration::FRONTAL_WARNING_DEG;
+            if turn.yaw.abs() > limit || turn.pitch.abs() > limit {
+                let warning =
+                    CalibrationWarning::TurnedReference { yaw_deg: turn.yaw, pitch_deg: turn.pitch };
+                eprintln!("warning: {}: {warning}", args.input.display());
+            }
+        }
     }
     Ok(solve)
 }

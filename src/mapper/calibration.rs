@@ -83,6 +83,15 @@ pub enum CalibrationWarning {
         /// Mean pitch, degrees.
         pitch_deg: f32,
     },
+    /// The solver takes the lead-in as the reference pose, facing the camera
+    /// (`SolveSettings::lead_in_faces_camera`), but the points say it is turned (beyond
+    /// [`FRONTAL_WARNING_DEG`]).
+    TurnedReference {
+        /// Estimated yaw, degrees.
+        yaw_deg: f32,
+        /// Estimated pitch, degrees.
+        pitch_deg: f32,
+    },
 }
 
 impl std::fmt::Display for CalibrationWarning {
@@ -107,6 +116,12 @@ impl std::fmt::Display for CalibrationWarning {
                 "the calibration lead-in does not face the camera: yaw {yaw_deg:.1}°, pitch {pitch_deg:.1}° \
                  against a generic frontal face (warning beyond ±{FRONTAL_WARNING_DEG}°); the seed measures \
                  every expression against this face, so turned faces read as expressions"
+            ),
+            Self::TurnedReference { yaw_deg, pitch_deg } => write!(
+                f,
+                "the calibration lead-in looks turned from the camera: yaw {yaw_deg:.1}°, pitch {pitch_deg:.1}° \
+                 as the points say (warning beyond ±{FRONTAL_WARNING_DEG}°); it is taken as facing the camera, \
+                 the reference pose, so every later pose is measured from it"
             ),
         }
     }

@@ -6,11 +6,13 @@ use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::basis::LinearBasis;
 use super::calibration::SolveCalibration;
+use super::estimate::to_head_pose;
 use super::face_basis::{expression_basis, identity_basis, rigid_face, rigid_landmark_weights};
 use super::gauss_newton::{fit, Estimate, Iterations, Projector};
 use super::solver::Solve;
 use crate::landmark_model::Identity;
 use crate::landmarks::Landmarks;
+use crate::pose::HeadPose;
 
 impl Solve {
     /// Calibrates on neutral frames: identity and pose by Gauss–Newton on their mean (the
@@ -23,18 +25,7 @@ impl Solve {
     /// Never: an empty `frames` calibrates on a zero frame.
     pub fn calibrate(&mut self, frames: &[Landmarks]) -> SolveCalibration {
         let mean = mean_points(frames);
-        let identity_basis = identity_basis(&self.model, self.profile.as_deref());
-        let mut est = Estimate::initial(&identity_basis);
-        (est.rotation, est.translation) = initial_pose(&identity_basis, &self.projector, &mean);
-        let cost = fit(
-            &identity_basis,
-            &self.projector,
-            &mean,
-            &self.landmark_weights,
-            &mut est,
-            Iterations { hold_rotation: self.settings.lead_in_faces_camera, ..Iterations::free(60, 1e-9) },
-            &mut self.work,
-        );
+        let (est, cost) = self.fit_face(&mean, self.settings.lead_in_faces_camera);
         let identity =
             Identity::from_array(est.x.iter().map(|&x| x as f32).collect::<Vec<_>>().try_into().expect("7"));
         let (basis, shapes) =
@@ -70,6 +61,33 @@ impl Solve {
         };
         self.restore(&calibration);
         calibration
+    }
+
+    /// The lead-in's head pose as the points alone say, its rotation estimated with the face
+    /// even where [`SolveSettings::lead_in_faces_camera`](super::SolveSettings::lead_in_faces_camera)
+    /// makes calibration take it as facing the camera: how far a lead-in taken as the reference
+    /// pose looks turned. Leaves the calibration as it is.
+    pub fn estimated_lead_in_pose(&mut self, frames: &[Landmarks]) -> HeadPose {
+        let (est, _) = self.fit_face(&mean_points(frames), false);
+        to_head_pose(est.rotation, est.translation)
+    }
+
+    /// Identity and pose by Gauss–Newton on `mean`, from a start turned to the camera (the
+    /// rotation held there when `hold_rotation`), and the final cost.
+    fn fit_face(&mut self, mean: &[DVec2; 68], hold_rotation: bool) -> (Estimate, f64) {
+        let identity_basis = identity_basis(&self.model, self.profile.as_deref());
+        let mut est = Estimate::initial(&identity_basis);
+        (est.rotation, est.translation) = initial_pose(&identity_basis, &self.projector, mean);
+        let cost = fit(
+            &identity_basis,
+            &self.projector,
+            mean,
+            &self.landmark_weights,
+            &mut est,
+            Iterations { hold_rotation, ..Iterations::free(60, 1e-9) },
+            &mut self.work,
+        );
+        (est, cost)
     }
 
     /// Takes `calibration` (from [`Solve::calibrate`], here or in an earlier run): the identity's
@@ -251,6 +269,13 @@ mod tests {
         let (reference, errors) = read(true);
         assert!(reference.rotation_gap_rad(&HeadPose::FRONTAL) < 1e-9, "{reference:?}");
         assert!(errors.iter().all(|&e| e < 1.5), "{errors:?}");
+        // How turned the reference looks is still known, for a warning.
+        let settings = SolveSettings { lead_in_faces_camera: true, ..SolveSettings::default() };
+        let mut solve = Solve::new(generator.model().landmarks().clone(), generator.camera(), settings);
+        let calibration = solve.calibrate(&lead_in);
+        let turn = solve.estimated_lead_in_pose(&lead_in);
+        assert!((turn.pitch - 4.0).abs() < 0.2, "{turn:?}");
+        assert_eq!(solve.calibration.as_ref(), Some(&calibration), "the estimate leaves the calibration");
     }
 
     #[test]

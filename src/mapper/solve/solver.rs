@@ -166,6 +166,12 @@ impl Solve {
         &self.model
     }
 
+    /// The settings it was built with.
+    #[must_use]
+    pub fn settings(&self) -> &SolveSettings {
+        &self.settings
+    }
+
     /// Warm-started frames whose fit looked like a failed start and were re-solved cold, and how
     /// many of those kept the cold fit.
     #[must_use]
