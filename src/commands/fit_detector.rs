@@ -12,6 +12,7 @@ use yanimoji::avatar;
 use yanimoji::face::Generator;
 use yanimoji::mapper::solve::SolveSettings;
 use yanimoji::output::{atomic, distinct};
+use yanimoji::report::detections::SavedDetections;
 use yanimoji::report::detector_cv::{cross_validate, weakest_lasso_with_skill, CrossValidated};
 use yanimoji::report::detector_fit::{fit_profile, FitRidges};
 
@@ -80,8 +81,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
     let generator = Generator::from_avatar(&avatar)
         .with_context(|| format!("{}: cannot generate faces", args.avatar.display()))?;
     let here = generator.model().landmarks().fingerprint();
-    let (mut lead_ins, mut samples, mut sources, mut files) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut sources, mut files) = (Vec::new(), Vec::new());
     let mut box_jitter = None;
     for path in &args.detections {
         let saved = super::read_saved_detections(path)?;
@@ -100,9 +100,6 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
             saved.box_jitter.steps(),
             first.steps()
         );
-        let (l, s) = saved.training(lead_ins.len());
-        lead_ins.extend(l);
-        samples.extend(s);
         let k = saved.key;
         sources.push(format!(
             "seed {} count {} |yaw| <= {} |pitch| <= {} |roll| <= {}",
@@ -110,6 +107,7 @@ pub fn run(args: FitDetectorArgs) -> anyhow::Result<Outcome> {
         ));
         files.push(saved);
     }
+    let (lead_ins, samples) = SavedDetections::training_of(&files);
     ensure!(!lead_ins.is_empty(), "no face was found on any lead-in picture: nothing to fit");
     let ridges = FitRidges {
         neutral: args.ridge_neutral,

@@ -148,8 +148,7 @@ fn calibrated_solver(args: &MapArgs, sequence: &Sequence) -> anyhow::Result<Solv
         }
         if solve.settings().lead_in_faces_camera {
             let turn = solve.estimated_lead_in_pose(&lead_in);
-            let limit = yanimoji::mapper::calibration::FRONTAL_WARNING_DEG;
-            if turn.yaw.abs() > limit || turn.pitch.abs() > limit {
+            if yanimoji::mapper::calibration::beyond_frontal(turn.yaw, turn.pitch) {
                 let warning =
                     CalibrationWarning::TurnedReference { yaw_deg: turn.yaw, pitch_deg: turn.pitch };
                 eprintln!("warning: {}: {warning}", args.input.display());

@@ -26,6 +26,12 @@ pub const MOTION_WARNING_IOD: f32 = 0.05;
 /// turns more than this in yaw or pitch gives a warning (§2.3 wants "a straight-frontal" face).
 pub const FRONTAL_WARNING_DEG: f32 = 10.0;
 
+/// Whether a lead-in turned by `yaw_deg` and `pitch_deg` is beyond [`FRONTAL_WARNING_DEG`].
+#[must_use]
+pub fn beyond_frontal(yaw_deg: f32, pitch_deg: f32) -> bool {
+    yaw_deg.abs() > FRONTAL_WARNING_DEG || pitch_deg.abs() > FRONTAL_WARNING_DEG
+}
+
 /// The saved neutral face (the seed's `self.someValue`s).
 /// # Example
 /// See [`Seed`](crate::Seed) for a calibration made from a lead-in; it round-trips through JSON:
@@ -238,7 +244,7 @@ impl Calibration {
             warnings.push(CalibrationWarning::Moving { point: worst, std_iod: lead_in_motion_iod });
         }
         let (yaw_deg, pitch_deg) = absolute_yaw_pitch(&neutral);
-        if yaw_deg.abs() > FRONTAL_WARNING_DEG || pitch_deg.abs() > FRONTAL_WARNING_DEG {
+        if beyond_frontal(yaw_deg, pitch_deg) {
             warnings.push(CalibrationWarning::NotFrontal { yaw_deg, pitch_deg });
         }
         let calibration = Calibration {

@@ -164,6 +164,21 @@ impl SavedDetections {
         (lead_ins, samples)
     }
 
+    /// [`SavedDetections::training`] of several files, one after another, their faces numbered
+    /// on from one file to the next.
+    #[must_use]
+    pub fn training_of<'a>(
+        files: impl IntoIterator<Item = &'a SavedDetections>,
+    ) -> (Vec<DetectedSample>, Vec<DetectedSample>) {
+        let (mut lead_ins, mut samples) = (Vec::new(), Vec::new());
+        for file in files {
+            let (l, s) = file.training(lead_ins.len());
+            lead_ins.extend(l);
+            samples.extend(s);
+        }
+        (lead_ins, samples)
+    }
+
     /// The seed mapper's fit set (§4) on these pictures: per identity whose lead-in had a face,
     /// the calibration on that detected lead-in (held for the lead-in's second) and the detected
     /// samples with their truth; the lead-in itself joins as a zero-control frame (eq. 31), the

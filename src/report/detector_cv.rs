@@ -44,12 +44,8 @@ pub fn cross_validate(
 ) -> Result<Vec<CrossValidated>, RoundTripError> {
     let mut sums = vec![[0.0_f64; 5]; lassos.len()];
     for (held, file) in files.iter().enumerate() {
-        let (mut lead_ins, mut samples) = (Vec::new(), Vec::new());
-        for other in files.iter().enumerate().filter(|&(k, _)| k != held).map(|(_, f)| f) {
-            let (l, s) = other.training(lead_ins.len());
-            lead_ins.extend(l);
-            samples.extend(s);
-        }
+        let others = files.iter().enumerate().filter(|&(k, _)| k != held).map(|(_, f)| f);
+        let (lead_ins, samples) = SavedDetections::training_of(others);
         if lead_ins.is_empty() {
             return Err(RoundTripError::Saved("no lead-in with a face to fit a profile on".to_owned()));
         }
